@@ -1,0 +1,1 @@
+//! client crate (filled by the networked-system issue).

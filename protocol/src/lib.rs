@@ -1,0 +1,1 @@
+//! protocol crate (filled by the networked-system issue).

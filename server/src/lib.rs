@@ -1,0 +1,1 @@
+//! server crate (filled by the networked-system issue).
