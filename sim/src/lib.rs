@@ -3,6 +3,23 @@
 //! Everything here is pure computation: no sockets, no files, no clocks. Every
 //! per-tick function takes its tick number and state explicitly, so the same code runs
 //! in the offline simulator and, split across processes, in the networked system.
+//!
+//! * [`lti`] — polynomials, transfer functions, state space, discretization, roots.
+//! * [`stability`] — the Jury test with a stated tolerance.
+//! * [`phantom`] — the PHANToM Premium 1.5 model of chapter 2.
+//! * [`plant`] — device plants selectable by name.
+//! * [`netloop`] — the two-user networked loop of chapter 4: per-tick steps, offline
+//!   simulation, replay of recorded schedules, characteristic polynomials.
+//! * [`predict`] — verdict, ρ, dominant pole and steady state.
 
+// Per-axis loops over `[f64; 3]` index several arrays at once; iterator chains would
+// obscure the per-axis equations, so index loops are allowed crate-wide.
+#![allow(clippy::needless_range_loop)]
+
+pub mod check;
 pub mod lti;
+pub mod netloop;
 pub mod phantom;
+pub mod plant;
+pub mod predict;
+pub mod stability;

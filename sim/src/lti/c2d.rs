@@ -74,9 +74,7 @@ pub struct FactoredZoh {
 impl FactoredZoh {
     /// Full numerator `(z − 1)^m · num`.
     pub fn full_num(&self) -> Poly {
-        Poly::linear_root(1.0)
-            .pow(self.z_minus_1)
-            .mul(&self.num)
+        Poly::linear_root(1.0).pow(self.z_minus_1).mul(&self.num)
     }
 
     /// As a transfer function in `z`.

@@ -274,6 +274,8 @@ mod tests {
     fn strip_structural_zero() {
         let p = Poly::from_descending(&[22.53, 0.0]);
         assert_eq!(p.strip_x_factor().unwrap().descending(), vec![22.53]);
-        assert!(Poly::from_descending(&[1.0, 1.0]).strip_x_factor().is_none());
+        assert!(Poly::from_descending(&[1.0, 1.0])
+            .strip_x_factor()
+            .is_none());
     }
 }

@@ -1,0 +1,117 @@
+//! Replay check: drive the model with a recorded schedule and compare every recorded
+//! quantity with what the model computes.
+
+use crate::netloop::record::{ServerRow, UserRow};
+use crate::netloop::replay::{replay, ReplayError, Schedule};
+use crate::netloop::LoopConfig;
+use serde::{Deserialize, Serialize};
+
+/// The result of a replay comparison.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReplayReport {
+    /// Ticks compared.
+    pub ticks: usize,
+    /// Largest absolute difference over every compared value (N or m/s).
+    pub max_abs_error: f64,
+    /// Largest difference relative to max(|value|, 1e-9).
+    pub max_rel_error: f64,
+    /// Values that differ at all (not bit-identical).
+    pub values_differing: usize,
+    /// Values compared.
+    pub values_compared: usize,
+    /// Where the largest error is: "user1 tick 17 C_x" etc.
+    pub worst: String,
+    /// True when `max_rel_error ≤ tolerance`.
+    pub holds: bool,
+    /// Tolerance used (relative).
+    pub tolerance: f64,
+}
+
+struct Acc {
+    max_abs: f64,
+    max_rel: f64,
+    diff: usize,
+    n: usize,
+    worst: String,
+}
+
+impl Acc {
+    fn cmp(&mut self, rec: f64, model: f64, what: impl FnOnce() -> String) {
+        self.n += 1;
+        if rec.to_bits() == model.to_bits() {
+            return;
+        }
+        self.diff += 1;
+        let abs = (rec - model).abs();
+        let rel = abs / rec.abs().max(model.abs()).max(1e-9);
+        let rel = if rel.is_nan() { f64::INFINITY } else { rel };
+        if rel > self.max_rel {
+            self.max_rel = rel;
+            self.worst = what();
+        }
+        if abs > self.max_abs || abs.is_nan() {
+            self.max_abs = if abs.is_nan() { f64::INFINITY } else { abs };
+        }
+    }
+}
+
+/// Compares recorded rows with the replay of their own schedule.
+pub fn check_replay(
+    cfg: &LoopConfig,
+    user1: &[UserRow],
+    user2: &[UserRow],
+    server: &[ServerRow],
+    tolerance: f64,
+) -> Result<ReplayReport, ReplayError> {
+    let ticks = user1.len().min(user2.len()).min(server.len());
+    let sched = Schedule::from_rows(&user1[..ticks], &user2[..ticks], &server[..ticks]);
+    let tr = replay(cfg, &sched)?;
+    let mut acc = Acc {
+        max_abs: 0.0,
+        max_rel: 0.0,
+        diff: 0,
+        n: 0,
+        worst: String::new(),
+    };
+    let axes: Vec<usize> = (0..3).filter(|&a| cfg.axes[a]).collect();
+    let sfx = ["x", "y", "z"];
+    for (name, rec, model) in [("user1", user1, &tr.user1), ("user2", user2, &tr.user2)] {
+        for n in 0..ticks {
+            let (r, m) = (&rec[n], &model[n]);
+            for &a in &axes {
+                for (col, rv, mv) in [
+                    ("R", r.r[a], m.r[a]),
+                    ("X", r.x[a], m.x[a]),
+                    ("O", r.o[a], m.o[a]),
+                    ("Y", r.y[a], m.y[a]),
+                    ("C", r.c[a], m.c[a]),
+                ] {
+                    acc.cmp(rv, mv, || format!("{name} tick {n} {col}_{}", sfx[a]));
+                }
+            }
+        }
+    }
+    for n in 0..ticks {
+        let (r, m) = (&server[n], &tr.server[n]);
+        for &a in &axes {
+            for (col, rv, mv) in [
+                ("Y1", r.y1[a], m.y1[a]),
+                ("Y2", r.y2[a], m.y2[a]),
+                ("V", r.v[a], m.v[a]),
+                ("C1", r.c1[a], m.c1[a]),
+            ] {
+                acc.cmp(rv, mv, || format!("server tick {n} {col}_{}", sfx[a]));
+            }
+        }
+    }
+    Ok(ReplayReport {
+        ticks,
+        max_abs_error: acc.max_abs,
+        max_rel_error: acc.max_rel,
+        values_differing: acc.diff,
+        values_compared: acc.n,
+        worst: acc.worst,
+        holds: acc.max_rel <= tolerance,
+        tolerance,
+    })
+}

@@ -1,0 +1,300 @@
+//! Configuration of the two-user networked loop (thesis ch. 4, Figure 4-2/4-3).
+
+use crate::plant::PlantSpec;
+use serde::{Deserialize, Serialize};
+
+/// The PHANToM Premium 1.5's maximum exertable force, N (thesis Appendix A).
+pub const PHANTOM_MAX_FORCE_N: f64 = 8.5;
+
+/// Virtual coupling: spring `Ke` (N/m) and damper `be` (N·s/m), discretized as
+/// (4-39): `H2(z) = ((be + T·Ke) z − be)/(z − 1)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Coupling {
+    /// Coupling spring Ke in N/m.
+    pub ke: f64,
+    /// Coupling damper be in N·s/m.
+    pub be: f64,
+}
+
+/// Shared virtual environment: spring `k` (N/m) and, if `b > 0`, a parallel damper
+/// `b` (N·s/m), discretized as (4-65): `VE(z) = ((T k + b) z − b)/(T z)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Ve {
+    /// VE spring k in N/m.
+    pub k: f64,
+    /// VE damper b in N·s/m (0 = spring only).
+    pub b: f64,
+}
+
+/// A human force profile `R_i[n]` in N, applied to every active axis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum ForceProfile {
+    /// `amplitude_n` from `start_tick` on, 0 before.
+    Step {
+        /// Step height, N.
+        amplitude_n: f64,
+        /// First tick with the force on.
+        start_tick: u64,
+    },
+    /// `slope_n_per_s · (n − start)·T` from `start_tick` on.
+    Ramp {
+        /// Slope, N/s.
+        slope_n_per_s: f64,
+        /// First tick of the ramp.
+        start_tick: u64,
+    },
+    /// `amplitude_n · sin(2π f n T + phase)`.
+    Sine {
+        /// Amplitude, N.
+        amplitude_n: f64,
+        /// Frequency, Hz.
+        freq_hz: f64,
+        /// Phase, rad.
+        phase_rad: f64,
+    },
+    /// Samples per tick in N (from a CSV file); the last sample is held.
+    Samples(Vec<f64>),
+}
+
+impl ForceProfile {
+    /// `R[n]` in N for tick `n` with period `period_s`.
+    #[inline]
+    pub fn value(&self, n: u64, period_s: f64) -> f64 {
+        match self {
+            ForceProfile::Step {
+                amplitude_n,
+                start_tick,
+            } => {
+                if n >= *start_tick {
+                    *amplitude_n
+                } else {
+                    0.0
+                }
+            }
+            ForceProfile::Ramp {
+                slope_n_per_s,
+                start_tick,
+            } => {
+                if n >= *start_tick {
+                    slope_n_per_s * (n - start_tick) as f64 * period_s
+                } else {
+                    0.0
+                }
+            }
+            ForceProfile::Sine {
+                amplitude_n,
+                freq_hz,
+                phase_rad,
+            } => {
+                amplitude_n
+                    * (2.0 * std::f64::consts::PI * freq_hz * n as f64 * period_s + phase_rad).sin()
+            }
+            ForceProfile::Samples(v) => {
+                if v.is_empty() {
+                    0.0
+                } else {
+                    v[(n as usize).min(v.len() - 1)]
+                }
+            }
+        }
+    }
+}
+
+/// Everything that defines one run of the loop. Index 0 is user 1, index 1 user 2.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LoopConfig {
+    /// Device plant of each user.
+    pub plants: [PlantSpec; 2],
+    /// Sample period T in s (thesis analysis: 0.01; real-time loop: 0.001).
+    pub period_s: f64,
+    /// `delays[0]` = d21: ticks by which user 1 sees user 2's velocity late;
+    /// `delays[1]` = d12: ticks by which user 2 sees user 1's. Thesis: 1 and 1.
+    pub delays: [usize; 2],
+    /// Virtual coupling of each user.
+    pub couplings: [Coupling; 2],
+    /// The shared VE.
+    pub ve: Ve,
+    /// Plant input gain Ks (thesis K1 = K2 = Ks).
+    pub ks: f64,
+    /// Active axes x, y, z.
+    pub axes: [bool; 3],
+    /// Human force profile of each user.
+    pub profiles: [ForceProfile; 2],
+    /// Saturation of the commanded device force, N (None = no clamp).
+    pub force_limit_n: Option<f64>,
+}
+
+/// Why a configuration was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// A parameter is NaN or infinite.
+    #[error("{0} must be finite")]
+    NotFinite(&'static str),
+    /// The period is not positive.
+    #[error("period T must be > 0 s (got {0})")]
+    BadPeriod(f64),
+    /// A negative physical parameter.
+    #[error("{0} must be >= 0 (got {1})")]
+    Negative(&'static str, f64),
+    /// No axis is active.
+    #[error("at least one axis must be active")]
+    NoAxis,
+    /// The plant cannot be used as a loop plant.
+    #[error(transparent)]
+    Plant(#[from] crate::plant::PlantError),
+}
+
+impl LoopConfig {
+    /// The thesis's symmetric loop: same plant, coupling and delay `d` for both users,
+    /// R₁ = +1 N, R₂ = −1 N steps at tick 0, x axis only, Ks as given, no force clamp.
+    #[allow(clippy::too_many_arguments)]
+    pub fn symmetric(
+        plant: PlantSpec,
+        period_s: f64,
+        delay: usize,
+        ke: f64,
+        be: f64,
+        k: f64,
+        b: f64,
+        ks: f64,
+    ) -> LoopConfig {
+        LoopConfig {
+            plants: [plant.clone(), plant],
+            period_s,
+            delays: [delay, delay],
+            couplings: [Coupling { ke, be }; 2],
+            ve: Ve { k, b },
+            ks,
+            axes: [true, false, false],
+            profiles: [
+                ForceProfile::Step {
+                    amplitude_n: 1.0,
+                    start_tick: 0,
+                },
+                ForceProfile::Step {
+                    amplitude_n: -1.0,
+                    start_tick: 0,
+                },
+            ],
+            force_limit_n: None,
+        }
+    }
+
+    /// Checks every parameter; returns the first problem found.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let fin = |v: f64, name: &'static str| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(ConfigError::NotFinite(name))
+            }
+        };
+        fin(self.period_s, "period T")?;
+        if self.period_s <= 0.0 {
+            return Err(ConfigError::BadPeriod(self.period_s));
+        }
+        for c in &self.couplings {
+            fin(c.ke, "Ke")?;
+            fin(c.be, "be")?;
+            if c.ke < 0.0 {
+                return Err(ConfigError::Negative("Ke", c.ke));
+            }
+            if c.be < 0.0 {
+                return Err(ConfigError::Negative("be", c.be));
+            }
+        }
+        fin(self.ve.k, "k")?;
+        fin(self.ve.b, "b")?;
+        fin(self.ks, "Ks")?;
+        if self.ve.k < 0.0 {
+            return Err(ConfigError::Negative("k", self.ve.k));
+        }
+        if self.ve.b < 0.0 {
+            return Err(ConfigError::Negative("b", self.ve.b));
+        }
+        if !self.axes.iter().any(|&a| a) {
+            return Err(ConfigError::NoAxis);
+        }
+        if let Some(l) = self.force_limit_n {
+            fin(l, "force limit")?;
+            if l < 0.0 {
+                return Err(ConfigError::Negative("force limit", l));
+            }
+        }
+        for p in &self.profiles {
+            match p {
+                ForceProfile::Step { amplitude_n, .. } => fin(*amplitude_n, "step amplitude")?,
+                ForceProfile::Ramp { slope_n_per_s, .. } => fin(*slope_n_per_s, "ramp slope")?,
+                ForceProfile::Sine {
+                    amplitude_n,
+                    freq_hz,
+                    phase_rad,
+                } => {
+                    fin(*amplitude_n, "sine amplitude")?;
+                    fin(*freq_hz, "sine frequency")?;
+                    fin(*phase_rad, "sine phase")?;
+                }
+                ForceProfile::Samples(v) => {
+                    for x in v {
+                        fin(*x, "force sample")?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// True when both users have the same plant, coupling and delay (the thesis case).
+    pub fn is_symmetric(&self) -> bool {
+        self.plants[0] == self.plants[1]
+            && self.couplings[0] == self.couplings[1]
+            && self.delays[0] == self.delays[1]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::Axis;
+
+    #[test]
+    fn validation_catches_bad_values() {
+        let ok = LoopConfig::symmetric(
+            PlantSpec::Thesis(Axis::X),
+            0.01,
+            1,
+            1.0,
+            17.0,
+            10.0,
+            0.0,
+            1.0,
+        );
+        assert!(ok.validate().is_ok());
+        let mut c = ok.clone();
+        c.period_s = -0.01;
+        assert_eq!(c.validate(), Err(ConfigError::BadPeriod(-0.01)));
+        let mut c = ok.clone();
+        c.couplings[0].be = f64::NAN;
+        assert!(matches!(c.validate(), Err(ConfigError::NotFinite(_))));
+        let mut c = ok;
+        c.axes = [false; 3];
+        assert_eq!(c.validate(), Err(ConfigError::NoAxis));
+    }
+
+    #[test]
+    fn profiles() {
+        let s = ForceProfile::Step {
+            amplitude_n: 1.0,
+            start_tick: 3,
+        };
+        assert_eq!(s.value(2, 0.01), 0.0);
+        assert_eq!(s.value(3, 0.01), 1.0);
+        let r = ForceProfile::Ramp {
+            slope_n_per_s: 2.0,
+            start_tick: 0,
+        };
+        assert!((r.value(50, 0.01) - 1.0).abs() < 1e-12);
+        let v = ForceProfile::Samples(vec![0.5, 0.7]);
+        assert_eq!(v.value(10, 0.01), 0.7);
+    }
+}

@@ -1,0 +1,216 @@
+//! The offline execution of the loop with the nominal schedule: every user sees the
+//! other's velocity exactly `d` ticks late and applies the VE force of the same tick.
+//! This is the "one model" that the networked lockstep run must reproduce bit for bit.
+
+use super::client_step::{coupling_step, plant_force, CouplingState};
+use super::config::{ConfigError, LoopConfig};
+use super::delay::DelayLine;
+use super::record::{ServerRow, UserRow};
+use super::server_step::{ve_step, VeState};
+use crate::plant::{build_device, AnyDevice, Device};
+
+/// The complete state of the two-user loop between ticks.
+#[derive(Debug, Clone)]
+pub struct LoopState {
+    cfg: LoopConfig,
+    devices: [AnyDevice; 2],
+    couplings: [CouplingState; 2],
+    ve: VeState,
+    /// `delays[0]` delays X₂ for user 1 (d21); `delays[1]` delays X₁ for user 2 (d12).
+    delays: [DelayLine; 2],
+    tick: u64,
+}
+
+/// What one nominal tick produced.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickOutput {
+    /// User 1's row.
+    pub user1: UserRow,
+    /// User 2's row.
+    pub user2: UserRow,
+    /// The server's row.
+    pub server: ServerRow,
+}
+
+/// A whole offline trajectory.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trajectory {
+    /// User 1, one row per tick.
+    pub user1: Vec<UserRow>,
+    /// User 2, one row per tick.
+    pub user2: Vec<UserRow>,
+    /// Server, one row per tick.
+    pub server: Vec<ServerRow>,
+}
+
+impl LoopState {
+    /// Fresh loop at tick 0 with all states zero.
+    pub fn new(cfg: &LoopConfig) -> Result<LoopState, ConfigError> {
+        cfg.validate()?;
+        let dev = |i: usize| build_device(&cfg.plants[i], cfg.period_s, cfg.axes);
+        Ok(LoopState {
+            devices: [dev(0)?, dev(1)?],
+            couplings: [CouplingState::default(); 2],
+            ve: VeState::default(),
+            delays: [DelayLine::new(cfg.delays[0]), DelayLine::new(cfg.delays[1])],
+            tick: 0,
+            cfg: cfg.clone(),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &LoopConfig {
+        &self.cfg
+    }
+
+    /// The next tick to run.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// Runs one tick (steps 1 to 6 for both users) and advances.
+    #[inline]
+    pub fn step(&mut self) -> TickOutput {
+        let n = self.tick;
+        let cfg = &self.cfg;
+        let t = cfg.period_s;
+        let x1 = self.devices[0].velocity();
+        let x2 = self.devices[1].velocity();
+        let xj1 = self.delays[0].push(x2);
+        let xj2 = self.delays[1].push(x1);
+        let (o1, y1) = coupling_step(&mut self.couplings[0], &cfg.couplings[0], t, x1, xj1);
+        let (o2, y2) = coupling_step(&mut self.couplings[1], &cfg.couplings[1], t, x2, xj2);
+        let (c1, c2, v) = ve_step(&mut self.ve, &cfg.ve, t, y1, y2);
+        let r1 = human_force(cfg, 0, n);
+        let r2 = human_force(cfg, 1, n);
+        let (f1, fl1) = plant_force(cfg.ks, r1, c1, cfg.axes, cfg.force_limit_n);
+        let (f2, fl2) = plant_force(cfg.ks, r2, c2, cfg.axes, cfg.force_limit_n);
+        self.devices[0].step(f1);
+        self.devices[1].step(f2);
+        self.tick += 1;
+        let t_s = n as f64 * t;
+        let lag = |d: usize| n.checked_sub(d as u64);
+        TickOutput {
+            user1: UserRow {
+                tick: n,
+                t_s,
+                r: r1,
+                x: x1,
+                o: o1,
+                y: y1,
+                c: c1,
+                xj_tick: lag(cfg.delays[0]),
+                c_tick: Some(n),
+                late_us: 0.0,
+                flags: fl1,
+            },
+            user2: UserRow {
+                tick: n,
+                t_s,
+                r: r2,
+                x: x2,
+                o: o2,
+                y: y2,
+                c: c2,
+                xj_tick: lag(cfg.delays[1]),
+                c_tick: Some(n),
+                late_us: 0.0,
+                flags: fl2,
+            },
+            server: ServerRow {
+                tick: n,
+                t_s,
+                y1,
+                y2,
+                v,
+                c1,
+                y1_tick: Some(n),
+                y2_tick: Some(n),
+                flags: 0,
+            },
+        }
+    }
+
+    /// Flattens the loop state of axis `axis` (linear plants only) in the order:
+    /// plant 1, plant 2, Y₁[n−1], O₁[n−1], Y₂[n−1], O₂[n−1], V[n−1], e[n−1],
+    /// delay line 1 (oldest first), delay line 2. Returns None for nonlinear devices.
+    pub fn state_vector(&self, axis: usize) -> Option<Vec<f64>> {
+        let mut v = Vec::new();
+        for d in &self.devices {
+            match d {
+                AnyDevice::Linear(l) => v.extend_from_slice(l.axis(axis)?.state()),
+                AnyDevice::Nonlinear(_) => return None,
+            }
+        }
+        for c in &self.couplings {
+            v.push(c.y_prev[axis]);
+            v.push(c.o_prev[axis]);
+        }
+        v.push(self.ve.v_prev[axis]);
+        v.push(self.ve.e_prev[axis]);
+        for d in &self.delays {
+            v.extend(d.contents().iter().map(|s| s[axis]));
+        }
+        Some(v)
+    }
+
+    /// Inverse of [`LoopState::state_vector`]. Returns None on a length mismatch or a
+    /// nonlinear device.
+    pub fn set_state_vector(&mut self, axis: usize, v: &[f64]) -> Option<()> {
+        let mut i = 0;
+        for d in &mut self.devices {
+            match d {
+                AnyDevice::Linear(l) => {
+                    let p = l.axis_mut(axis)?;
+                    let n = p.order();
+                    p.set_state(v.get(i..i + n)?);
+                    i += n;
+                }
+                AnyDevice::Nonlinear(_) => return None,
+            }
+        }
+        for c in &mut self.couplings {
+            c.y_prev[axis] = *v.get(i)?;
+            c.o_prev[axis] = *v.get(i + 1)?;
+            i += 2;
+        }
+        self.ve.v_prev[axis] = *v.get(i)?;
+        self.ve.e_prev[axis] = *v.get(i + 1)?;
+        i += 2;
+        for d in &mut self.delays {
+            let mut c = d.contents();
+            for s in c.iter_mut() {
+                s[axis] = *v.get(i)?;
+                i += 1;
+            }
+            d.set_contents(&c);
+        }
+        (i == v.len()).then_some(())
+    }
+}
+
+/// `R_i[n]` on the active axes, N.
+#[inline]
+pub fn human_force(cfg: &LoopConfig, user: usize, n: u64) -> [f64; 3] {
+    let r = cfg.profiles[user].value(n, cfg.period_s);
+    let mut out = [0.0; 3];
+    for a in 0..3 {
+        if cfg.axes[a] {
+            out[a] = r;
+        }
+    }
+    out
+}
+
+/// Runs `ticks` nominal ticks from rest and returns every row.
+pub fn simulate(cfg: &LoopConfig, ticks: u64) -> Result<Trajectory, ConfigError> {
+    let mut s = LoopState::new(cfg)?;
+    let mut tr = Trajectory::default();
+    for _ in 0..ticks {
+        let o = s.step();
+        tr.user1.push(o.user1);
+        tr.user2.push(o.user2);
+        tr.server.push(o.server);
+    }
+    Ok(tr)
+}

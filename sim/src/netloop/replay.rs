@@ -1,0 +1,205 @@
+//! Replays the loop under an arbitrary (recorded) schedule: which remote tick's
+//! velocity each user used, which server tick's force each user applied, and which
+//! client ticks' coupling forces the server used. With the nominal schedule this is
+//! exactly [`super::offline::simulate`]; with a recorded real-time schedule it is the
+//! model the recording must equal.
+
+use super::client_step::{coupling_step, plant_force, CouplingState};
+use super::config::{ConfigError, LoopConfig};
+use super::offline::{human_force, Trajectory};
+use super::record::{ServerRow, UserRow};
+use super::server_step::{ve_step, VeState};
+use crate::plant::{build_device, Device};
+
+/// What one user used at one tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct UserTickSchedule {
+    /// Remote tick of the `X_j` used (None: none yet, zeros).
+    pub xj_tick: Option<u64>,
+    /// Server tick of the `C_i` applied (None: none yet, zeros).
+    pub c_tick: Option<u64>,
+}
+
+/// What the server used at one VE tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ServerTickSchedule {
+    /// Client tick of `Y_1` used.
+    pub y1_tick: Option<u64>,
+    /// Client tick of `Y_2` used.
+    pub y2_tick: Option<u64>,
+}
+
+/// A complete schedule for `n` ticks.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Schedule {
+    /// Per user, per tick.
+    pub users: [Vec<UserTickSchedule>; 2],
+    /// Per VE tick.
+    pub server: Vec<ServerTickSchedule>,
+}
+
+impl Schedule {
+    /// The nominal schedule of `cfg` for `ticks` ticks (delay d, same-tick force).
+    pub fn nominal(cfg: &LoopConfig, ticks: u64) -> Schedule {
+        let mut s = Schedule::default();
+        for n in 0..ticks {
+            for i in 0..2 {
+                s.users[i].push(UserTickSchedule {
+                    xj_tick: n.checked_sub(cfg.delays[i] as u64),
+                    c_tick: Some(n),
+                });
+            }
+            s.server.push(ServerTickSchedule {
+                y1_tick: Some(n),
+                y2_tick: Some(n),
+            });
+        }
+        s
+    }
+
+    /// Extracts the schedule from recorded rows.
+    pub fn from_rows(user1: &[UserRow], user2: &[UserRow], server: &[ServerRow]) -> Schedule {
+        let u = |rows: &[UserRow]| {
+            rows.iter()
+                .map(|r| UserTickSchedule {
+                    xj_tick: r.xj_tick,
+                    c_tick: r.c_tick,
+                })
+                .collect()
+        };
+        Schedule {
+            users: [u(user1), u(user2)],
+            server: server
+                .iter()
+                .map(|r| ServerTickSchedule {
+                    y1_tick: r.y1_tick,
+                    y2_tick: r.y2_tick,
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Why a schedule cannot be replayed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReplayError {
+    /// The configuration is invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A schedule entry refers to a tick that had not happened yet.
+    #[error("non-causal schedule at {who} tick {tick}: uses tick {used}")]
+    NonCausal {
+        /// Which party.
+        who: &'static str,
+        /// The tick being replayed.
+        tick: u64,
+        /// The tick it refers to.
+        used: u64,
+    },
+    /// The user and server schedules have different lengths.
+    #[error("schedule lengths differ: user1 {0}, user2 {1}, server {2}")]
+    Length(usize, usize, usize),
+}
+
+fn fetch(
+    hist: &[[f64; 3]],
+    t: Option<u64>,
+    who: &'static str,
+    n: u64,
+) -> Result<[f64; 3], ReplayError> {
+    match t {
+        None => Ok([0.0; 3]),
+        Some(m) => hist.get(m as usize).copied().ok_or(ReplayError::NonCausal {
+            who,
+            tick: n,
+            used: m,
+        }),
+    }
+}
+
+/// Replays `cfg` under `sched`. The ticks run are the length of the user schedules.
+pub fn replay(cfg: &LoopConfig, sched: &Schedule) -> Result<Trajectory, ReplayError> {
+    cfg.validate()?;
+    let ticks = sched.users[0].len();
+    if sched.users[1].len() != ticks || sched.server.len() != ticks {
+        return Err(ReplayError::Length(
+            sched.users[0].len(),
+            sched.users[1].len(),
+            sched.server.len(),
+        ));
+    }
+    let t = cfg.period_s;
+    let mut dev = [
+        build_device(&cfg.plants[0], t, cfg.axes).map_err(ConfigError::from)?,
+        build_device(&cfg.plants[1], t, cfg.axes).map_err(ConfigError::from)?,
+    ];
+    let mut cs = [CouplingState::default(); 2];
+    let mut ve = VeState::default();
+    let mut hx: [Vec<[f64; 3]>; 2] = [Vec::with_capacity(ticks), Vec::with_capacity(ticks)];
+    let mut hy: [Vec<[f64; 3]>; 2] = [Vec::with_capacity(ticks), Vec::with_capacity(ticks)];
+    let mut hc1: Vec<[f64; 3]> = Vec::with_capacity(ticks);
+    let mut tr = Trajectory::default();
+    for idx in 0..ticks {
+        let n = idx as u64;
+        let x = [dev[0].velocity(), dev[1].velocity()];
+        hx[0].push(x[0]);
+        hx[1].push(x[1]);
+        let mut o = [[0.0; 3]; 2];
+        let mut y = [[0.0; 3]; 2];
+        for i in 0..2 {
+            let j = 1 - i;
+            let xj = fetch(&hx[j], sched.users[i][idx].xj_tick, "user", n)?;
+            let (oi, yi) = coupling_step(&mut cs[i], &cfg.couplings[i], t, x[i], xj);
+            o[i] = oi;
+            y[i] = yi;
+            hy[i].push(yi);
+        }
+        let ss = sched.server[idx];
+        let y1 = fetch(&hy[0], ss.y1_tick, "server", n)?;
+        let y2 = fetch(&hy[1], ss.y2_tick, "server", n)?;
+        let (c1, _c2, v) = ve_step(&mut ve, &cfg.ve, t, y1, y2);
+        hc1.push(c1);
+        tr.server.push(ServerRow {
+            tick: n,
+            t_s: n as f64 * t,
+            y1,
+            y2,
+            v,
+            c1,
+            y1_tick: ss.y1_tick,
+            y2_tick: ss.y2_tick,
+            flags: 0,
+        });
+        for i in 0..2 {
+            let us = sched.users[i][idx];
+            let mut c = fetch(&hc1, us.c_tick, "user", n)?;
+            if i == 1 {
+                for v in c.iter_mut() {
+                    *v = -*v;
+                }
+            }
+            let r = human_force(cfg, i, n);
+            let (f, fl) = plant_force(cfg.ks, r, c, cfg.axes, cfg.force_limit_n);
+            dev[i].step(f);
+            let row = UserRow {
+                tick: n,
+                t_s: n as f64 * t,
+                r,
+                x: x[i],
+                o: o[i],
+                y: y[i],
+                c,
+                xj_tick: us.xj_tick,
+                c_tick: us.c_tick,
+                late_us: 0.0,
+                flags: fl,
+            };
+            if i == 0 {
+                tr.user1.push(row);
+            } else {
+                tr.user2.push(row);
+            }
+        }
+    }
+    Ok(tr)
+}

@@ -1,0 +1,126 @@
+//! `predict`: verdict, poles and steady state of a loop configuration, computed from
+//! the characteristic polynomial of the same discrete-time loop the tick code runs.
+
+use crate::lti::{max_modulus, Poly};
+use crate::netloop::charpoly::{char_poly, steady_state_c1, CharPolyError};
+use crate::netloop::config::{ConfigError, ForceProfile, LoopConfig};
+use crate::plant::Axis;
+use crate::stability::{jury, roots_verdict, JuryResult, Verdict, JURY_REL_TOL};
+use serde::{Deserialize, Serialize};
+
+/// The pole of largest modulus.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DominantPole {
+    /// Real part.
+    pub re: f64,
+    /// Imaginary part (≥ 0 of a conjugate pair).
+    pub im: f64,
+    /// Modulus ρ.
+    pub modulus: f64,
+    /// Oscillation frequency `|arg p|/T`, rad/s.
+    pub freq_rad_s: f64,
+    /// Envelope time constant `T/|ln ρ|`, s (decay if ρ < 1, growth if ρ > 1;
+    /// infinite when ρ = 1).
+    pub time_constant_s: f64,
+}
+
+/// A complete prediction for one axis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Prediction {
+    /// Axis analysed.
+    pub axis: Axis,
+    /// Characteristic polynomial, descending powers, leading coefficient 2.
+    pub char_poly: Vec<f64>,
+    /// How `char_poly` is normalised and which form it is.
+    pub normalisation: String,
+    /// Roots as `[re, im]`.
+    pub roots: Vec<[f64; 2]>,
+    /// Largest root modulus ρ.
+    pub max_root_modulus: f64,
+    /// The Jury verdict.
+    pub verdict: Verdict,
+    /// The verdict from the roots (same tolerance meaning), as a cross-check.
+    pub roots_verdict: Verdict,
+    /// The Jury table and its first failing test.
+    pub jury: JuryResult,
+    /// The dominant pole.
+    pub dominant_pole: DominantPole,
+    /// Steady-state `C_1` in N for step human forces (None if undefined, e.g. Ke = 0,
+    /// non-step profiles, or an unstable loop).
+    pub c1_steady_state: Option<f64>,
+}
+
+/// Why a prediction failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PredictError {
+    /// The configuration is invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The polynomial could not be formed.
+    #[error(transparent)]
+    CharPoly(#[from] CharPolyError),
+}
+
+/// Dominant pole of a root set for period `period_s`.
+pub fn dominant_pole(roots: &[nalgebra::Complex<f64>], period_s: f64) -> DominantPole {
+    let mut best = nalgebra::Complex::new(0.0, 0.0);
+    for r in roots {
+        let better = r.norm() > best.norm() + 1e-12
+            || ((r.norm() - best.norm()).abs() <= 1e-12 && r.im > best.im);
+        if better {
+            best = *r;
+        }
+    }
+    let rho = best.norm();
+    DominantPole {
+        re: best.re,
+        im: best.im.abs(),
+        modulus: rho,
+        freq_rad_s: best.im.atan2(best.re).abs() / period_s,
+        time_constant_s: if rho > 0.0 {
+            period_s / rho.ln().abs()
+        } else {
+            0.0
+        },
+    }
+}
+
+/// Predicts the loop on `axis` (use the first active axis for the headline).
+pub fn predict(cfg: &LoopConfig, axis: Axis) -> Result<Prediction, PredictError> {
+    cfg.validate()?;
+    let p = char_poly(cfg, axis)?;
+    Ok(predict_poly(cfg, axis, &p))
+}
+
+/// Predicts from an already formed polynomial.
+pub fn predict_poly(cfg: &LoopConfig, axis: Axis, p: &Poly) -> Prediction {
+    let roots = p.roots();
+    let rho = max_modulus(&roots);
+    let j = jury(p);
+    let rv = roots_verdict(rho, 1e-9);
+    let step = |f: &ForceProfile| match f {
+        ForceProfile::Step { amplitude_n, .. } => Some(*amplitude_n),
+        _ => None,
+    };
+    let css = match (step(&cfg.profiles[0]), step(&cfg.profiles[1])) {
+        (Some(r1), Some(r2)) if j.verdict == Verdict::Stable => steady_state_c1(cfg, axis, r1, r2),
+        _ => None,
+    };
+    let form = if cfg.is_symmetric() {
+        "symmetric reduced polynomial P_sym(z) (thesis form: (4-51) spring, (4-72)/T spring-damper)"
+    } else {
+        "general polynomial P(z) (includes plant and delay factors)"
+    };
+    Prediction {
+        axis,
+        char_poly: p.descending(),
+        normalisation: format!("{form}; descending powers of z; leading coefficient 2 as in the thesis; Jury relative tolerance {JURY_REL_TOL:e}"),
+        roots: roots.iter().map(|r| [r.re, r.im]).collect(),
+        max_root_modulus: rho,
+        verdict: j.verdict,
+        roots_verdict: rv,
+        dominant_pole: dominant_pole(&roots, cfg.period_s),
+        jury: j,
+        c1_steady_state: css,
+    }
+}

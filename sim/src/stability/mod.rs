@@ -1,0 +1,5 @@
+//! Stability tests on characteristic polynomials.
+
+pub mod jury;
+
+pub use jury::{jury, jury_with_tol, roots_verdict, JuryResult, Verdict, JURY_REL_TOL};

@@ -1,0 +1,159 @@
+//! Golden tests against the thesis's printed characteristic polynomials (4-51),
+//! (4-70) and (4-72). Each test prints the thesis number beside ours.
+
+use sim::lti::Poly;
+use sim::netloop::charpoly::{char_poly_general, char_poly_symmetric};
+use sim::netloop::LoopConfig;
+use sim::plant::{Axis, PlantSpec};
+
+fn cfg(ke: f64, be: f64, k: f64, b: f64, ks: f64) -> LoopConfig {
+    LoopConfig::symmetric(PlantSpec::Thesis(Axis::X), 0.01, 1, ke, be, k, b, ks)
+}
+
+/// (4-51), descending, as printed.
+fn thesis_4_51(ke: f64, be: f64, k: f64, ks: f64) -> [f64; 5] {
+    let g = ks * k;
+    [
+        2.0,
+        0.000014050968 * g * ke - 4.0766686 + 0.0014050968 * g * be,
+        0.0014050968 * g * be + 2.1723384 + 0.000028101936 * g * ke,
+        -0.095669777 - 0.0014050968 * g * be + 0.000014050968 * g * ke,
+        -0.0014050968 * g * be,
+    ]
+}
+
+fn compare(label: &str, ours: &[f64], thesis: &[f64], tol: f64) {
+    assert_eq!(ours.len(), thesis.len(), "{label}: degree");
+    let scale = thesis.iter().map(|c| c.abs()).fold(0.0, f64::max);
+    for (i, (o, t)) in ours.iter().zip(thesis).enumerate() {
+        let rel = (o - t).abs() / scale;
+        println!(
+            "{label} z^{}: thesis {t:+.10e} ours {o:+.10e} rel {rel:.2e}",
+            ours.len() - 1 - i
+        );
+        assert!(
+            rel <= tol,
+            "{label} coefficient z^{}: thesis {t} ours {o} rel {rel}",
+            ours.len() - 1 - i
+        );
+    }
+}
+
+#[test]
+fn reproduces_4_51_to_1e_6() {
+    for &(ke, be, k, ks) in &[
+        (1.0, 17.0, 1.0, 1.0),
+        (322.0, 0.0, 1.0, 1.0),
+        (1.0, 14.8, 30.0, 1.0),
+        (400.0, 20.0, 5.0, 2.0),
+        (0.0, 0.0, 1.0, 1.0),
+    ] {
+        let p = char_poly_symmetric(&cfg(ke, be, k, 0.0, ks), Axis::X).unwrap();
+        compare(
+            &format!("(4-51) Ke={ke} be={be} k={k} Ks={ks}"),
+            &p.descending(),
+            &thesis_4_51(ke, be, k, ks),
+            1e-6,
+        );
+    }
+}
+
+/// (4-72): G_1(z)/T as printed (5 significant digits), except for one digit typo:
+/// the z² constant is printed −0.9567; it is −0.09567 = −2·p₁p₂ of the plant poles,
+/// the same constant as (4-51)'s −0.095669777 (see `the_4_72_z2_constant_is_a_typo`).
+fn thesis_4_72(ke: f64, be: f64, k: f64, b: f64, ks: f64) -> [f64; 6] {
+    let t = 0.01;
+    [
+        2.0,
+        0.14051 * ks * (t * k + b) * (ke * t + be) - 4.0767,
+        0.14051 * ks * t * (be * k + ke * b) + 0.28102 * ks * ke * t * t * k + 2.1723,
+        -0.14051 * ks * be * (2.0 * b + t * k) + 0.14051 * ks * ke * t * (t * k - b) - 0.09567,
+        -0.14051 * ks * t * (ke * b + be * k),
+        0.14051 * ks * be * b,
+    ]
+}
+
+#[test]
+fn reproduces_4_72_to_its_printed_digits() {
+    for &(ke, be, k, b) in &[
+        (1.0, 13.6, 1.0, 0.5),
+        (31.0, 8.9, 0.05, 0.05),
+        (2.0, 0.3, 1.0, 20.0),
+        (0.0, 15.3, 30.0, 0.05),
+    ] {
+        let p = char_poly_symmetric(&cfg(ke, be, k, b, 1.0), Axis::X).unwrap();
+        // The thesis prints 5 significant digits: 1e-4 relative to the largest coefficient.
+        compare(
+            &format!("(4-72) Ke={ke} be={be} k={k} b={b}"),
+            &p.descending(),
+            &thesis_4_72(ke, be, k, b, 1.0),
+            1e-4,
+        );
+    }
+}
+
+#[test]
+fn the_4_72_z2_constant_is_a_typo() {
+    // With Ke = be = 0 the z² coefficient is the plant-only constant.
+    let p = char_poly_symmetric(&cfg(0.0, 0.0, 1.0, 0.5, 1.0), Axis::X).unwrap();
+    let z2 = p.descending()[3];
+    println!("(4-72) z² constant: printed -0.9567, (4-51) gives -0.095669777, ours {z2:.9}");
+    assert!((z2 + 0.095669777).abs() < 1e-8);
+    assert!((z2 + 0.9567).abs() > 0.8);
+}
+
+/// (4-70) is (4-72)'s G_1/T times (z − 1)² (the unit-ramp input's double pole).
+/// As printed it has digit typos; this test shows each one.
+#[test]
+fn the_4_70_denominator_is_4_72_times_ramp_poles_and_its_typos() {
+    let (ke, be, k, b, ks, t) = (1.0, 13.6, 1.0, 0.5, 1.0, 0.01);
+    let p = char_poly_symmetric(&cfg(ke, be, k, b, ks), Axis::X).unwrap();
+    let ours = p.mul(&Poly::linear_root(1.0).pow(2)).descending();
+    let printed = [
+        2.0,
+        0.14051 * ks * (t * k + b) * (ke * t + be) - 8.0767,
+        -0.14051 * ks * t * (be * k + ke * b) - 0.28102 * ks * be * b + 12.326,
+        -0.14051 * ks * be * (2.0 * t * k + b) - 0.28012 * ks * ke * t * (t * k + b) - 8.517,
+        0.28102 * ks * t * (be * k + ke * b) + 0.56204 * ks * be * b + 2.3637,
+        // printed −0.9567: the same digit typo as in (4-72); −0.09567 used here.
+        0.1405 * ks * (ke * t * (t * k + b) + be * (t * k - b)) - 0.09567,
+        -0.14051 * ks * (ke * t * b + be * (t * k + 2.0 * b)),
+        0.14051 * ks * be * b,
+    ];
+    let scale = printed.iter().map(|c| c.abs()).fold(0.0, f64::max);
+    let mut off = Vec::new();
+    for (i, (o, t)) in ours.iter().zip(&printed).enumerate() {
+        let rel = (o - t).abs() / scale;
+        println!(
+            "(4-70) z^{}: printed {t:+.6e} ours {o:+.6e} rel {rel:.2e}",
+            7 - i
+        );
+        if rel > 1e-3 {
+            off.push(7 - i);
+        }
+    }
+    // With the −0.09567 correction every coefficient agrees to the printed digits.
+    println!("(4-70) coefficients that differ beyond the printed digits: {off:?}");
+    assert!(off.is_empty(), "{off:?}");
+}
+
+#[test]
+fn general_polynomial_factors_into_symmetric_times_common_mode() {
+    // P_general = d(z) · z^d · P_sym for a symmetric loop.
+    for d in 1..=3 {
+        let mut c = cfg(5.0, 12.0, 10.0, 0.0, 1.0);
+        c.delays = [d, d];
+        let g = char_poly_general(&c, Axis::X).unwrap();
+        let s = char_poly_symmetric(&c, Axis::X).unwrap();
+        let plant = sim::netloop::charpoly::discrete_plant(&c.plants[0], Axis::X, 0.01).unwrap();
+        let expect = s.mul(&plant.den).shift(d);
+        let expect = expect.scale(2.0 / expect.leading());
+        assert_eq!(g.degree(), expect.degree());
+        for (a, b) in g.coeffs().iter().zip(expect.coeffs()) {
+            assert!(
+                (a - b).abs() < 1e-12 * expect.l1_norm(),
+                "d={d}: {a} vs {b}"
+            );
+        }
+    }
+}

@@ -1,0 +1,52 @@
+//! Subcommand definitions and dispatch.
+
+pub mod loop_args;
+pub mod predict;
+pub mod simulate;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+/// hapticnet: two users touch one shared virtual object over a network, with a
+/// stability prediction before and a check after every run.
+#[derive(Debug, Parser)]
+#[command(name = "hapticnet", version, about)]
+pub struct Cli {
+    /// More log output (-v info, -vv debug). RUST_LOG overrides.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    #[command(subcommand)]
+    pub cmd: Cmd,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Cmd {
+    /// Predict stability (Jury test and roots) of a loop configuration.
+    Predict(predict::PredictArgs),
+    /// Simulate the loop offline and write the trajectory as CSV.
+    Simulate(simulate::SimulateArgs),
+}
+
+/// Sets up `tracing` on stderr.
+pub fn init_tracing(verbose: u8) {
+    let default = match verbose {
+        0 => "warn",
+        1 => "info",
+        _ => "debug",
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+/// Runs a parsed command line.
+pub fn dispatch(cli: Cli) -> Result<std::process::ExitCode> {
+    match cli.cmd {
+        Cmd::Predict(a) => predict::run(&a),
+        Cmd::Simulate(a) => simulate::run(&a),
+    }
+}

@@ -1,0 +1,87 @@
+//! `hapticnet predict`.
+
+use super::loop_args::LoopArgs;
+use anyhow::Result;
+use clap::Args;
+use sim::plant::Axis;
+use sim::predict::{predict, Prediction};
+
+/// Arguments of `predict`.
+#[derive(Debug, Args)]
+pub struct PredictArgs {
+    #[command(flatten)]
+    pub loop_args: LoopArgs,
+    /// Print one JSON object instead of a summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The JSON document `predict --json` prints.
+#[derive(serde::Serialize)]
+struct PredictJson<'a> {
+    char_poly: &'a [f64],
+    normalisation: &'a str,
+    roots: &'a [[f64; 2]],
+    max_root_modulus: f64,
+    verdict: sim::stability::Verdict,
+    roots_verdict: sim::stability::Verdict,
+    dominant_pole: &'a sim::predict::DominantPole,
+    c1_steady_state: Option<f64>,
+    jury_reason: Option<&'a str>,
+}
+
+/// Runs `predict`.
+pub fn run(a: &PredictArgs) -> Result<std::process::ExitCode> {
+    let cfg = a.loop_args.to_config()?;
+    let p = predict(&cfg, Axis::X)?;
+    if a.json {
+        let j = PredictJson {
+            char_poly: &p.char_poly,
+            normalisation: &p.normalisation,
+            roots: &p.roots,
+            max_root_modulus: p.max_root_modulus,
+            verdict: p.verdict,
+            roots_verdict: p.roots_verdict,
+            dominant_pole: &p.dominant_pole,
+            c1_steady_state: p.c1_steady_state,
+            jury_reason: p.jury.reason.as_deref(),
+        };
+        println!("{}", serde_json::to_string_pretty(&j)?);
+    } else {
+        print_summary(&a.loop_args, &p);
+    }
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// A short readable summary of a prediction.
+pub fn print_summary(l: &LoopArgs, p: &Prediction) {
+    println!(
+        "plant {}  T = {} s  d = {}  Ks = {}  k = {} N/m  b = {} N·s/m  Ke = {} N/m  be = {} N·s/m",
+        l.plant, l.period, l.delay, l.ks, l.k, l.b, l.ke, l.be
+    );
+    let poly: Vec<String> = p.char_poly.iter().map(|c| format!("{c:+.10e}")).collect();
+    println!(
+        "D(z) coefficients (descending, leading 2): [{}]",
+        poly.join(", ")
+    );
+    println!(
+        "verdict: {}   (roots say: {})   max |root| = {:.8}",
+        p.verdict, p.roots_verdict, p.max_root_modulus
+    );
+    if let Some(r) = &p.jury.reason {
+        println!("jury: {r}");
+    }
+    let dp = &p.dominant_pole;
+    println!(
+        "dominant pole {:.8} {:+.8}i: {:.4} rad/s, time constant {:.4} s ({})",
+        dp.re,
+        dp.im,
+        dp.freq_rad_s,
+        dp.time_constant_s,
+        if dp.modulus < 1.0 { "decay" } else { "growth" }
+    );
+    match p.c1_steady_state {
+        Some(c) => println!("steady state C1 = {c:.6} N"),
+        None => println!("steady state C1: undefined (not a stable step response)"),
+    }
+}
