@@ -1,1 +1,10 @@
-//! client crate (filled by the networked-system issue).
+//! # client — one user's device, virtual coupling and 1 kHz loop
+//!
+//! [`session`] joins a server and runs the loop: a tokio task moves datagrams, a
+//! dedicated thread ([`pacer`]) runs steps 1-3 and 6 of `sim::netloop` per tick and
+//! talks to the network task through bounded channels.
+
+pub mod pacer;
+pub mod session;
+
+pub use session::{run_client, ClientError, ClientOptions, ClientReport};

@@ -17,6 +17,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod check;
+pub mod design;
 pub mod lti;
 pub mod netloop;
 pub mod phantom;

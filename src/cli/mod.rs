@@ -1,7 +1,10 @@
 //! Subcommand definitions and dispatch.
 
+pub mod check;
 pub mod loop_args;
+pub mod net_cmds;
 pub mod predict;
+pub mod run;
 pub mod simulate;
 
 use anyhow::Result;
@@ -26,6 +29,14 @@ pub enum Cmd {
     Predict(predict::PredictArgs),
     /// Simulate the loop offline and write the trajectory as CSV.
     Simulate(simulate::SimulateArgs),
+    /// Run the shared-VE server.
+    Server(net_cmds::ServerArgs),
+    /// Run one user's client.
+    Client(net_cmds::ClientArgs),
+    /// Replay a recorded run and compare it with the prediction.
+    Check(check::CheckArgs),
+    /// The main job: server + two clients on localhost, record, check.
+    Run(run::RunArgs),
 }
 
 /// Sets up `tracing` on stderr.
@@ -48,5 +59,9 @@ pub fn dispatch(cli: Cli) -> Result<std::process::ExitCode> {
     match cli.cmd {
         Cmd::Predict(a) => predict::run(&a),
         Cmd::Simulate(a) => simulate::run(&a),
+        Cmd::Server(a) => net_cmds::server(&a),
+        Cmd::Client(a) => net_cmds::client(&a),
+        Cmd::Check(a) => check::run(&a),
+        Cmd::Run(a) => run::run(&a),
     }
 }

@@ -6,6 +6,9 @@ use crate::plant::Axis;
 
 /// Flag bit: the tick missed its real-time deadline.
 pub const FLAG_DEADLINE_MISSED: u32 = 1 << 1;
+/// Flag bit: the commanded force was clamped (same bit as
+/// [`super::client_step::FLAG_CLAMPED`]).
+pub const FLAG_CLAMPED_ALIAS: u32 = super::client_step::FLAG_CLAMPED;
 /// Flag bit: the remote velocity was held from an earlier tick (data late or lost).
 pub const FLAG_XJ_HELD: u32 = 1 << 2;
 /// Flag bit: the applied VE force was held from an earlier tick.

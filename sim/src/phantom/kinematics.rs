@@ -3,8 +3,8 @@
 //! torque maps (2-17), (2-18).
 //!
 //! Conventions (Murray–Li–Sastry, Figure 2-1): joint angles `θ = (θ1, θ2, θ3)` in rad;
-//! positions in m, relative to the spatial frame. At the zero configuration the tip
-//! is at `(0, l2, −l1)` shifted by the two links.
+//! positions in m, in the spatial frame, whose origin is the tip position at θ = 0.
+//! The axis-2 centre (the shoulder) is at `(0, l2, −l1)`.
 
 use super::params::PhantomParams;
 use nalgebra::{Matrix3, Matrix3x6, Matrix4, Matrix6x3, Vector3, Vector6};
@@ -74,8 +74,8 @@ pub fn gst(p: &PhantomParams, theta: &Vector3<f64>) -> Matrix4<f64> {
 /// Inverse kinematics (2-10)..(2-14): joint angles (rad) that put the tip at
 /// `position_m` (m).
 ///
-/// Returns the elbow configuration of Figure 2-2 (the one with
-/// `θ3 − θ2 ∈ [−π/2, π/2]`). Arguments of `acos` are clamped to `[−1, 1]`
+/// Returns the configuration of Figure 2-2, the one with `θ3 − θ2 ∈ [−π/2, π/2]`,
+/// `θ1 ∈ (−π, π]` and `l1 cos θ2 + l2 sin θ3 ≥ 0`. Arguments of `acos` are clamped to `[−1, 1]`
 /// only after the reach check, which absorbs rounding at the workspace boundary.
 /// Never panics; NaN or infinite input gives [`KinematicsError::NonFinite`].
 pub fn inverse(

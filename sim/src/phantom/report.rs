@@ -220,6 +220,30 @@ fn print_report() {
         println!("joint velocity {axis:?} (scaled by {scale:.6}) vs printed: {c:?}");
     }
 
+    for gains in [
+        super::params::FeedbackGains::THESIS,
+        super::params::FeedbackGains {
+            k_nms_per_rad: [1.0, 2.0, 0.5],
+            gamma_nm_per_rad: [2.0, 1.0, 3.0],
+        },
+    ] {
+        let sys = ClosedLoop {
+            gains,
+            ..ClosedLoop::THESIS
+        };
+        let lin = linearize_at_rest(&sys, &eq);
+        for axis in Axis::ALL {
+            let c = compare_tf(
+                &super::transfer::joint_angle_tf(&lin, axis),
+                &super::transfer::thesis_joint_angle_tf_symbolic(axis, &gains),
+            );
+            println!(
+                "symbolic (2-81..83) {axis:?} k={:?} g={:?}: max rel freq err {:.2e}",
+                gains.k_nms_per_rad, gains.gamma_nm_per_rad, c.max_rel_freq_error
+            );
+        }
+    }
+
     println!("\n## Cartesian velocity TFs (2-98), (2-100), (2-102)\n");
     for axis in Axis::ALL {
         let d = derived_velocity_tf(axis);

@@ -1,0 +1,483 @@
+//! Joining a session and running the per-tick loop.
+
+use crate::pacer::{LatenessStats, Pacer, PacerConfig};
+use protocol::{
+    decode, encode_into, Header, Join, Leave, LeaveReason, Message, Packet, SessionConfig,
+    SlotRequest, SoftwareVersion, TimingMode, Uplink, NO_TICK,
+};
+use recorder::Recorder;
+use sim::netloop::client_step::{coupling_step, plant_force, CouplingState, FLAG_CLAMPED};
+use sim::netloop::offline::human_force;
+use sim::netloop::record::{
+    UserRow, FLAG_C_HELD, FLAG_DEADLINE_MISSED, FLAG_SAFETY_STOP, FLAG_XJ_HELD,
+};
+use sim::netloop::LoopConfig;
+use sim::plant::{build_device, Device};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::mpsc::{sync_channel, Receiver, RecvTimeoutError, SyncSender};
+use std::time::{Duration, Instant};
+use tokio::net::UdpSocket;
+
+/// Client settings.
+#[derive(Debug, Clone)]
+pub struct ClientOptions {
+    /// Server address.
+    pub server: SocketAddr,
+    /// Which slot to ask for.
+    pub slot: SlotRequest,
+    /// Session id (0 = the server's default session).
+    pub session_id: u64,
+    /// Directory for `user<N>.csv` (and `manifest.json` for user 1).
+    pub out: PathBuf,
+    /// Samples of a CSV force profile, if the session uses one.
+    pub csv_profile: Option<Vec<f64>>,
+    /// Give up joining after this long.
+    pub join_timeout: Duration,
+    /// In lockstep, give up waiting for the server's data of a tick after this long.
+    pub data_timeout: Duration,
+    /// Real-time loop settings (SCHED_FIFO priority, core).
+    pub rt_priority: Option<i32>,
+    /// Core to pin the loop thread to.
+    pub pin_core: Option<usize>,
+    /// Pace lockstep ticks at 1/T instead of as fast as possible.
+    pub paced_lockstep: bool,
+}
+
+/// Why the client stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum ClientError {
+    /// Socket trouble.
+    #[error("network: {0}")]
+    Io(#[from] std::io::Error),
+    /// Nobody answered the join.
+    #[error("no answer from server {0} within {1:?} (is it running?)")]
+    NoAnswer(SocketAddr, Duration),
+    /// The server refused the join.
+    #[error("server refused: {0:?}: {1}")]
+    Refused(protocol::RejectReason, String),
+    /// The server's config is unusable here.
+    #[error("server config: {0}")]
+    Config(String),
+    /// The server went silent mid-run (lockstep).
+    #[error("server silent for {0:?} at tick {1}")]
+    ServerSilent(Duration, u64),
+    /// Recording failed.
+    #[error(transparent)]
+    Record(#[from] recorder::RecordError),
+}
+
+/// What a finished client reports.
+#[derive(Debug, Clone)]
+pub struct ClientReport {
+    /// Slot (1 or 2).
+    pub user: usize,
+    /// Ticks run.
+    pub ticks: u64,
+    /// How the run ended.
+    pub end: String,
+    /// Deadline misses (real time).
+    pub missed: u64,
+    /// Lateness p50 / p99 / max, µs.
+    pub late_us: [f64; 3],
+    /// Rows dropped by the recorder.
+    pub dropped_rows: u64,
+}
+
+enum NetEvent {
+    Down(u64, protocol::Downlink),
+    Leave(LeaveReason, String),
+}
+
+fn header(slot: protocol::Slot, sid: u64, tick: u64, seq: u64, hash: u64) -> Header {
+    Header {
+        sender: slot.sender(),
+        session_id: sid,
+        tick,
+        seq,
+        config_hash: hash,
+    }
+}
+
+/// Joins `opts.server`, runs the session to its end, and records it.
+pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError> {
+    let bind: SocketAddr = if opts.server.is_ipv4() {
+        "0.0.0.0:0".parse().expect("literal")
+    } else {
+        "[::]:0".parse().expect("literal")
+    };
+    let sock = UdpSocket::bind(bind).await?;
+    sock.connect(opts.server).await?;
+    let mut buf = vec![0u8; 4096];
+    let mut tx = vec![0u8; protocol::MAX_PACKET_LEN];
+    let join = Packet::new(
+        Header {
+            sender: protocol::Sender::User1,
+            session_id: opts.session_id,
+            tick: 0,
+            seq: 0,
+            config_hash: 0,
+        },
+        Message::Join(Join {
+            requested_slot: opts.slot,
+            token: Vec::new(),
+            client_version: SoftwareVersion::new(0, 1, 0),
+        }),
+    );
+    let n = encode_into(&join, &mut tx).map_err(|e| ClientError::Config(e.to_string()))?;
+    let deadline = Instant::now() + opts.join_timeout;
+    let mut welcome: Option<(protocol::Slot, SessionConfig, u64)> = None;
+    let mut start: Option<TimingMode> = None;
+    let mut last_join = Instant::now() - Duration::from_secs(1);
+    while start.is_none() {
+        let now = Instant::now();
+        if now >= deadline {
+            return Err(ClientError::NoAnswer(opts.server, opts.join_timeout));
+        }
+        if welcome.is_none() && now.duration_since(last_join) >= Duration::from_millis(200) {
+            // ECONNREFUSED from a previous send shows up here on a connected socket.
+            let _ = sock.send(&tx[..n]).await;
+            last_join = now;
+        }
+        let wait = Duration::from_millis(50).min(deadline - now);
+        match tokio::time::timeout(wait, sock.recv(&mut buf)).await {
+            Err(_) => continue,
+            Ok(Err(_)) => continue, // e.g. ECONNREFUSED: nobody listens yet
+            Ok(Ok(len)) => match decode(&buf[..len]) {
+                Ok(p) => match p.message {
+                    Message::Welcome(w) => {
+                        welcome = Some((w.slot, w.config, p.header.session_id));
+                    }
+                    Message::Start(s) if welcome.is_some() => start = Some(s.timing),
+                    Message::Reject(r) => return Err(ClientError::Refused(r.reason, r.text)),
+                    _ => {}
+                },
+                Err(e) => tracing::warn!("bad packet from server: {e}"),
+            },
+        }
+    }
+    let (slot, wire, sid) = welcome.expect("start implies welcome");
+    let hash = protocol::config_hash(&wire);
+    let csv = opts.csv_profile.as_deref();
+    let cfg = protocol::convert::to_loop_config(&wire, [csv, csv])
+        .map_err(|e| ClientError::Config(e.to_string()))?;
+    let user = slot.index() + 1;
+    tracing::info!("joined session {sid} as user {user}: {:?}", wire);
+    if user == 1 {
+        write_manifest(&opts, &cfg, &wire)?;
+    }
+    let rec = Recorder::<UserRow>::create(&opts.out.join(format!("user{user}.csv")))?;
+    let sink = rec.sink();
+    let (down_tx, down_rx): (SyncSender<NetEvent>, Receiver<NetEvent>) = sync_channel(4096);
+    let (up_tx, mut up_rx) = tokio::sync::mpsc::channel::<(u64, Message)>(4096);
+    let realtime = start == Some(TimingMode::Realtime);
+    let lp = LoopParams {
+        cfg,
+        user_index: slot.index(),
+        duration: wire.duration_ticks,
+        realtime,
+        paced: realtime || opts.paced_lockstep,
+        data_timeout: opts.data_timeout,
+        rt_priority: opts.rt_priority,
+        pin_core: opts.pin_core,
+    };
+    let handle = std::thread::Builder::new()
+        .name(format!("haptic-loop-{user}"))
+        .spawn(move || run_loop(lp, down_rx, up_tx, sink))?;
+    // Network side: datagrams both ways until the loop ends.
+    let mut seq = 1u64;
+    loop {
+        tokio::select! {
+            m = up_rx.recv() => {
+                let Some((tick, msg)) = m else { break };
+                seq += 1;
+                let p = Packet::new(header(slot, sid, tick, seq, hash), msg);
+                if let Ok(len) = encode_into(&p, &mut tx) {
+                    let _ = sock.send(&tx[..len]).await;
+                }
+            }
+            r = sock.recv(&mut buf) => {
+                let Ok(len) = r else { continue };
+                let Ok(p) = decode(&buf[..len]) else { continue };
+                if p.header.session_id != sid || p.header.sender != protocol::Sender::Server {
+                    continue;
+                }
+                let ev = match p.message {
+                    Message::Downlink(d) => NetEvent::Down(p.header.tick, d),
+                    Message::Leave(l) => NetEvent::Leave(l.reason, l.text),
+                    _ => continue,
+                };
+                let _ = down_tx.try_send(ev);
+            }
+        }
+    }
+    let out = handle
+        .join()
+        .map_err(|_| ClientError::Config("loop thread panicked".into()))?;
+    let summary = rec.close()?;
+    let (ticks, end, stats) = out?;
+    Ok(ClientReport {
+        user,
+        ticks,
+        end,
+        missed: stats.missed(),
+        late_us: [stats.p50_us(), stats.p99_us(), stats.max_us()],
+        dropped_rows: summary.dropped,
+    })
+}
+
+fn write_manifest(
+    opts: &ClientOptions,
+    cfg: &LoopConfig,
+    wire: &SessionConfig,
+) -> Result<(), ClientError> {
+    std::fs::create_dir_all(&opts.out)?;
+    let m = serde_json::json!({
+        "config": cfg,
+        "mode": if wire.timing == TimingMode::Realtime { "realtime" } else { "lockstep" },
+        "duration_ticks": wire.duration_ticks,
+        "software_version": env!("CARGO_PKG_VERSION"),
+        "seed": 0,
+        "start_time_unix_s": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs_f64()).unwrap_or(0.0),
+        "host": std::fs::read_to_string("/etc/hostname").unwrap_or_default().trim(),
+        "server": opts.server.to_string(),
+    });
+    let path = opts.out.join("manifest.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&m).unwrap_or_default())?;
+    Ok(())
+}
+
+struct LoopParams {
+    cfg: LoopConfig,
+    user_index: usize,
+    duration: u64,
+    realtime: bool,
+    paced: bool,
+    data_timeout: Duration,
+    rt_priority: Option<i32>,
+    pin_core: Option<usize>,
+}
+
+const FUTURE_SLOTS: usize = 64;
+
+/// Consecutive clamped ticks after which a run is stopped for safety.
+pub const SAFETY_CLAMP_TICKS: u64 = 100;
+
+type LoopOut = Result<(u64, String, LatenessStats), ClientError>;
+
+fn run_loop(
+    p: LoopParams,
+    rx: Receiver<NetEvent>,
+    tx: tokio::sync::mpsc::Sender<(u64, Message)>,
+    sink: recorder::RowSink<UserRow>,
+) -> LoopOut {
+    let cfg = &p.cfg;
+    let i = p.user_index;
+    let t = cfg.period_s;
+    let period = Duration::from_secs_f64(t);
+    let mut dev = build_device(&cfg.plants[i], t, cfg.axes)
+        .map_err(|e| ClientError::Config(e.to_string()))?;
+    let mut cs = CouplingState::default();
+    let mut stats = LatenessStats::for_period(period);
+    let mut pacer = p.paced.then(|| {
+        Pacer::new(PacerConfig {
+            period,
+            realtime_priority: p.rt_priority,
+            pin_core: p.pin_core,
+            ..PacerConfig::default()
+        })
+    });
+    let mut xj = [0.0; 3];
+    let mut xj_tick: Option<u64> = None;
+    let mut c = [0.0; 3];
+    let mut c_tick: Option<u64> = None;
+    let mut clamped_run = 0u64;
+    let mut end = format!("done: {} ticks", p.duration);
+    // Downlinks of VE ticks later than the local tick (the server runs ahead when the
+    // other user is ahead) wait here until the local tick reaches them: a client only
+    // ever applies data of a tick <= its own, so every run is causal and replayable.
+    let mut future: [Option<(u64, protocol::Downlink)>; FUTURE_SLOTS] = [None; FUTURE_SLOTS];
+    let take = |tick: u64,
+                d: &protocol::Downlink,
+                xj: &mut [f64; 3],
+                xjt: &mut Option<u64>,
+                c: &mut [f64; 3],
+                ct: &mut Option<u64>| {
+        if ct.is_none_or(|old| tick > old) {
+            *c = d.c;
+            *ct = Some(tick);
+        }
+        if d.xj_tick != NO_TICK && xjt.is_none_or(|old| d.xj_tick > old) {
+            *xj = d.xj;
+            *xjt = Some(d.xj_tick);
+        }
+    };
+    let apply = |ev: NetEvent,
+                 n: u64,
+                 future: &mut [Option<(u64, protocol::Downlink)>; FUTURE_SLOTS],
+                 xj: &mut [f64; 3],
+                 xjt: &mut Option<u64>,
+                 c: &mut [f64; 3],
+                 ct: &mut Option<u64>|
+     -> Option<String> {
+        match ev {
+            NetEvent::Down(tick, d) => {
+                if tick > n {
+                    future[(tick % FUTURE_SLOTS as u64) as usize] = Some((tick, d));
+                } else {
+                    take(tick, &d, xj, xjt, c, ct);
+                }
+                None
+            }
+            NetEvent::Leave(r, text) => Some(format!("server ended the session: {r:?}: {text}")),
+        }
+    };
+    let mut n = 0u64;
+    while n < p.duration {
+        let mut late_us = 0.0;
+        let mut flags = 0u32;
+        let mut budget_end = None;
+        if let Some(pc) = pacer.as_mut() {
+            let tt = pc.wait_next();
+            stats.record_tick(&tt);
+            late_us = tt.late_us;
+            if tt.missed || tt.skipped > 0 {
+                flags |= FLAG_DEADLINE_MISSED;
+            }
+            budget_end = Some(tt.deadline + period.mul_f64(0.7));
+        }
+        // Take whatever arrived since the last tick.
+        let mut stop = None;
+        for slot in future.iter_mut() {
+            if let Some((tick, d)) = *slot {
+                if tick <= n {
+                    take(tick, &d, &mut xj, &mut xj_tick, &mut c, &mut c_tick);
+                    *slot = None;
+                }
+            }
+        }
+        while let Ok(ev) = rx.try_recv() {
+            if let Some(s) = apply(
+                ev,
+                n,
+                &mut future,
+                &mut xj,
+                &mut xj_tick,
+                &mut c,
+                &mut c_tick,
+            ) {
+                stop = Some(s);
+            }
+        }
+        if let Some(s) = stop {
+            end = s;
+            break;
+        }
+        let x = dev.velocity();
+        let expected_xj = n.checked_sub(cfg.delays[i] as u64);
+        if xj_tick != expected_xj {
+            flags |= FLAG_XJ_HELD;
+        }
+        let (o, y) = coupling_step(&mut cs, &cfg.couplings[i], t, x, xj);
+        let used_xj_tick = xj_tick;
+        let _ = tx.try_send((n, Message::Uplink(Uplink { x, y, flags: 0 })));
+        // Wait for this tick's VE force.
+        while c_tick != Some(n) {
+            let wait = match budget_end {
+                Some(b) if p.realtime => match b.checked_duration_since(Instant::now()) {
+                    Some(w) => w,
+                    None => break,
+                },
+                _ => p.data_timeout,
+            };
+            match rx.recv_timeout(wait) {
+                Ok(ev) => {
+                    if let Some(s) = apply(
+                        ev,
+                        n,
+                        &mut future,
+                        &mut xj,
+                        &mut xj_tick,
+                        &mut c,
+                        &mut c_tick,
+                    ) {
+                        stop = Some(s);
+                        break;
+                    }
+                }
+                Err(RecvTimeoutError::Timeout) if p.realtime => break,
+                Err(RecvTimeoutError::Timeout) => {
+                    let _ = tx.try_send((
+                        n,
+                        Message::Leave(Leave {
+                            reason: LeaveReason::Timeout,
+                            text: "server silent".into(),
+                        }),
+                    ));
+                    drop(tx);
+                    return Err(ClientError::ServerSilent(p.data_timeout, n));
+                }
+                Err(RecvTimeoutError::Disconnected) => {
+                    stop = Some("network task ended".into());
+                    break;
+                }
+            }
+        }
+        if let Some(s) = stop {
+            end = s;
+            break;
+        }
+        if c_tick != Some(n) {
+            flags |= FLAG_C_HELD;
+        }
+        let r = human_force(cfg, i, n);
+        let (f, fl) = plant_force(cfg.ks, r, c, cfg.axes, cfg.force_limit_n);
+        flags |= fl;
+        dev.step(f);
+        clamped_run = if fl & FLAG_CLAMPED != 0 {
+            clamped_run + 1
+        } else {
+            0
+        };
+        let safety = clamped_run >= SAFETY_CLAMP_TICKS;
+        if safety {
+            flags |= FLAG_SAFETY_STOP;
+        }
+        sink.push(UserRow {
+            tick: n,
+            t_s: n as f64 * t,
+            r,
+            x,
+            o,
+            y,
+            c,
+            xj_tick: used_xj_tick,
+            c_tick,
+            late_us,
+            flags,
+        });
+        n += 1;
+        if safety {
+            end = format!("safety stop at tick {}: force clamped at the device limit for {SAFETY_CLAMP_TICKS} ticks", n - 1);
+            let _ = tx.try_send((
+                n,
+                Message::Leave(Leave {
+                    reason: LeaveReason::SafetyStop,
+                    text: end.clone(),
+                }),
+            ));
+            break;
+        }
+    }
+    if n >= p.duration {
+        let _ = tx.try_send((
+            n,
+            Message::Leave(Leave {
+                reason: LeaveReason::Done,
+                text: end.clone(),
+            }),
+        ));
+    }
+    drop(tx);
+    Ok((n, end, stats))
+}

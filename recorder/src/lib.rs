@@ -1,0 +1,224 @@
+//! Incremental CSV recording for the 1 kHz loops.
+//!
+//! The loop hands each row (a small `Copy` struct) to a bounded channel with
+//! `try_send`, which never blocks and never allocates; a writer thread formats the
+//! rows, writes them through a buffer, flushes at least every 100 ms (so a crash loses
+//! at most the last flush interval) and fsyncs on close. A full channel drops the row
+//! and counts it; the count is reported at close.
+
+use sim::netloop::record::{server_header, user_header, ServerRow, UserRow};
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{sync_channel, RecvTimeoutError, SyncSender, TrySendError};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// Longest time between flushes, ms.
+pub const FLUSH_INTERVAL_MS: u64 = 100;
+/// Rows buffered between the loop and the writer.
+pub const CHANNEL_ROWS: usize = 65_536;
+
+/// Errors of the recorder.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// The file could not be created or written.
+    #[error("recording {path}: {source}")]
+    Io {
+        /// File path.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+}
+
+/// A row that can be written as CSV.
+pub trait CsvRow: Copy + Send + 'static {
+    /// Column names.
+    fn header() -> Vec<String>;
+    /// Field values in header order.
+    fn fields(&self) -> Vec<String>;
+}
+
+impl CsvRow for UserRow {
+    fn header() -> Vec<String> {
+        user_header()
+    }
+    fn fields(&self) -> Vec<String> {
+        UserRow::fields(self)
+    }
+}
+
+impl CsvRow for ServerRow {
+    fn header() -> Vec<String> {
+        server_header()
+    }
+    fn fields(&self) -> Vec<String> {
+        ServerRow::fields(self)
+    }
+}
+
+/// What a closed recorder reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RecordSummary {
+    /// Rows written.
+    pub rows: u64,
+    /// Rows dropped because the channel was full.
+    pub dropped: u64,
+}
+
+/// The loop-side handle: cheap to clone, `push` never blocks.
+#[derive(Debug, Clone)]
+pub struct RowSink<R: CsvRow> {
+    tx: SyncSender<R>,
+    dropped: Arc<AtomicU64>,
+}
+
+impl<R: CsvRow> RowSink<R> {
+    /// Queues a row; returns false (and counts it) if the writer is behind.
+    #[inline]
+    pub fn push(&self, row: R) -> bool {
+        match self.tx.try_send(row) {
+            Ok(()) => true,
+            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+                self.dropped.fetch_add(1, Ordering::Relaxed);
+                false
+            }
+        }
+    }
+}
+
+/// The owner of a recording file and its writer thread.
+#[derive(Debug)]
+pub struct Recorder<R: CsvRow> {
+    sink: Option<RowSink<R>>,
+    thread: Option<JoinHandle<Result<u64, RecordError>>>,
+    dropped: Arc<AtomicU64>,
+}
+
+impl<R: CsvRow> Recorder<R> {
+    /// Creates `path` (and its directory), writes the header, starts the writer.
+    pub fn create(path: &Path) -> Result<Recorder<R>, RecordError> {
+        let io = |source| RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(io)?;
+        }
+        let file = File::create(path).map_err(io)?;
+        let (tx, rx) = sync_channel::<R>(CHANNEL_ROWS);
+        let p = path.to_path_buf();
+        let thread = std::thread::Builder::new()
+            .name("recorder".into())
+            .spawn(move || -> Result<u64, RecordError> {
+                let io = |source| RecordError::Io {
+                    path: p.clone(),
+                    source,
+                };
+                let mut w = csv::Writer::from_writer(std::io::BufWriter::new(
+                    file.try_clone().map_err(io)?,
+                ));
+                w.write_record(R::header()).map_err(|e| io(e.into()))?;
+                let mut rows = 0u64;
+                let mut last_flush = Instant::now();
+                loop {
+                    match rx.recv_timeout(Duration::from_millis(FLUSH_INTERVAL_MS / 2)) {
+                        Ok(r) => {
+                            w.write_record(r.fields()).map_err(|e| io(e.into()))?;
+                            rows += 1;
+                        }
+                        Err(RecvTimeoutError::Timeout) => {}
+                        Err(RecvTimeoutError::Disconnected) => break,
+                    }
+                    if last_flush.elapsed() >= Duration::from_millis(FLUSH_INTERVAL_MS) {
+                        w.flush().map_err(io)?;
+                        last_flush = Instant::now();
+                    }
+                }
+                w.flush().map_err(io)?;
+                drop(w);
+                file.sync_all().map_err(io)?;
+                Ok(rows)
+            })
+            .map_err(io)?;
+        let dropped = Arc::new(AtomicU64::new(0));
+        Ok(Recorder {
+            sink: Some(RowSink {
+                tx,
+                dropped: dropped.clone(),
+            }),
+            thread: Some(thread),
+            dropped,
+        })
+    }
+
+    /// A handle for the loop.
+    pub fn sink(&self) -> RowSink<R> {
+        self.sink.clone().expect("sink exists until close")
+    }
+
+    /// Flushes, fsyncs and closes; waits for the writer. Every sink must be dropped
+    /// first, or this waits for them.
+    pub fn close(mut self) -> Result<RecordSummary, RecordError> {
+        self.sink.take();
+        let rows = match self.thread.take() {
+            Some(t) => t.join().unwrap_or(Ok(0))?,
+            None => 0,
+        };
+        Ok(RecordSummary {
+            rows,
+            dropped: self.dropped.load(Ordering::Relaxed),
+        })
+    }
+}
+
+/// Reads a recorded CSV back into rows.
+pub fn read_rows<T>(
+    path: &Path,
+    parse: fn(&[&str]) -> Result<T, String>,
+) -> Result<Vec<T>, String> {
+    let mut rd = csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut out = Vec::new();
+    for (i, rec) in rd.records().enumerate() {
+        let rec = rec.map_err(|e| format!("{} row {}: {e}", path.display(), i + 2))?;
+        let f: Vec<&str> = rec.iter().collect();
+        out.push(parse(&f).map_err(|e| format!("{} row {}: {e}", path.display(), i + 2))?);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_round_trip_through_a_file() {
+        let dir = std::env::temp_dir().join(format!("hapticnet-rec-{}", std::process::id()));
+        let path = dir.join("user1.csv");
+        let rec = Recorder::<UserRow>::create(&path).unwrap();
+        let sink = rec.sink();
+        for n in 0..500u64 {
+            let mut r = UserRow {
+                tick: n,
+                ..Default::default()
+            };
+            r.x[0] = n as f64 * 0.1;
+            assert!(sink.push(r));
+        }
+        drop(sink);
+        let s = rec.close().unwrap();
+        assert_eq!(s.rows, 500);
+        let back = read_rows(&path, UserRow::parse).unwrap();
+        assert_eq!(back.len(), 500);
+        assert_eq!(back[7].x[0], 0.7000000000000001);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn missing_file_is_a_clear_error() {
+        let e = read_rows(Path::new("/nonexistent/user1.csv"), UserRow::parse).unwrap_err();
+        assert!(e.contains("/nonexistent/user1.csv"), "{e}");
+    }
+}

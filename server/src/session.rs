@@ -1,0 +1,422 @@
+//! One session: a VE object (spring or spring-damper) with two user slots.
+//!
+//! Sans-IO: every call takes the current time as `now_ms` and returns packets to
+//! send; nothing here touches a socket or a clock.
+//!
+//! **VE tick rule.** VE tick m runs when both users' uplinks for tick m have arrived
+//! (lockstep), or, in real-time mode, as soon as either user has sent a later tick
+//! (the other's `Y` is then held from its latest uplink, and the row records which
+//! tick was used). **Relay.** The downlink of VE tick m carries the other user's
+//! `X_j[m + 1 − d]` (the latest one at or before that tick), which the client uses at
+//! its tick m + 1: a delay of d ticks, the relay itself giving d = 1.
+
+use protocol::{
+    Downlink, Header, Leave, LeaveReason, Message, Packet, RejectReason, SessionConfig, Slot,
+    SlotRequest, Start, TimingMode, Uplink, NO_TICK,
+};
+use sim::netloop::record::ServerRow;
+use sim::netloop::server_step::{ve_step, VeState};
+use sim::netloop::LoopConfig;
+use std::net::SocketAddr;
+
+const RING: usize = 1024;
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Slotted {
+    tick: u64,
+    x: [f64; 3],
+    y: [f64; 3],
+    valid: bool,
+}
+
+/// Recent uplinks of one user, indexed by tick modulo [`RING`].
+#[derive(Debug, Clone)]
+struct History {
+    ring: Vec<Slotted>,
+    latest: Option<u64>,
+}
+
+impl History {
+    fn new() -> History {
+        History {
+            ring: vec![Slotted::default(); RING],
+            latest: None,
+        }
+    }
+
+    fn put(&mut self, tick: u64, x: [f64; 3], y: [f64; 3]) {
+        self.ring[(tick % RING as u64) as usize] = Slotted {
+            tick,
+            x,
+            y,
+            valid: true,
+        };
+        self.latest = Some(self.latest.map_or(tick, |l| l.max(tick)));
+    }
+
+    /// The newest entry with tick ≤ t (within the ring's reach).
+    fn at_or_before(&self, t: u64) -> Option<Slotted> {
+        let latest = self.latest?;
+        let start = t.min(latest);
+        let lo = start.saturating_sub(RING as u64 - 1);
+        let mut k = start;
+        loop {
+            let s = self.ring[(k % RING as u64) as usize];
+            if s.valid && s.tick == k {
+                return Some(s);
+            }
+            if k == lo {
+                return None;
+            }
+            k -= 1;
+        }
+    }
+}
+
+/// A packet to send.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outgoing {
+    /// Destination.
+    pub to: SocketAddr,
+    /// The packet.
+    pub packet: Packet,
+}
+
+/// How a session ended.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Ended {
+    /// Why.
+    pub reason: LeaveReason,
+    /// Detail.
+    pub text: String,
+}
+
+/// One session's state.
+#[derive(Debug)]
+pub struct Session {
+    id: u64,
+    wire: SessionConfig,
+    hash: u64,
+    cfg: LoopConfig,
+    peers: [Option<SocketAddr>; 2],
+    last_heard_ms: [u64; 2],
+    started: bool,
+    ve: VeState,
+    next_m: u64,
+    hist: [History; 2],
+    seq: u64,
+    ended: Option<Ended>,
+    peer_timeout_ms: u64,
+    done: [bool; 2],
+}
+
+impl Session {
+    /// A new, empty session with the server's config.
+    pub fn new(id: u64, wire: SessionConfig, cfg: LoopConfig, peer_timeout_ms: u64) -> Session {
+        Session {
+            id,
+            hash: protocol::config_hash(&wire),
+            wire,
+            cfg,
+            peers: [None, None],
+            last_heard_ms: [0, 0],
+            started: false,
+            ve: VeState::default(),
+            next_m: 0,
+            hist: [History::new(), History::new()],
+            seq: 0,
+            ended: None,
+            peer_timeout_ms,
+            done: [false, false],
+        }
+    }
+
+    /// Session id.
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
+    /// Config hash every packet must carry.
+    pub fn config_hash(&self) -> u64 {
+        self.hash
+    }
+
+    /// The wire config.
+    pub fn wire_config(&self) -> &SessionConfig {
+        &self.wire
+    }
+
+    /// Address bound to a slot, if any.
+    pub fn peer(&self, slot: Slot) -> Option<SocketAddr> {
+        self.peers[slot.index()]
+    }
+
+    /// How the session ended, if it did.
+    pub fn ended(&self) -> Option<&Ended> {
+        self.ended.as_ref()
+    }
+
+    /// Next VE tick to run.
+    pub fn next_tick(&self) -> u64 {
+        self.next_m
+    }
+
+    fn header(&mut self, tick: u64) -> Header {
+        self.seq += 1;
+        Header {
+            sender: protocol::Sender::Server,
+            session_id: self.id,
+            tick,
+            seq: self.seq,
+            config_hash: self.hash,
+        }
+    }
+
+    fn send(&mut self, out: &mut Vec<Outgoing>, slot: usize, tick: u64, m: Message) {
+        if let Some(to) = self.peers[slot] {
+            let header = self.header(tick);
+            out.push(Outgoing {
+                to,
+                packet: Packet::new(header, m),
+            });
+        }
+    }
+
+    /// Handles a join from `from`. A repeated join from the bound address is answered
+    /// again (the Welcome may have been lost). Returns the slot or the refusal.
+    pub fn on_join(
+        &mut self,
+        from: SocketAddr,
+        req: SlotRequest,
+        now_ms: u64,
+        out: &mut Vec<Outgoing>,
+    ) -> Result<Slot, RejectReason> {
+        if self.ended.is_some() {
+            return Err(RejectReason::UnknownSession);
+        }
+        let slot = if let Some(i) = self.peers.iter().position(|p| *p == Some(from)) {
+            i
+        } else {
+            let want: &[usize] = match req {
+                SlotRequest::Any => &[0, 1],
+                SlotRequest::One => &[0],
+                SlotRequest::Two => &[1],
+            };
+            match want.iter().copied().find(|&i| self.peers[i].is_none()) {
+                Some(i) => i,
+                None if self.peers.iter().all(|p| p.is_some()) => {
+                    return Err(RejectReason::SessionFull)
+                }
+                None => return Err(RejectReason::SlotTaken),
+            }
+        };
+        self.peers[slot] = Some(from);
+        self.last_heard_ms[slot] = now_ms;
+        let s = if slot == 0 { Slot::One } else { Slot::Two };
+        let w = protocol::Welcome {
+            slot: s,
+            config: self.wire.clone(),
+        };
+        self.send(out, slot, 0, Message::Welcome(w));
+        if self.peers.iter().all(|p| p.is_some()) {
+            // (Re)send Start to both while nothing has run yet.
+            if self.next_m == 0 {
+                self.started = true;
+                for i in 0..2 {
+                    self.send(
+                        out,
+                        i,
+                        0,
+                        Message::Start(Start {
+                            start_tick: 0,
+                            timing: self.wire.timing,
+                        }),
+                    );
+                }
+            }
+        }
+        Ok(s)
+    }
+
+    /// Notes that `slot` was heard from (any valid packet).
+    pub fn heard(&mut self, slot: Slot, now_ms: u64) {
+        self.last_heard_ms[slot.index()] = now_ms;
+    }
+
+    /// Handles an uplink of `slot` for `tick`; runs every VE tick that became ready and
+    /// appends its row to `rows`.
+    pub fn on_uplink(
+        &mut self,
+        slot: Slot,
+        tick: u64,
+        up: &Uplink,
+        now_ms: u64,
+        out: &mut Vec<Outgoing>,
+        rows: &mut Vec<ServerRow>,
+    ) {
+        if self.ended.is_some() || !self.started {
+            return;
+        }
+        let i = slot.index();
+        self.last_heard_ms[i] = now_ms;
+        if tick >= self.wire.duration_ticks {
+            return;
+        }
+        self.hist[i].put(tick, up.x, up.y);
+        let realtime = self.wire.timing == TimingMode::Realtime;
+        loop {
+            let m = self.next_m;
+            if m >= self.wire.duration_ticks {
+                break;
+            }
+            let l = [self.hist[0].latest, self.hist[1].latest];
+            let has = |k: usize| l[k].is_some_and(|t| t >= m);
+            let ahead = |k: usize| l[k].is_some_and(|t| t > m);
+            let ready = (has(0) && has(1)) || (realtime && (ahead(0) || ahead(1)));
+            if !ready {
+                break;
+            }
+            self.run_ve_tick(m, out, rows);
+            self.next_m += 1;
+        }
+        if self.next_m >= self.wire.duration_ticks && self.ended.is_none() {
+            self.ended = Some(Ended {
+                reason: LeaveReason::Done,
+                text: format!("all {} ticks done", self.wire.duration_ticks),
+            });
+        }
+    }
+
+    fn run_ve_tick(&mut self, m: u64, out: &mut Vec<Outgoing>, rows: &mut Vec<ServerRow>) {
+        let y1 = self.hist[0].at_or_before(m);
+        let y2 = self.hist[1].at_or_before(m);
+        let yv = |s: Option<Slotted>| s.map(|s| s.y).unwrap_or([0.0; 3]);
+        let (c1, c2, v) = ve_step(
+            &mut self.ve,
+            &self.cfg.ve,
+            self.cfg.period_s,
+            yv(y1),
+            yv(y2),
+        );
+        let held = y1.is_none_or(|s| s.tick != m) || y2.is_none_or(|s| s.tick != m);
+        rows.push(ServerRow {
+            tick: m,
+            t_s: m as f64 * self.cfg.period_s,
+            y1: yv(y1),
+            y2: yv(y2),
+            v,
+            c1,
+            y1_tick: y1.map(|s| s.tick),
+            y2_tick: y2.map(|s| s.tick),
+            flags: if held {
+                sim::netloop::record::FLAG_XJ_HELD
+            } else {
+                0
+            },
+        });
+        let d = self.wire.delay_ticks as u64;
+        for i in 0..2 {
+            let j = 1 - i;
+            let want = (m + 1).checked_sub(d);
+            let xj = want.and_then(|t| self.hist[j].at_or_before(t));
+            let dl = Downlink {
+                c: if i == 0 { c1 } else { c2 },
+                xj: xj.map(|s| s.x).unwrap_or([0.0; 3]),
+                xj_tick: xj.map(|s| s.tick).unwrap_or(NO_TICK),
+                flags: 0,
+            };
+            self.send(out, i, m, Message::Downlink(dl));
+        }
+    }
+
+    /// Handles a Leave from `slot`: the session ends and the other user is told.
+    pub fn on_leave(&mut self, slot: Slot, leave: &Leave, out: &mut Vec<Outgoing>) {
+        if self.ended.is_some() {
+            return;
+        }
+        if leave.reason == LeaveReason::Done {
+            // A user that finished its ticks; the session ends when both have.
+            self.done[slot.index()] = true;
+            self.last_heard_ms[slot.index()] = u64::MAX / 2;
+            if self.done.iter().all(|&d| d) {
+                self.ended = Some(Ended {
+                    reason: LeaveReason::Done,
+                    text: "both users finished".into(),
+                });
+            }
+            return;
+        }
+        let other = slot.other().index();
+        let text = format!(
+            "user {} left: {:?} {}",
+            slot.index() + 1,
+            leave.reason,
+            leave.text
+        );
+        let reason = leave.reason;
+        self.send(
+            out,
+            other,
+            self.next_m,
+            Message::Leave(Leave {
+                reason,
+                text: text.clone(),
+            }),
+        );
+        self.ended = Some(Ended { reason, text });
+    }
+
+    /// Periodic check: a started session whose peer is silent for longer than the
+    /// timeout ends, and the other peer is told.
+    pub fn on_timer(&mut self, now_ms: u64, out: &mut Vec<Outgoing>) {
+        if self.ended.is_some() || !self.started {
+            return;
+        }
+        for i in 0..2 {
+            if !self.done[i] && now_ms.saturating_sub(self.last_heard_ms[i]) > self.peer_timeout_ms
+            {
+                let text = format!(
+                    "user {} silent for more than {} ms at VE tick {}",
+                    i + 1,
+                    self.peer_timeout_ms,
+                    self.next_m
+                );
+                self.send(
+                    out,
+                    1 - i,
+                    self.next_m,
+                    Message::Leave(Leave {
+                        reason: LeaveReason::Timeout,
+                        text: text.clone(),
+                    }),
+                );
+                self.ended = Some(Ended {
+                    reason: LeaveReason::Timeout,
+                    text,
+                });
+                return;
+            }
+        }
+    }
+
+    /// Server shutdown: tells both peers.
+    pub fn shutdown(&mut self, out: &mut Vec<Outgoing>) {
+        for i in 0..2 {
+            self.send(
+                out,
+                i,
+                self.next_m,
+                Message::Leave(Leave {
+                    reason: LeaveReason::Shutdown,
+                    text: "server shutting down".into(),
+                }),
+            );
+        }
+        if self.ended.is_none() {
+            self.ended = Some(Ended {
+                reason: LeaveReason::Shutdown,
+                text: "server shut down".into(),
+            });
+        }
+    }
+}

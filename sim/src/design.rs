@@ -1,0 +1,60 @@
+//! A first design helper: pick (Ke, be) on a grid that minimises the closed-loop
+//! pole radius ρ at delay d while staying stable at d + 1 (a one-tick margin).
+//! (The full design command with maps and margins builds on this.)
+
+use crate::lti::max_modulus;
+use crate::netloop::charpoly::char_poly;
+use crate::netloop::LoopConfig;
+use crate::plant::Axis;
+use crate::stability::{jury, Verdict};
+use serde::{Deserialize, Serialize};
+
+/// A recommended coupling.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Recommendation {
+    /// Coupling spring, N/m.
+    pub ke: f64,
+    /// Coupling damper, N·s/m.
+    pub be: f64,
+    /// ρ at the design delay d.
+    pub rho_d: f64,
+    /// ρ at d + 1.
+    pub rho_d_plus_1: f64,
+}
+
+/// Searches `ke_grid × be_grid` (N/m × N·s/m) for the smallest ρ at the template's
+/// delay among points that are stable at d and at d + 1.
+pub fn recommend(
+    template: &LoopConfig,
+    ke_grid: &[f64],
+    be_grid: &[f64],
+) -> Option<Recommendation> {
+    let mut best: Option<Recommendation> = None;
+    for &ke in ke_grid {
+        for &be in be_grid {
+            let mut c = template.clone();
+            c.couplings = [crate::netloop::Coupling { ke, be }; 2];
+            let p = char_poly(&c, Axis::X).ok()?;
+            if jury(&p).verdict != Verdict::Stable {
+                continue;
+            }
+            let mut c1 = c.clone();
+            c1.delays = [c.delays[0] + 1, c.delays[1] + 1];
+            let p1 = char_poly(&c1, Axis::X).ok()?;
+            if jury(&p1).verdict != Verdict::Stable {
+                continue;
+            }
+            let r = max_modulus(&p.roots());
+            let r1 = max_modulus(&p1.roots());
+            if best.is_none_or(|b| r < b.rho_d) {
+                best = Some(Recommendation {
+                    ke,
+                    be,
+                    rho_d: r,
+                    rho_d_plus_1: r1,
+                });
+            }
+        }
+    }
+    best
+}

@@ -1,0 +1,129 @@
+//! `hapticnet check RUN_DIR`: replay the recording against the model, compare the
+//! observed behaviour with the prediction, write `check.json`.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use sim::check::{check_replay, classify, ClassifyInput, Observed};
+use sim::netloop::record::{ServerRow, UserRow, FLAG_CLAMPED_ALIAS};
+use sim::netloop::LoopConfig;
+use sim::plant::Axis;
+use sim::predict::predict;
+use sim::stability::Verdict;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// Run directory with manifest.json, user1.csv, user2.csv, server.csv.
+    pub run_dir: PathBuf,
+    /// Relative tolerance of the replay.
+    #[arg(long, default_value_t = 1e-12)]
+    pub tolerance: f64,
+}
+
+/// The outcome, as written to check.json.
+#[derive(Debug, serde::Serialize)]
+pub struct CheckOutcome {
+    /// Replay comparison.
+    pub replay: sim::check::ReplayReport,
+    /// Prediction verdict.
+    pub predicted: Verdict,
+    /// ρ.
+    pub max_root_modulus: f64,
+    /// Predicted time constant, s.
+    pub time_constant_s: f64,
+    /// Observation.
+    pub observed: sim::check::Classification,
+    /// Whether prediction and observation agree (None: undecided).
+    pub agree: Option<bool>,
+    /// Readable summary.
+    pub summary: String,
+}
+
+/// Checks a run directory.
+pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
+    let man = std::fs::read_to_string(dir.join("manifest.json"))
+        .with_context(|| format!("{}: no manifest.json", dir.display()))?;
+    let man: serde_json::Value = serde_json::from_str(&man).context("manifest.json is not JSON")?;
+    let cfg: LoopConfig =
+        serde_json::from_value(man["config"].clone()).context("manifest.json: bad config")?;
+    let u1 =
+        recorder::read_rows(&dir.join("user1.csv"), UserRow::parse).map_err(anyhow::Error::msg)?;
+    let u2 =
+        recorder::read_rows(&dir.join("user2.csv"), UserRow::parse).map_err(anyhow::Error::msg)?;
+    let sv = recorder::read_rows(&dir.join("server.csv"), ServerRow::parse)
+        .map_err(anyhow::Error::msg)?;
+    let replay = check_replay(&cfg, &u1, &u2, &sv, tolerance)?;
+    let p = predict(&cfg, Axis::X)?;
+    let c1: Vec<f64> = u1.iter().map(|r| r.c[0]).collect();
+    let clamped: Vec<bool> = u1
+        .iter()
+        .zip(&u2)
+        .map(|(a, b)| (a.flags | b.flags) & FLAG_CLAMPED_ALIAS != 0)
+        .collect();
+    let observed = classify(ClassifyInput {
+        c1: &c1,
+        clamped: &clamped,
+        period_s: cfg.period_s,
+        steady_state_n: p.c1_steady_state,
+        dominant_freq_rad_s: p.dominant_pole.freq_rad_s,
+        predicted_time_constant_s: p.dominant_pole.time_constant_s,
+    });
+    let agree = match (p.verdict, observed.observed) {
+        (_, Observed::Undecided) => None,
+        (Verdict::Stable, Observed::Converging) => Some(true),
+        (Verdict::Unstable, Observed::Diverging) => Some(true),
+        (Verdict::Marginal, _) => None,
+        _ => Some(false),
+    };
+    let summary = format!(
+        "replay: {} ({} ticks, {} of {} values differ, max rel error {:.2e}{})\n\
+         prediction: {} (rho = {:.8}, time constant {:.3} s)\n\
+         observed: {} ({})\n\
+         agreement: {}",
+        if replay.holds { "holds" } else { "FAILS" },
+        replay.ticks,
+        replay.values_differing,
+        replay.values_compared,
+        replay.max_rel_error,
+        if replay.worst.is_empty() {
+            String::new()
+        } else {
+            format!(", worst at {}", replay.worst)
+        },
+        p.verdict,
+        p.max_root_modulus,
+        p.dominant_pole.time_constant_s,
+        observed.observed,
+        observed.note,
+        match agree {
+            Some(true) => "prediction and observation agree".to_string(),
+            Some(false) => "prediction and observation DISAGREE".to_string(),
+            None => "undecided".to_string(),
+        }
+    );
+    Ok(CheckOutcome {
+        replay,
+        predicted: p.verdict,
+        max_root_modulus: p.max_root_modulus,
+        time_constant_s: p.dominant_pole.time_constant_s,
+        observed,
+        agree,
+        summary,
+    })
+}
+
+/// Runs `check`; exit code 1 when the replay fails or the verdicts disagree.
+pub fn run(a: &CheckArgs) -> Result<std::process::ExitCode> {
+    let o = check_dir(&a.run_dir, a.tolerance)?;
+    println!("{}", o.summary);
+    std::fs::write(
+        a.run_dir.join("check.json"),
+        serde_json::to_string_pretty(&o)?,
+    )?;
+    Ok(if o.replay.holds && o.agree != Some(false) {
+        std::process::ExitCode::SUCCESS
+    } else {
+        std::process::ExitCode::from(1)
+    })
+}

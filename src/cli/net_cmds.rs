@@ -1,0 +1,244 @@
+//! `hapticnet server` and `hapticnet client`.
+
+use super::loop_args::parse_profile;
+use anyhow::{Context, Result};
+use clap::Args;
+use protocol::{SessionConfig, SlotRequest, TimingMode};
+use sim::netloop::LoopConfig;
+use sim::plant::PlantSpec;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// Session parameters the server hands out (thesis defaults; T = 1 ms real time).
+#[derive(Debug, Clone, Args)]
+pub struct SessionArgs {
+    /// VE spring k, N/m.
+    #[arg(long, default_value_t = 10.0)]
+    pub k: f64,
+    /// VE damper b, N·s/m.
+    #[arg(long, default_value_t = 0.0)]
+    pub b: f64,
+    /// Coupling spring Ke, N/m.
+    #[arg(long, default_value_t = 1.0)]
+    pub ke: f64,
+    /// Coupling damper be, N·s/m.
+    #[arg(long, default_value_t = 17.0)]
+    pub be: f64,
+    /// Cross-path delay d, ticks (>= 1 over the network).
+    #[arg(long, default_value_t = 1)]
+    pub delay: u32,
+    /// Plant input gain Ks.
+    #[arg(long, default_value_t = 1.0)]
+    pub ks: f64,
+    /// Period T, s.
+    #[arg(long, default_value_t = 0.001)]
+    pub period: f64,
+    /// Plant name.
+    #[arg(long, default_value = "thesis-x")]
+    pub plant: String,
+    /// Axes: x or xyz.
+    #[arg(long, default_value = "x")]
+    pub axes: String,
+    /// lockstep or realtime.
+    #[arg(long, default_value = "realtime")]
+    pub mode: String,
+    /// Run length, s.
+    #[arg(long, default_value_t = 5.0)]
+    pub duration: f64,
+    /// Human force of user 1: step:A[@TICK], ramp:SLOPE[@TICK], sine:A,HZ[,PHASE].
+    #[arg(long, default_value = "step:1")]
+    pub profile1: String,
+    /// Human force of user 2.
+    #[arg(long, default_value = "step:-1")]
+    pub profile2: String,
+}
+
+impl SessionArgs {
+    /// The loop config these arguments describe (validated).
+    pub fn loop_config(&self) -> Result<LoopConfig> {
+        let plant = PlantSpec::parse(&self.plant).context("--plant")?;
+        anyhow::ensure!(
+            self.delay >= 1,
+            "--delay must be >= 1 over the network (got {})",
+            self.delay
+        );
+        let mut c = LoopConfig::symmetric(
+            plant,
+            self.period,
+            self.delay as usize,
+            self.ke,
+            self.be,
+            self.k,
+            self.b,
+            self.ks,
+        );
+        c.axes = match self.axes.as_str() {
+            "x" => [true, false, false],
+            "xyz" => [true, true, true],
+            o => anyhow::bail!("--axes: expected x or xyz, got '{o}'"),
+        };
+        c.profiles = [
+            parse_profile(&self.profile1)?,
+            parse_profile(&self.profile2)?,
+        ];
+        c.force_limit_n = Some(sim::netloop::PHANTOM_MAX_FORCE_N);
+        c.validate().context("invalid session parameters")?;
+        Ok(c)
+    }
+
+    /// The wire config.
+    pub fn wire(&self) -> Result<SessionConfig> {
+        let c = self.loop_config()?;
+        let timing = match self.mode.as_str() {
+            "lockstep" => TimingMode::Lockstep,
+            "realtime" => TimingMode::Realtime,
+            o => anyhow::bail!("--mode: expected lockstep or realtime, got '{o}'"),
+        };
+        anyhow::ensure!(
+            self.duration.is_finite() && self.duration > 0.0,
+            "--duration must be > 0 s"
+        );
+        let ticks = (self.duration / self.period).round() as u64;
+        Ok(protocol::convert::from_loop_config(&c, timing, ticks))
+    }
+}
+
+/// Arguments of `server`.
+#[derive(Debug, Args)]
+pub struct ServerArgs {
+    /// UDP address to listen on (port 0 picks a free port).
+    #[arg(long, default_value = "127.0.0.1:7700")]
+    pub listen: SocketAddr,
+    /// Recording directory (`<out>/session-<id>/server.csv`).
+    #[arg(long, default_value = "runs/server")]
+    pub out: PathBuf,
+    /// A started session whose peer is silent this long ends, ms.
+    #[arg(long, default_value_t = 1000)]
+    pub peer_timeout_ms: u64,
+    #[command(flatten)]
+    pub session: SessionArgs,
+}
+
+/// Runs `server` until SIGINT/SIGTERM.
+pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
+    let wire = a.session.wire()?;
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
+    rt.block_on(async {
+        let sock = tokio::net::UdpSocket::bind(a.listen)
+            .await
+            .with_context(|| format!("cannot bind {} (port taken?)", a.listen))?;
+        println!("listening {}", sock.local_addr()?);
+        use std::io::Write;
+        std::io::stdout().flush()?;
+        let opts = server::ServerOptions {
+            config: wire,
+            out: a.out.clone(),
+            peer_timeout_ms: a.peer_timeout_ms,
+            max_sessions: 1024,
+        };
+        let stats = server::serve(sock, opts, shutdown_signal()).await?;
+        eprintln!(
+            "server: {} datagrams, rejected {:?}, sessions {:?}",
+            stats.received, stats.rejected, stats.sessions_ended
+        );
+        Ok::<_, anyhow::Error>(())
+    })?;
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+async fn shutdown_signal() {
+    use tokio::signal::unix::{signal, SignalKind};
+    let mut term = signal(SignalKind::terminate()).expect("SIGTERM handler");
+    tokio::select! {
+        _ = tokio::signal::ctrl_c() => {},
+        _ = term.recv() => {},
+    }
+}
+
+/// Arguments of `client`.
+#[derive(Debug, Args)]
+pub struct ClientArgs {
+    /// Server address.
+    #[arg(long)]
+    pub server: SocketAddr,
+    /// User slot 1 or 2 (default: any free slot).
+    #[arg(long)]
+    pub user: Option<u8>,
+    /// Session id (0 = the server's default).
+    #[arg(long, default_value_t = 0)]
+    pub session: u64,
+    /// Recording directory.
+    #[arg(long, default_value = "runs/client")]
+    pub out: PathBuf,
+    /// Force profile samples (one number per line or CSV first column, N per tick).
+    #[arg(long)]
+    pub profile_csv: Option<PathBuf>,
+    /// Give up joining after this many seconds.
+    #[arg(long, default_value_t = 5.0)]
+    pub join_timeout: f64,
+    /// SCHED_FIFO priority for the loop thread (falls back with a warning).
+    #[arg(long)]
+    pub rt_priority: Option<i32>,
+    /// Pin the loop thread to this core.
+    #[arg(long)]
+    pub pin_core: Option<usize>,
+    /// Pace lockstep ticks at 1/T.
+    #[arg(long)]
+    pub paced: bool,
+}
+
+/// Reads a force-profile CSV: first column, one sample per tick, N.
+pub fn read_profile_csv(p: &PathBuf) -> Result<Vec<f64>> {
+    let text = std::fs::read_to_string(p).with_context(|| format!("read {}", p.display()))?;
+    let mut v = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let f = line.split(',').next().unwrap_or("").trim();
+        if f.is_empty() || (i == 0 && f.parse::<f64>().is_err()) {
+            continue;
+        }
+        let x: f64 = f
+            .parse()
+            .with_context(|| format!("{} line {}: bad number '{f}'", p.display(), i + 1))?;
+        anyhow::ensure!(x.is_finite(), "{} line {}: not finite", p.display(), i + 1);
+        v.push(x);
+    }
+    Ok(v)
+}
+
+/// Runs `client`.
+pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
+    let slot = match a.user {
+        None => SlotRequest::Any,
+        Some(1) => SlotRequest::One,
+        Some(2) => SlotRequest::Two,
+        Some(o) => anyhow::bail!("--user must be 1 or 2 (got {o})"),
+    };
+    anyhow::ensure!(
+        a.join_timeout.is_finite() && a.join_timeout > 0.0,
+        "--join-timeout must be > 0"
+    );
+    let opts = client::ClientOptions {
+        server: a.server,
+        slot,
+        session_id: a.session,
+        out: a.out.clone(),
+        csv_profile: a.profile_csv.as_ref().map(read_profile_csv).transpose()?,
+        join_timeout: Duration::from_secs_f64(a.join_timeout),
+        data_timeout: Duration::from_secs(2),
+        rt_priority: a.rt_priority,
+        pin_core: a.pin_core,
+        paced_lockstep: a.paced,
+    };
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
+    let r = rt.block_on(client::run_client(opts))?;
+    println!(
+        "user {}: {} ticks, {}; deadline misses {}, lateness p50 {:.0} µs p99 {:.0} µs max {:.0} µs",
+        r.user, r.ticks, r.end, r.missed, r.late_us[0], r.late_us[1], r.late_us[2]
+    );
+    Ok(std::process::ExitCode::SUCCESS)
+}

@@ -1,0 +1,276 @@
+//! `hapticnet run`: the main job. Spawns a server and two clients on localhost as
+//! separate processes, records the run, checks it against the prediction.
+
+use super::net_cmds::SessionArgs;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::io::{BufRead, BufReader};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Arguments of `run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// `thesis`: T = 0.01 s, k = 10, Ke = 1, be = 17, d = 1, lockstep, 30 s.
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// lockstep or realtime (default realtime; thesis preset: lockstep).
+    #[arg(long)]
+    pub mode: Option<String>,
+    /// Run length, s (default 5; thesis preset 30).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Run directory (default runs/<timestamp>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Use this running server instead of spawning one.
+    #[arg(long)]
+    pub server: Option<SocketAddr>,
+    /// VE spring k, N/m.
+    #[arg(long)]
+    pub k: Option<f64>,
+    /// VE damper b, N·s/m.
+    #[arg(long)]
+    pub b: Option<f64>,
+    /// Coupling spring Ke, N/m (default: designed).
+    #[arg(long)]
+    pub ke: Option<f64>,
+    /// Coupling damper be, N·s/m (default: designed).
+    #[arg(long)]
+    pub be: Option<f64>,
+    /// Delay d, ticks.
+    #[arg(long)]
+    pub delay: Option<u32>,
+    /// Period T, s.
+    #[arg(long)]
+    pub period: Option<f64>,
+    /// Plant name.
+    #[arg(long)]
+    pub plant: Option<String>,
+}
+
+struct Kill(Option<Child>);
+impl Drop for Kill {
+    fn drop(&mut self) {
+        if let Some(c) = self.0.as_mut() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+fn session_args(a: &RunArgs) -> Result<SessionArgs> {
+    let thesis = match a.preset.as_deref() {
+        None => false,
+        Some("thesis") => true,
+        Some(o) => bail!("unknown preset '{o}' (known: thesis)"),
+    };
+    let mut s = SessionArgs {
+        k: 10.0,
+        b: 0.0,
+        ke: 1.0,
+        be: 17.0,
+        delay: 1,
+        ks: 1.0,
+        period: if thesis { 0.01 } else { 0.001 },
+        plant: "thesis-x".into(),
+        axes: "x".into(),
+        mode: if thesis {
+            "lockstep".into()
+        } else {
+            "realtime".into()
+        },
+        duration: if thesis { 30.0 } else { 5.0 },
+        profile1: "step:1".into(),
+        profile2: "step:-1".into(),
+    };
+    if let Some(v) = a.k {
+        s.k = v;
+    }
+    if let Some(v) = a.b {
+        s.b = v;
+    }
+    if let Some(v) = a.delay {
+        s.delay = v;
+    }
+    if let Some(v) = a.period {
+        s.period = v;
+    }
+    if let Some(v) = &a.plant {
+        s.plant = v.clone();
+    }
+    if let Some(v) = &a.mode {
+        s.mode = v.clone();
+    }
+    if let Some(v) = a.duration {
+        s.duration = v;
+    }
+    if !thesis && (a.ke.is_none() || a.be.is_none()) {
+        let template = s.loop_config()?;
+        let ke: Vec<f64> = (0..=40).map(|i| i as f64 * 50.0).collect();
+        let be: Vec<f64> = (0..=60).map(|i| i as f64 * 0.5).collect();
+        let r = sim::design::recommend(&template, &ke, &be)
+            .context("no (Ke, be) on the design grid is stable with a one-tick margin")?;
+        println!(
+            "design: Ke = {} N/m, be = {} N·s/m (rho = {:.4} at d = {}, {:.4} at d + 1)",
+            r.ke, r.be, r.rho_d, s.delay, r.rho_d_plus_1
+        );
+        s.ke = r.ke;
+        s.be = r.be;
+    }
+    if let Some(v) = a.ke {
+        s.ke = v;
+    }
+    if let Some(v) = a.be {
+        s.be = v;
+    }
+    Ok(s)
+}
+
+fn session_flags(s: &SessionArgs) -> Vec<String> {
+    vec![
+        "--k".into(),
+        s.k.to_string(),
+        "--b".into(),
+        s.b.to_string(),
+        "--ke".into(),
+        s.ke.to_string(),
+        "--be".into(),
+        s.be.to_string(),
+        "--delay".into(),
+        s.delay.to_string(),
+        "--ks".into(),
+        s.ks.to_string(),
+        "--period".into(),
+        s.period.to_string(),
+        "--plant".into(),
+        s.plant.clone(),
+        "--axes".into(),
+        s.axes.clone(),
+        "--mode".into(),
+        s.mode.clone(),
+        "--duration".into(),
+        s.duration.to_string(),
+        format!("--profile1={}", s.profile1),
+        format!("--profile2={}", s.profile2),
+    ]
+}
+
+/// Runs the main job.
+pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
+    let s = session_args(a)?;
+    s.wire()?; // validate before spawning anything
+    let dir = a.out.clone().unwrap_or_else(|| {
+        let t = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0);
+        PathBuf::from(format!("runs/{t}"))
+    });
+    std::fs::create_dir_all(&dir).with_context(|| format!("create {}", dir.display()))?;
+    let exe = std::env::current_exe().context("locate own binary")?;
+    let mut server = Kill(None);
+    let addr = match a.server {
+        Some(addr) => addr,
+        None => {
+            let mut child = Command::new(&exe)
+                .arg("server")
+                .args(["--listen", "127.0.0.1:0", "--out"])
+                .arg(dir.join("server"))
+                .args(session_flags(&s))
+                .stdout(Stdio::piped())
+                .stderr(Stdio::inherit())
+                .spawn()
+                .context("spawn server")?;
+            let out = child.stdout.take().context("server stdout")?;
+            server.0 = Some(child);
+            let (tx, rx) = std::sync::mpsc::channel();
+            std::thread::spawn(move || {
+                let mut line = String::new();
+                let _ = BufReader::new(out).read_line(&mut line);
+                let _ = tx.send(line);
+            });
+            let line = rx
+                .recv_timeout(Duration::from_secs(10))
+                .context("server did not start within 10 s")?;
+            let addr = line
+                .trim()
+                .strip_prefix("listening ")
+                .with_context(|| format!("unexpected server output '{}'", line.trim()))?;
+            addr.parse().context("server address")?
+        }
+    };
+    println!(
+        "server at {addr}; running {} s in {} mode, recording to {}",
+        s.duration,
+        s.mode,
+        dir.display()
+    );
+    let spawn_client = |u: u8| -> Result<Kill> {
+        Ok(Kill(Some(
+            Command::new(&exe)
+                .arg("client")
+                .args([
+                    "--server",
+                    &addr.to_string(),
+                    "--user",
+                    &u.to_string(),
+                    "--out",
+                ])
+                .arg(&dir)
+                .stdin(Stdio::null())
+                .spawn()
+                .with_context(|| format!("spawn client {u}"))?,
+        )))
+    };
+    let mut c1 = spawn_client(1)?;
+    let mut c2 = spawn_client(2)?;
+    let limit = Instant::now() + Duration::from_secs_f64(s.duration * 20.0 + 60.0);
+    let mut failed = Vec::new();
+    for (name, c) in [("client 1", &mut c1), ("client 2", &mut c2)] {
+        let child = c.0.as_mut().expect("spawned");
+        loop {
+            if let Some(st) = child.try_wait()? {
+                if !st.success() {
+                    failed.push(format!("{name} exited with {st}"));
+                }
+                c.0 = None;
+                break;
+            }
+            if Instant::now() > limit {
+                failed.push(format!("{name} did not finish in time; killed"));
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+    if let Some(child) = server.0.as_mut() {
+        // SAFETY: plain kill(2) on our own child's pid.
+        unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+        let t = Instant::now();
+        while child.try_wait()?.is_none() && t.elapsed() < Duration::from_secs(5) {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        server.0 = None;
+        let src = dir.join("server").join("session-1").join("server.csv");
+        std::fs::copy(&src, dir.join("server.csv"))
+            .with_context(|| format!("copy {}", src.display()))?;
+    }
+    if !failed.is_empty() {
+        bail!("run failed: {}", failed.join("; "));
+    }
+    let outcome = super::check::check_dir(&dir, 1e-12)?;
+    std::fs::write(
+        dir.join("check.json"),
+        serde_json::to_string_pretty(&outcome)?,
+    )?;
+    println!("{}", outcome.summary);
+    println!("recorded in {}", dir.display());
+    Ok(if outcome.replay.holds && outcome.agree != Some(false) {
+        std::process::ExitCode::SUCCESS
+    } else {
+        std::process::ExitCode::from(1)
+    })
+}
