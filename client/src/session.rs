@@ -6,13 +6,10 @@ use protocol::{
     SlotRequest, SoftwareVersion, TimingMode, Uplink, NO_TICK,
 };
 use recorder::Recorder;
-use sim::netloop::client_step::{coupling_step, plant_force, CouplingState, FLAG_CLAMPED};
-use sim::netloop::offline::human_force;
 use sim::netloop::record::{
-    UserRow, FLAG_C_HELD, FLAG_DEADLINE_MISSED, FLAG_SAFETY_STOP, FLAG_XJ_HELD,
+    UserRow, FLAG_CLAMPED, FLAG_C_HELD, FLAG_DEADLINE_MISSED, FLAG_SAFETY_STOP, FLAG_XJ_HELD,
 };
-use sim::netloop::LoopConfig;
-use sim::plant::{build_device, Device};
+use sim::netloop::{LoopConfig, UserSide};
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::mpsc::{sync_channel, Receiver, RecvTimeoutError, SyncSender};
@@ -158,9 +155,12 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
     }
     let (slot, wire, sid) = welcome.expect("start implies welcome");
     let hash = protocol::config_hash(&wire);
-    let csv = opts.csv_profile.as_deref();
-    let cfg = protocol::convert::to_loop_config(&wire, [csv, csv])
-        .map_err(|e| ClientError::Config(e.to_string()))?;
+    let cfg = protocol::convert::to_loop_config_for_user(
+        &wire,
+        slot.index(),
+        opts.csv_profile.as_deref(),
+    )
+    .map_err(|e| ClientError::Config(e.to_string()))?;
     let user = slot.index() + 1;
     tracing::info!("joined session {sid} as user {user}: {:?}", wire);
     if user == 1 {
@@ -237,7 +237,8 @@ fn write_manifest(
         "mode": if wire.timing == TimingMode::Realtime { "realtime" } else { "lockstep" },
         "duration_ticks": wire.duration_ticks,
         "software_version": env!("CARGO_PKG_VERSION"),
-        "seed": 0,
+        // Nothing in a run is random yet (impairment seeds come with netem).
+        "seed": serde_json::Value::Null,
         "start_time_unix_s": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs_f64()).unwrap_or(0.0),
         "host": std::fs::read_to_string("/etc/hostname").unwrap_or_default().trim(),
         "server": opts.server.to_string(),
@@ -258,12 +259,83 @@ struct LoopParams {
     pin_core: Option<usize>,
 }
 
+/// Downlinks of VE ticks later than the local tick wait in a ring of this many slots.
 const FUTURE_SLOTS: usize = 64;
 
 /// Consecutive clamped ticks after which a run is stopped for safety.
 pub const SAFETY_CLAMP_TICKS: u64 = 100;
 
 type LoopOut = Result<(u64, String, LatenessStats), ClientError>;
+
+/// What the loop holds from the server: the newest VE force and remote velocity at or
+/// before the local tick. Downlinks of later VE ticks (the server runs ahead when the
+/// other user is ahead) wait in a fixed ring until the local tick reaches them, so a
+/// client only ever applies data of a tick <= its own: every run is causal and
+/// replayable. No allocation.
+struct Inbox {
+    xj: [f64; 3],
+    xj_tick: Option<u64>,
+    c: [f64; 3],
+    c_tick: Option<u64>,
+    future: [Option<(u64, protocol::Downlink)>; FUTURE_SLOTS],
+}
+
+impl Inbox {
+    fn new() -> Inbox {
+        Inbox {
+            xj: [0.0; 3],
+            xj_tick: None,
+            c: [0.0; 3],
+            c_tick: None,
+            future: [None; FUTURE_SLOTS],
+        }
+    }
+
+    fn take(&mut self, tick: u64, d: &protocol::Downlink) {
+        if self.c_tick.is_none_or(|old| tick > old) {
+            self.c = d.c;
+            self.c_tick = Some(tick);
+        }
+        if d.xj_tick != NO_TICK && self.xj_tick.is_none_or(|old| d.xj_tick > old) {
+            self.xj = d.xj;
+            self.xj_tick = Some(d.xj_tick);
+        }
+    }
+
+    /// Moves parked downlinks of ticks <= `n` in.
+    fn release(&mut self, n: u64) {
+        for i in 0..FUTURE_SLOTS {
+            if let Some((tick, d)) = self.future[i] {
+                if tick <= n {
+                    self.take(tick, &d);
+                    self.future[i] = None;
+                }
+            }
+        }
+    }
+
+    /// Files an event at local tick `n`; returns the end text for a Leave.
+    fn apply(&mut self, ev: NetEvent, n: u64) -> Option<String> {
+        match ev {
+            NetEvent::Down(tick, d) if tick > n => {
+                self.future[(tick % FUTURE_SLOTS as u64) as usize] = Some((tick, d));
+                None
+            }
+            NetEvent::Down(tick, d) => {
+                self.take(tick, &d);
+                None
+            }
+            NetEvent::Leave(r, text) => Some(format!("server ended the session: {r:?}: {text}")),
+        }
+    }
+}
+
+fn leave(reason: LeaveReason, text: impl Into<String>) -> Message {
+    Message::Leave(Leave {
+        reason,
+        text: text.into(),
+    })
+}
 
 fn run_loop(
     p: LoopParams,
@@ -275,9 +347,7 @@ fn run_loop(
     let i = p.user_index;
     let t = cfg.period_s;
     let period = Duration::from_secs_f64(t);
-    let mut dev = build_device(&cfg.plants[i], t, cfg.axes)
-        .map_err(|e| ClientError::Config(e.to_string()))?;
-    let mut cs = CouplingState::default();
+    let mut me = UserSide::new(cfg, i).map_err(|e| ClientError::Config(e.to_string()))?;
     let mut stats = LatenessStats::for_period(period);
     let mut pacer = p.paced.then(|| {
         Pacer::new(PacerConfig {
@@ -287,51 +357,9 @@ fn run_loop(
             ..PacerConfig::default()
         })
     });
-    let mut xj = [0.0; 3];
-    let mut xj_tick: Option<u64> = None;
-    let mut c = [0.0; 3];
-    let mut c_tick: Option<u64> = None;
+    let mut inbox = Inbox::new();
     let mut clamped_run = 0u64;
     let mut end = format!("done: {} ticks", p.duration);
-    // Downlinks of VE ticks later than the local tick (the server runs ahead when the
-    // other user is ahead) wait here until the local tick reaches them: a client only
-    // ever applies data of a tick <= its own, so every run is causal and replayable.
-    let mut future: [Option<(u64, protocol::Downlink)>; FUTURE_SLOTS] = [None; FUTURE_SLOTS];
-    let take = |tick: u64,
-                d: &protocol::Downlink,
-                xj: &mut [f64; 3],
-                xjt: &mut Option<u64>,
-                c: &mut [f64; 3],
-                ct: &mut Option<u64>| {
-        if ct.is_none_or(|old| tick > old) {
-            *c = d.c;
-            *ct = Some(tick);
-        }
-        if d.xj_tick != NO_TICK && xjt.is_none_or(|old| d.xj_tick > old) {
-            *xj = d.xj;
-            *xjt = Some(d.xj_tick);
-        }
-    };
-    let apply = |ev: NetEvent,
-                 n: u64,
-                 future: &mut [Option<(u64, protocol::Downlink)>; FUTURE_SLOTS],
-                 xj: &mut [f64; 3],
-                 xjt: &mut Option<u64>,
-                 c: &mut [f64; 3],
-                 ct: &mut Option<u64>|
-     -> Option<String> {
-        match ev {
-            NetEvent::Down(tick, d) => {
-                if tick > n {
-                    future[(tick % FUTURE_SLOTS as u64) as usize] = Some((tick, d));
-                } else {
-                    take(tick, &d, xj, xjt, c, ct);
-                }
-                None
-            }
-            NetEvent::Leave(r, text) => Some(format!("server ended the session: {r:?}: {text}")),
-        }
-    };
     let mut n = 0u64;
     while n < p.duration {
         let mut late_us = 0.0;
@@ -348,24 +376,9 @@ fn run_loop(
         }
         // Take whatever arrived since the last tick.
         let mut stop = None;
-        for slot in future.iter_mut() {
-            if let Some((tick, d)) = *slot {
-                if tick <= n {
-                    take(tick, &d, &mut xj, &mut xj_tick, &mut c, &mut c_tick);
-                    *slot = None;
-                }
-            }
-        }
+        inbox.release(n);
         while let Ok(ev) = rx.try_recv() {
-            if let Some(s) = apply(
-                ev,
-                n,
-                &mut future,
-                &mut xj,
-                &mut xj_tick,
-                &mut c,
-                &mut c_tick,
-            ) {
+            if let Some(s) = inbox.apply(ev, n) {
                 stop = Some(s);
             }
         }
@@ -373,16 +386,15 @@ fn run_loop(
             end = s;
             break;
         }
-        let x = dev.velocity();
-        let expected_xj = n.checked_sub(cfg.delays[i] as u64);
-        if xj_tick != expected_xj {
+        let x = me.velocity();
+        let used_xj_tick = inbox.xj_tick;
+        if used_xj_tick != n.checked_sub(cfg.delays[i] as u64) {
             flags |= FLAG_XJ_HELD;
         }
-        let (o, y) = coupling_step(&mut cs, &cfg.couplings[i], t, x, xj);
-        let used_xj_tick = xj_tick;
+        let (o, y) = me.couple(cfg, x, inbox.xj);
         let _ = tx.try_send((n, Message::Uplink(Uplink { x, y, flags: 0 })));
         // Wait for this tick's VE force.
-        while c_tick != Some(n) {
+        while inbox.c_tick != Some(n) {
             let wait = match budget_end {
                 Some(b) if p.realtime => match b.checked_duration_since(Instant::now()) {
                     Some(w) => w,
@@ -392,28 +404,14 @@ fn run_loop(
             };
             match rx.recv_timeout(wait) {
                 Ok(ev) => {
-                    if let Some(s) = apply(
-                        ev,
-                        n,
-                        &mut future,
-                        &mut xj,
-                        &mut xj_tick,
-                        &mut c,
-                        &mut c_tick,
-                    ) {
+                    if let Some(s) = inbox.apply(ev, n) {
                         stop = Some(s);
                         break;
                     }
                 }
                 Err(RecvTimeoutError::Timeout) if p.realtime => break,
                 Err(RecvTimeoutError::Timeout) => {
-                    let _ = tx.try_send((
-                        n,
-                        Message::Leave(Leave {
-                            reason: LeaveReason::Timeout,
-                            text: "server silent".into(),
-                        }),
-                    ));
+                    let _ = tx.try_send((n, leave(LeaveReason::Timeout, "server silent")));
                     drop(tx);
                     return Err(ClientError::ServerSilent(p.data_timeout, n));
                 }
@@ -427,14 +425,13 @@ fn run_loop(
             end = s;
             break;
         }
-        if c_tick != Some(n) {
+        if inbox.c_tick != Some(n) {
             flags |= FLAG_C_HELD;
         }
-        let r = human_force(cfg, i, n);
-        let (f, fl) = plant_force(cfg.ks, r, c, cfg.axes, cfg.force_limit_n);
-        flags |= fl;
-        dev.step(f);
-        clamped_run = if fl & FLAG_CLAMPED != 0 {
+        let c = inbox.c;
+        let act = me.actuate(cfg, n, c);
+        flags |= act.flags;
+        clamped_run = if act.flags & FLAG_CLAMPED != 0 {
             clamped_run + 1
         } else {
             0
@@ -446,37 +443,25 @@ fn run_loop(
         sink.push(UserRow {
             tick: n,
             t_s: n as f64 * t,
-            r,
+            r: act.r,
             x,
             o,
             y,
             c,
             xj_tick: used_xj_tick,
-            c_tick,
+            c_tick: inbox.c_tick,
             late_us,
             flags,
         });
         n += 1;
         if safety {
             end = format!("safety stop at tick {}: force clamped at the device limit for {SAFETY_CLAMP_TICKS} ticks", n - 1);
-            let _ = tx.try_send((
-                n,
-                Message::Leave(Leave {
-                    reason: LeaveReason::SafetyStop,
-                    text: end.clone(),
-                }),
-            ));
+            let _ = tx.try_send((n, leave(LeaveReason::SafetyStop, end.clone())));
             break;
         }
     }
     if n >= p.duration {
-        let _ = tx.try_send((
-            n,
-            Message::Leave(Leave {
-                reason: LeaveReason::Done,
-                text: end.clone(),
-            }),
-        ));
+        let _ = tx.try_send((n, leave(LeaveReason::Done, end.clone())));
     }
     drop(tx);
     Ok((n, end, stats))

@@ -18,6 +18,36 @@ pub enum ConvertError {
     /// A CSV profile needs its samples, which only the client has.
     #[error("user {0} has a CSV force profile: pass the samples")]
     CsvNeeded(usize),
+    /// Samples were given but the session's profile is not a CSV one.
+    #[error("user {0}: force samples given, but the session's profile is {1:?}, not csv")]
+    CsvUnused(usize, ProfileKind),
+    /// The samples are not the ones the session was configured with.
+    #[error("user {user}: force samples do not match the session (hash {got:#018x}, {got_n} samples; session expects {want:#018x}, {want_n})")]
+    CsvMismatch {
+        /// User index (0 or 1).
+        user: usize,
+        /// Hash of the given samples.
+        got: u64,
+        /// Number of given samples.
+        got_n: u64,
+        /// Hash in the session config.
+        want: u64,
+        /// Count in the session config.
+        want_n: u64,
+    },
+}
+
+/// The hash a CSV profile's samples are identified by on the wire: FNV-1a 64 over the
+/// samples as consecutive little-endian f64 bytes.
+pub fn samples_hash(samples: &[f64]) -> u64 {
+    let mut h = crate::hash::FNV_OFFSET_BASIS;
+    for x in samples {
+        for b in x.to_le_bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(crate::hash::FNV_PRIME);
+        }
+    }
+    h
 }
 
 fn profile_to_sim(
@@ -25,6 +55,9 @@ fn profile_to_sim(
     csv: Option<&[f64]>,
     user: usize,
 ) -> Result<ForceProfile, ConvertError> {
+    if csv.is_some() && p.kind != ProfileKind::Csv {
+        return Err(ConvertError::CsvUnused(user, p.kind));
+    }
     Ok(match p.kind {
         ProfileKind::Step => ForceProfile::Step {
             amplitude_n: p.amplitude_n,
@@ -40,14 +73,25 @@ fn profile_to_sim(
             phase_rad: p.phase_rad,
         },
         ProfileKind::Csv => {
-            ForceProfile::Samples(csv.ok_or(ConvertError::CsvNeeded(user))?.to_vec())
+            let v = csv.ok_or(ConvertError::CsvNeeded(user))?;
+            let (got, got_n) = (samples_hash(v), v.len() as u64);
+            if (got, got_n) != (p.csv_hash, p.csv_samples) {
+                return Err(ConvertError::CsvMismatch {
+                    user,
+                    got,
+                    got_n,
+                    want: p.csv_hash,
+                    want_n: p.csv_samples,
+                });
+            }
+            ForceProfile::Samples(v.to_vec())
         }
     })
 }
 
-/// Builds the loop config. `csv[i]` supplies user i's samples for a CSV profile
-/// (the server, which never needs R, may pass zeros of the right kind via
-/// [`to_loop_config_server`]). The force is clamped at the PHANToM's 8.5 N.
+/// Builds the loop config. `csv[i]` supplies user i's samples for a CSV profile; it
+/// must match the session's hash and count, and must be `None` for other profiles.
+/// The force is clamped at the PHANToM's 8.5 N.
 pub fn to_loop_config(
     w: &SessionConfig,
     csv: [Option<&[f64]>; 2],
@@ -72,11 +116,35 @@ pub fn to_loop_config(
     Ok(cfg)
 }
 
-/// The server's view: CSV profiles become empty sample lists (the server never
-/// evaluates R).
+/// `w` with the CSV profiles of the users in `blank` replaced by a zero step: for a
+/// party that never evaluates those users' R (and so does not have their samples).
+fn without_csv(w: &SessionConfig, blank: [bool; 2]) -> SessionConfig {
+    let mut w = w.clone();
+    for (p, b) in w.profiles.iter_mut().zip(blank) {
+        if b && p.kind == ProfileKind::Csv {
+            *p = HumanForceProfile::step(0.0, 0);
+        }
+    }
+    w
+}
+
+/// The server's view: it never evaluates R, so CSV profiles need no samples.
 pub fn to_loop_config_server(w: &SessionConfig) -> Result<LoopConfig, ConvertError> {
-    let empty: &[f64] = &[];
-    to_loop_config(w, [Some(empty), Some(empty)])
+    to_loop_config(&without_csv(w, [true, true]), [None, None])
+}
+
+/// User `user`'s view (0 or 1): its own CSV samples, if its profile is CSV, are
+/// checked against the session; the other user's R is never evaluated here.
+pub fn to_loop_config_for_user(
+    w: &SessionConfig,
+    user: usize,
+    samples: Option<&[f64]>,
+) -> Result<LoopConfig, ConvertError> {
+    let mut blank = [true, true];
+    blank[user] = false;
+    let mut csv = [None, None];
+    csv[user] = samples;
+    to_loop_config(&without_csv(w, blank), csv)
 }
 
 /// Builds a wire config from a symmetric loop config.
@@ -95,13 +163,7 @@ pub fn from_loop_config(c: &LoopConfig, timing: TimingMode, duration_ticks: u64)
             freq_hz,
             phase_rad,
         } => HumanForceProfile::sine(*amplitude_n, *freq_hz, *phase_rad),
-        ForceProfile::Samples(v) => {
-            let mut bytes = Vec::with_capacity(v.len() * 8);
-            for x in v {
-                bytes.extend_from_slice(&x.to_le_bytes());
-            }
-            HumanForceProfile::csv(crate::hash::fnv1a64(&bytes), v.len() as u64)
-        }
+        ForceProfile::Samples(v) => HumanForceProfile::csv(samples_hash(v), v.len() as u64),
     };
     SessionConfig {
         plant: c.plants[0].name(),
@@ -116,5 +178,63 @@ pub fn from_loop_config(c: &LoopConfig, timing: TimingMode, duration_ticks: u64)
         timing,
         duration_ticks,
         profiles: [prof(&c.profiles[0]), prof(&c.profiles[1])],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wire_with(p1: HumanForceProfile) -> SessionConfig {
+        let mut c = LoopConfig::symmetric(
+            PlantSpec::parse("thesis-x").unwrap(),
+            0.001,
+            1,
+            1.0,
+            17.0,
+            10.0,
+            0.0,
+            1.0,
+        );
+        c.profiles[0] = ForceProfile::Samples(vec![0.5, 1.0]);
+        let mut w = from_loop_config(&c, TimingMode::Lockstep, 10);
+        w.profiles[0] = p1;
+        w
+    }
+
+    #[test]
+    fn samples_hash_is_fnv_of_le_bytes() {
+        let v = [0.5f64, -1.25];
+        let mut bytes = Vec::new();
+        for x in v {
+            bytes.extend_from_slice(&x.to_le_bytes());
+        }
+        assert_eq!(samples_hash(&v), crate::hash::fnv1a64(&bytes));
+    }
+
+    #[test]
+    fn csv_samples_must_match_the_session() {
+        let v = [0.5f64, 1.0];
+        let w = wire_with(HumanForceProfile::csv(samples_hash(&v), 2));
+        assert!(to_loop_config(&w, [Some(&v), None]).is_ok());
+        let other = [0.5, 1.1];
+        assert!(matches!(
+            to_loop_config(&w, [Some(&other), None]),
+            Err(ConvertError::CsvMismatch { .. })
+        ));
+        assert!(matches!(
+            to_loop_config(&w, [None, None]),
+            Err(ConvertError::CsvNeeded(0))
+        ));
+        assert!(to_loop_config_server(&w).is_ok());
+    }
+
+    #[test]
+    fn samples_for_a_step_profile_are_refused() {
+        let w = wire_with(HumanForceProfile::step(1.0, 0));
+        assert!(matches!(
+            to_loop_config(&w, [Some(&[1.0]), None]),
+            Err(ConvertError::CsvUnused(0, ProfileKind::Step))
+        ));
     }
 }

@@ -174,6 +174,20 @@ impl<R: CsvRow> Recorder<R> {
     }
 }
 
+/// Writes a whole table at once (offline results), in the same format as a recording.
+pub fn write_rows<R: CsvRow>(path: &Path, rows: &[R]) -> Result<(), RecordError> {
+    let io = |source| RecordError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut w = csv::Writer::from_path(path).map_err(|e| io(e.into()))?;
+    w.write_record(R::header()).map_err(|e| io(e.into()))?;
+    for r in rows {
+        w.write_record(r.fields()).map_err(|e| io(e.into()))?;
+    }
+    w.flush().map_err(io)
+}
+
 /// Reads a recorded CSV back into rows.
 pub fn read_rows<T>(
     path: &Path,

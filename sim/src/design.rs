@@ -22,6 +22,15 @@ pub struct Recommendation {
     pub rho_d_plus_1: f64,
 }
 
+/// The grid `hapticnet run` designs on: Ke = 0..2000 N/m in steps of 50,
+/// be = 0..30 N·s/m in steps of 0.5.
+pub fn main_job_grid() -> (Vec<f64>, Vec<f64>) {
+    (
+        (0..=40).map(|i| i as f64 * 50.0).collect(),
+        (0..=60).map(|i| i as f64 * 0.5).collect(),
+    )
+}
+
 /// Searches `ke_grid × be_grid` (N/m × N·s/m) for the smallest ρ at the template's
 /// delay among points that are stable at d and at d + 1.
 pub fn recommend(

@@ -105,8 +105,7 @@ fn design_for_the_main_job_has_a_one_tick_margin() {
         0.0,
         1.0,
     );
-    let ke: Vec<f64> = (0..=40).map(|i| i as f64 * 50.0).collect();
-    let be: Vec<f64> = (0..=60).map(|i| i as f64 * 0.5).collect();
+    let (ke, be) = sim::design::main_job_grid();
     let r = sim::design::recommend(&t, &ke, &be).unwrap();
     println!("k=10 d=1 T=1ms: recommended {r:?}");
     assert!(r.rho_d < 1.0 && r.rho_d_plus_1 < 1.0);

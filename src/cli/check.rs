@@ -4,7 +4,7 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use sim::check::{check_replay, classify, ClassifyInput, Observed};
-use sim::netloop::record::{ServerRow, UserRow, FLAG_CLAMPED_ALIAS};
+use sim::netloop::record::{ServerRow, UserRow, FLAG_CLAMPED};
 use sim::netloop::LoopConfig;
 use sim::plant::Axis;
 use sim::predict::predict;
@@ -59,7 +59,7 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
     let clamped: Vec<bool> = u1
         .iter()
         .zip(&u2)
-        .map(|(a, b)| (a.flags | b.flags) & FLAG_CLAMPED_ALIAS != 0)
+        .map(|(a, b)| (a.flags | b.flags) & FLAG_CLAMPED != 0)
         .collect();
     let observed = classify(ClassifyInput {
         c1: &c1,

@@ -109,8 +109,7 @@ fn session_args(a: &RunArgs) -> Result<SessionArgs> {
     }
     if !thesis && (a.ke.is_none() || a.be.is_none()) {
         let template = s.loop_config()?;
-        let ke: Vec<f64> = (0..=40).map(|i| i as f64 * 50.0).collect();
-        let be: Vec<f64> = (0..=60).map(|i| i as f64 * 0.5).collect();
+        let (ke, be) = sim::design::main_job_grid();
         let r = sim::design::recommend(&template, &ke, &be)
             .context("no (Ke, be) on the design grid is stable with a one-tick margin")?;
         println!(

@@ -3,7 +3,7 @@
 use super::loop_args::LoopArgs;
 use anyhow::{Context, Result};
 use clap::Args;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Arguments of `simulate`.
 #[derive(Debug, Args)]
@@ -18,43 +18,14 @@ pub struct SimulateArgs {
     pub out: PathBuf,
 }
 
-/// Writes rows as CSV with a header.
-pub fn write_csv(
-    path: &Path,
-    header: &[String],
-    rows: impl Iterator<Item = Vec<String>>,
-) -> Result<()> {
-    let mut w =
-        csv::Writer::from_path(path).with_context(|| format!("create {}", path.display()))?;
-    w.write_record(header)?;
-    for r in rows {
-        w.write_record(&r)?;
-    }
-    w.flush()?;
-    Ok(())
-}
-
 /// Runs `simulate`.
 pub fn run(a: &SimulateArgs) -> Result<std::process::ExitCode> {
     let cfg = a.loop_args.to_config()?;
     let tr = sim::netloop::simulate(&cfg, a.ticks)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("create {}", a.out.display()))?;
-    use sim::netloop::record::{server_header, user_header};
-    write_csv(
-        &a.out.join("user1.csv"),
-        &user_header(),
-        tr.user1.iter().map(|r| r.fields()),
-    )?;
-    write_csv(
-        &a.out.join("user2.csv"),
-        &user_header(),
-        tr.user2.iter().map(|r| r.fields()),
-    )?;
-    write_csv(
-        &a.out.join("server.csv"),
-        &server_header(),
-        tr.server.iter().map(|r| r.fields()),
-    )?;
+    recorder::write_rows(&a.out.join("user1.csv"), &tr.user1)?;
+    recorder::write_rows(&a.out.join("user2.csv"), &tr.user2)?;
+    recorder::write_rows(&a.out.join("server.csv"), &tr.server)?;
     println!(
         "wrote {} ticks to {}/{{user1,user2,server}}.csv",
         a.ticks,

@@ -4,8 +4,7 @@
 
 use super::config::Coupling;
 
-/// Flag bit: the commanded force was clamped at the force limit on some axis.
-pub const FLAG_CLAMPED: u32 = 1 << 0;
+pub use super::record::FLAG_CLAMPED;
 
 /// State of one user's virtual coupling (4-39): the previous output and input.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

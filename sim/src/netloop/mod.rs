@@ -19,6 +19,8 @@ pub mod record;
 pub mod replay;
 pub mod server_step;
 pub mod state_matrix;
+pub mod user;
 
 pub use config::{Coupling, ForceProfile, LoopConfig, Ve, PHANTOM_MAX_FORCE_N};
 pub use offline::{simulate, LoopState, Trajectory};
+pub use user::{human_force, UserSide};

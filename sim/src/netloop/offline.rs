@@ -2,19 +2,18 @@
 //! other's velocity exactly `d` ticks late and applies the VE force of the same tick.
 //! This is the "one model" that the networked lockstep run must reproduce bit for bit.
 
-use super::client_step::{coupling_step, plant_force, CouplingState};
 use super::config::{ConfigError, LoopConfig};
 use super::delay::DelayLine;
 use super::record::{ServerRow, UserRow};
 use super::server_step::{ve_step, VeState};
-use crate::plant::{build_device, AnyDevice, Device};
+use super::user::UserSide;
+use crate::plant::AnyDevice;
 
 /// The complete state of the two-user loop between ticks.
 #[derive(Debug, Clone)]
 pub struct LoopState {
     cfg: LoopConfig,
-    devices: [AnyDevice; 2],
-    couplings: [CouplingState; 2],
+    users: [UserSide; 2],
     ve: VeState,
     /// `delays[0]` delays X₂ for user 1 (d21); `delays[1]` delays X₁ for user 2 (d12).
     delays: [DelayLine; 2],
@@ -47,10 +46,8 @@ impl LoopState {
     /// Fresh loop at tick 0 with all states zero.
     pub fn new(cfg: &LoopConfig) -> Result<LoopState, ConfigError> {
         cfg.validate()?;
-        let dev = |i: usize| build_device(&cfg.plants[i], cfg.period_s, cfg.axes);
         Ok(LoopState {
-            devices: [dev(0)?, dev(1)?],
-            couplings: [CouplingState::default(); 2],
+            users: [UserSide::new(cfg, 0)?, UserSide::new(cfg, 1)?],
             ve: VeState::default(),
             delays: [DelayLine::new(cfg.delays[0]), DelayLine::new(cfg.delays[1])],
             tick: 0,
@@ -74,19 +71,15 @@ impl LoopState {
         let n = self.tick;
         let cfg = &self.cfg;
         let t = cfg.period_s;
-        let x1 = self.devices[0].velocity();
-        let x2 = self.devices[1].velocity();
+        let x1 = self.users[0].velocity();
+        let x2 = self.users[1].velocity();
         let xj1 = self.delays[0].push(x2);
         let xj2 = self.delays[1].push(x1);
-        let (o1, y1) = coupling_step(&mut self.couplings[0], &cfg.couplings[0], t, x1, xj1);
-        let (o2, y2) = coupling_step(&mut self.couplings[1], &cfg.couplings[1], t, x2, xj2);
+        let (o1, y1) = self.users[0].couple(cfg, x1, xj1);
+        let (o2, y2) = self.users[1].couple(cfg, x2, xj2);
         let (c1, c2, v) = ve_step(&mut self.ve, &cfg.ve, t, y1, y2);
-        let r1 = human_force(cfg, 0, n);
-        let r2 = human_force(cfg, 1, n);
-        let (f1, fl1) = plant_force(cfg.ks, r1, c1, cfg.axes, cfg.force_limit_n);
-        let (f2, fl2) = plant_force(cfg.ks, r2, c2, cfg.axes, cfg.force_limit_n);
-        self.devices[0].step(f1);
-        self.devices[1].step(f2);
+        let a1 = self.users[0].actuate(cfg, n, c1);
+        let a2 = self.users[1].actuate(cfg, n, c2);
         self.tick += 1;
         let t_s = n as f64 * t;
         let lag = |d: usize| n.checked_sub(d as u64);
@@ -94,7 +87,7 @@ impl LoopState {
             user1: UserRow {
                 tick: n,
                 t_s,
-                r: r1,
+                r: a1.r,
                 x: x1,
                 o: o1,
                 y: y1,
@@ -102,12 +95,12 @@ impl LoopState {
                 xj_tick: lag(cfg.delays[0]),
                 c_tick: Some(n),
                 late_us: 0.0,
-                flags: fl1,
+                flags: a1.flags,
             },
             user2: UserRow {
                 tick: n,
                 t_s,
-                r: r2,
+                r: a2.r,
                 x: x2,
                 o: o2,
                 y: y2,
@@ -115,7 +108,7 @@ impl LoopState {
                 xj_tick: lag(cfg.delays[1]),
                 c_tick: Some(n),
                 late_us: 0.0,
-                flags: fl2,
+                flags: a2.flags,
             },
             server: ServerRow {
                 tick: n,
@@ -136,13 +129,13 @@ impl LoopState {
     /// delay line 1 (oldest first), delay line 2. Returns None for nonlinear devices.
     pub fn state_vector(&self, axis: usize) -> Option<Vec<f64>> {
         let mut v = Vec::new();
-        for d in &self.devices {
-            match d {
+        for u in &self.users {
+            match u.device() {
                 AnyDevice::Linear(l) => v.extend_from_slice(l.axis(axis)?.state()),
                 AnyDevice::Nonlinear(_) => return None,
             }
         }
-        for c in &self.couplings {
+        for c in self.users.iter().map(|u| u.coupling_state()) {
             v.push(c.y_prev[axis]);
             v.push(c.o_prev[axis]);
         }
@@ -158,8 +151,8 @@ impl LoopState {
     /// nonlinear device.
     pub fn set_state_vector(&mut self, axis: usize, v: &[f64]) -> Option<()> {
         let mut i = 0;
-        for d in &mut self.devices {
-            match d {
+        for u in &mut self.users {
+            match u.device_mut() {
                 AnyDevice::Linear(l) => {
                     let p = l.axis_mut(axis)?;
                     let n = p.order();
@@ -169,7 +162,8 @@ impl LoopState {
                 AnyDevice::Nonlinear(_) => return None,
             }
         }
-        for c in &mut self.couplings {
+        for u in &mut self.users {
+            let c = u.coupling_state_mut();
             c.y_prev[axis] = *v.get(i)?;
             c.o_prev[axis] = *v.get(i + 1)?;
             i += 2;
@@ -187,19 +181,6 @@ impl LoopState {
         }
         (i == v.len()).then_some(())
     }
-}
-
-/// `R_i[n]` on the active axes, N.
-#[inline]
-pub fn human_force(cfg: &LoopConfig, user: usize, n: u64) -> [f64; 3] {
-    let r = cfg.profiles[user].value(n, cfg.period_s);
-    let mut out = [0.0; 3];
-    for a in 0..3 {
-        if cfg.axes[a] {
-            out[a] = r;
-        }
-    }
-    out
 }
 
 /// Runs `ticks` nominal ticks from rest and returns every row.

@@ -4,17 +4,18 @@
 
 use crate::plant::Axis;
 
+/// Flag bit: the commanded force was clamped at the force limit on some axis.
+pub const FLAG_CLAMPED: u32 = 1 << 0;
 /// Flag bit: the tick missed its real-time deadline.
 pub const FLAG_DEADLINE_MISSED: u32 = 1 << 1;
-/// Flag bit: the commanded force was clamped (same bit as
-/// [`super::client_step::FLAG_CLAMPED`]).
-pub const FLAG_CLAMPED_ALIAS: u32 = super::client_step::FLAG_CLAMPED;
 /// Flag bit: the remote velocity was held from an earlier tick (data late or lost).
 pub const FLAG_XJ_HELD: u32 = 1 << 2;
 /// Flag bit: the applied VE force was held from an earlier tick.
 pub const FLAG_C_HELD: u32 = 1 << 3;
 /// Flag bit: the run was stopped at this tick for safety (diverging).
 pub const FLAG_SAFETY_STOP: u32 = 1 << 4;
+/// Flag bit (server rows): a user's coupling force was held from an earlier tick.
+pub const FLAG_Y_HELD: u32 = 1 << 5;
 
 /// One user's view of one tick. Forces in N, velocities in m/s.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -66,105 +67,129 @@ pub struct ServerRow {
     pub flags: u32,
 }
 
-fn tick_str(t: Option<u64>) -> String {
-    t.map(|v| v.to_string()).unwrap_or_else(|| "-1".to_string())
-}
+/// Per-axis columns of a user file, in order (each gets a `_x`, `_y`, `_z` suffix).
+const USER_AXIS_COLUMNS: [&str; 7] = ["R", "X", "O", "Y", "C", "xj_tick", "c_tick"];
+/// Per-axis columns of the server file, in order.
+const SERVER_AXIS_COLUMNS: [&str; 6] = ["Y1", "Y2", "V", "C1", "y1_tick", "y2_tick"];
 
-fn parse_tick(s: &str) -> Result<Option<u64>, String> {
-    if s == "-1" {
-        Ok(None)
-    } else {
-        s.parse::<u64>()
-            .map(Some)
-            .map_err(|_| format!("bad tick '{s}'"))
+fn header(axis_columns: &[&str], tail: &[&str]) -> Vec<String> {
+    let mut h = vec!["tick".to_string(), "t_s".to_string()];
+    for a in Axis::ALL {
+        for c in axis_columns {
+            h.push(format!("{c}_{}", a.suffix()));
+        }
     }
-}
-
-fn parse_f(s: &str) -> Result<f64, String> {
-    s.parse::<f64>().map_err(|_| format!("bad number '{s}'"))
+    h.extend(tail.iter().map(|t| t.to_string()));
+    h
 }
 
 /// Column names of `user1.csv` / `user2.csv`.
 pub fn user_header() -> Vec<String> {
-    let mut h = vec!["tick".to_string(), "t_s".to_string()];
-    for a in Axis::ALL {
-        for c in ["R", "X", "O", "Y", "C", "xj_tick", "c_tick"] {
-            h.push(format!("{c}_{}", a.suffix()));
-        }
-    }
-    h.push("late_us".into());
-    h.push("flags".into());
-    h
+    header(&USER_AXIS_COLUMNS, &["late_us", "flags"])
 }
 
 /// Column names of `server.csv`.
 pub fn server_header() -> Vec<String> {
-    let mut h = vec!["tick".to_string(), "t_s".to_string()];
-    for a in Axis::ALL {
-        for c in ["Y1", "Y2", "V", "C1", "y1_tick", "y2_tick"] {
-            h.push(format!("{c}_{}", a.suffix()));
-        }
-    }
-    h.push("flags".into());
-    h
+    header(&SERVER_AXIS_COLUMNS, &["flags"])
 }
 
-/// Formats a float so that parsing it back gives the identical `f64`
-/// (Rust's shortest round-trip representation).
-fn f(v: f64) -> String {
-    format!("{v:?}")
+/// Writes fields in header order. Floats use Rust's shortest round-trip form, so
+/// parsing them back gives the identical `f64`; a missing tick is written as -1.
+struct Out(Vec<String>);
+
+impl Out {
+    fn f(&mut self, v: f64) {
+        self.0.push(format!("{v:?}"));
+    }
+    fn tick(&mut self, t: Option<u64>) {
+        self.0
+            .push(t.map_or_else(|| "-1".to_string(), |v| v.to_string()));
+    }
+    fn u(&mut self, v: u64) {
+        self.0.push(v.to_string());
+    }
 }
+
+/// Reads fields in header order, mirroring [`Out`].
+struct In<'a> {
+    fields: &'a [&'a str],
+    next: usize,
+}
+
+impl<'a> In<'a> {
+    fn new(fields: &'a [&'a str], expected: usize) -> Result<In<'a>, String> {
+        if fields.len() != expected {
+            return Err(format!("expected {expected} columns, got {}", fields.len()));
+        }
+        Ok(In { fields, next: 0 })
+    }
+    fn raw(&mut self) -> &'a str {
+        let s = self.fields[self.next];
+        self.next += 1;
+        s
+    }
+    fn f(&mut self) -> Result<f64, String> {
+        let s = self.raw();
+        s.parse::<f64>().map_err(|_| format!("bad number '{s}'"))
+    }
+    fn u(&mut self) -> Result<u64, String> {
+        let s = self.raw();
+        s.parse::<u64>().map_err(|_| format!("bad integer '{s}'"))
+    }
+    fn tick(&mut self) -> Result<Option<u64>, String> {
+        let s = self.raw();
+        if s == "-1" {
+            Ok(None)
+        } else {
+            s.parse::<u64>()
+                .map(Some)
+                .map_err(|_| format!("bad tick '{s}'"))
+        }
+    }
+}
+
+const USER_COLUMNS: usize = 2 + 3 * USER_AXIS_COLUMNS.len() + 2;
+const SERVER_COLUMNS: usize = 2 + 3 * SERVER_AXIS_COLUMNS.len() + 1;
 
 impl UserRow {
     /// The row as CSV fields, in [`user_header`] order.
     pub fn fields(&self) -> Vec<String> {
-        let mut out = vec![self.tick.to_string(), f(self.t_s)];
+        let mut o = Out(Vec::with_capacity(USER_COLUMNS));
+        o.u(self.tick);
+        o.f(self.t_s);
         for a in 0..3 {
-            out.push(f(self.r[a]));
-            out.push(f(self.x[a]));
-            out.push(f(self.o[a]));
-            out.push(f(self.y[a]));
-            out.push(f(self.c[a]));
-            out.push(tick_str(self.xj_tick));
-            out.push(tick_str(self.c_tick));
+            for v in [self.r[a], self.x[a], self.o[a], self.y[a], self.c[a]] {
+                o.f(v);
+            }
+            o.tick(self.xj_tick);
+            o.tick(self.c_tick);
         }
-        out.push(f(self.late_us));
-        out.push(self.flags.to_string());
-        out
+        o.f(self.late_us);
+        o.u(self.flags as u64);
+        o.0
     }
 
-    /// Parses fields in [`user_header`] order.
+    /// Parses fields in [`user_header`] order. The per-axis tick columns repeat one
+    /// value per row; the x axis's copy is used.
     pub fn parse(fields: &[&str]) -> Result<UserRow, String> {
-        if fields.len() != user_header().len() {
-            return Err(format!(
-                "expected {} columns, got {}",
-                user_header().len(),
-                fields.len()
-            ));
-        }
+        let mut i = In::new(fields, USER_COLUMNS)?;
         let mut r = UserRow {
-            tick: fields[0]
-                .parse()
-                .map_err(|_| format!("bad tick '{}'", fields[0]))?,
-            t_s: parse_f(fields[1])?,
+            tick: i.u()?,
+            t_s: i.f()?,
             ..Default::default()
         };
         for a in 0..3 {
-            let b = 2 + 7 * a;
-            r.r[a] = parse_f(fields[b])?;
-            r.x[a] = parse_f(fields[b + 1])?;
-            r.o[a] = parse_f(fields[b + 2])?;
-            r.y[a] = parse_f(fields[b + 3])?;
-            r.c[a] = parse_f(fields[b + 4])?;
+            for v in [&mut r.r, &mut r.x, &mut r.o, &mut r.y, &mut r.c] {
+                v[a] = i.f()?;
+            }
+            let (xj, c) = (i.tick()?, i.tick()?);
             if a == 0 {
-                r.xj_tick = parse_tick(fields[b + 5])?;
-                r.c_tick = parse_tick(fields[b + 6])?;
+                r.xj_tick = xj;
+                r.c_tick = c;
             }
         }
-        r.late_us = parse_f(fields[23])?;
-        r.flags = fields[24]
-            .parse()
-            .map_err(|_| format!("bad flags '{}'", fields[24]))?;
+        r.late_us = i.f()?;
+        r.flags = u32::try_from(i.u()?).map_err(|_| "flags out of range".to_string())?;
         Ok(r)
     }
 }
@@ -172,49 +197,39 @@ impl UserRow {
 impl ServerRow {
     /// The row as CSV fields, in [`server_header`] order.
     pub fn fields(&self) -> Vec<String> {
-        let mut out = vec![self.tick.to_string(), f(self.t_s)];
+        let mut o = Out(Vec::with_capacity(SERVER_COLUMNS));
+        o.u(self.tick);
+        o.f(self.t_s);
         for a in 0..3 {
-            out.push(f(self.y1[a]));
-            out.push(f(self.y2[a]));
-            out.push(f(self.v[a]));
-            out.push(f(self.c1[a]));
-            out.push(tick_str(self.y1_tick));
-            out.push(tick_str(self.y2_tick));
+            for v in [self.y1[a], self.y2[a], self.v[a], self.c1[a]] {
+                o.f(v);
+            }
+            o.tick(self.y1_tick);
+            o.tick(self.y2_tick);
         }
-        out.push(self.flags.to_string());
-        out
+        o.u(self.flags as u64);
+        o.0
     }
 
-    /// Parses fields in [`server_header`] order.
+    /// Parses fields in [`server_header`] order (tick columns: the x axis's copy).
     pub fn parse(fields: &[&str]) -> Result<ServerRow, String> {
-        if fields.len() != server_header().len() {
-            return Err(format!(
-                "expected {} columns, got {}",
-                server_header().len(),
-                fields.len()
-            ));
-        }
+        let mut i = In::new(fields, SERVER_COLUMNS)?;
         let mut r = ServerRow {
-            tick: fields[0]
-                .parse()
-                .map_err(|_| format!("bad tick '{}'", fields[0]))?,
-            t_s: parse_f(fields[1])?,
+            tick: i.u()?,
+            t_s: i.f()?,
             ..Default::default()
         };
         for a in 0..3 {
-            let b = 2 + 6 * a;
-            r.y1[a] = parse_f(fields[b])?;
-            r.y2[a] = parse_f(fields[b + 1])?;
-            r.v[a] = parse_f(fields[b + 2])?;
-            r.c1[a] = parse_f(fields[b + 3])?;
+            for v in [&mut r.y1, &mut r.y2, &mut r.v, &mut r.c1] {
+                v[a] = i.f()?;
+            }
+            let (y1, y2) = (i.tick()?, i.tick()?);
             if a == 0 {
-                r.y1_tick = parse_tick(fields[b + 4])?;
-                r.y2_tick = parse_tick(fields[b + 5])?;
+                r.y1_tick = y1;
+                r.y2_tick = y2;
             }
         }
-        r.flags = fields[20]
-            .parse()
-            .map_err(|_| format!("bad flags '{}'", fields[20]))?;
+        r.flags = u32::try_from(i.u()?).map_err(|_| "flags out of range".to_string())?;
         Ok(r)
     }
 }

@@ -4,12 +4,11 @@
 //! exactly [`super::offline::simulate`]; with a recorded real-time schedule it is the
 //! model the recording must equal.
 
-use super::client_step::{coupling_step, plant_force, CouplingState};
 use super::config::{ConfigError, LoopConfig};
-use super::offline::{human_force, Trajectory};
+use super::offline::Trajectory;
 use super::record::{ServerRow, UserRow};
 use super::server_step::{ve_step, VeState};
-use crate::plant::{build_device, Device};
+use super::user::UserSide;
 
 /// What one user used at one tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -129,11 +128,7 @@ pub fn replay(cfg: &LoopConfig, sched: &Schedule) -> Result<Trajectory, ReplayEr
         ));
     }
     let t = cfg.period_s;
-    let mut dev = [
-        build_device(&cfg.plants[0], t, cfg.axes).map_err(ConfigError::from)?,
-        build_device(&cfg.plants[1], t, cfg.axes).map_err(ConfigError::from)?,
-    ];
-    let mut cs = [CouplingState::default(); 2];
+    let mut users = [UserSide::new(cfg, 0)?, UserSide::new(cfg, 1)?];
     let mut ve = VeState::default();
     let mut hx: [Vec<[f64; 3]>; 2] = [Vec::with_capacity(ticks), Vec::with_capacity(ticks)];
     let mut hy: [Vec<[f64; 3]>; 2] = [Vec::with_capacity(ticks), Vec::with_capacity(ticks)];
@@ -141,7 +136,7 @@ pub fn replay(cfg: &LoopConfig, sched: &Schedule) -> Result<Trajectory, ReplayEr
     let mut tr = Trajectory::default();
     for idx in 0..ticks {
         let n = idx as u64;
-        let x = [dev[0].velocity(), dev[1].velocity()];
+        let x = [users[0].velocity(), users[1].velocity()];
         hx[0].push(x[0]);
         hx[1].push(x[1]);
         let mut o = [[0.0; 3]; 2];
@@ -149,7 +144,7 @@ pub fn replay(cfg: &LoopConfig, sched: &Schedule) -> Result<Trajectory, ReplayEr
         for i in 0..2 {
             let j = 1 - i;
             let xj = fetch(&hx[j], sched.users[i][idx].xj_tick, "user", n)?;
-            let (oi, yi) = coupling_step(&mut cs[i], &cfg.couplings[i], t, x[i], xj);
+            let (oi, yi) = users[i].couple(cfg, x[i], xj);
             o[i] = oi;
             y[i] = yi;
             hy[i].push(yi);
@@ -178,13 +173,11 @@ pub fn replay(cfg: &LoopConfig, sched: &Schedule) -> Result<Trajectory, ReplayEr
                     *v = -*v;
                 }
             }
-            let r = human_force(cfg, i, n);
-            let (f, fl) = plant_force(cfg.ks, r, c, cfg.axes, cfg.force_limit_n);
-            dev[i].step(f);
+            let act = users[i].actuate(cfg, n, c);
             let row = UserRow {
                 tick: n,
                 t_s: n as f64 * t,
-                r,
+                r: act.r,
                 x: x[i],
                 o: o[i],
                 y: y[i],
@@ -192,7 +185,7 @@ pub fn replay(cfg: &LoopConfig, sched: &Schedule) -> Result<Trajectory, ReplayEr
                 xj_tick: us.xj_tick,
                 c_tick: us.c_tick,
                 late_us: 0.0,
-                flags: fl,
+                flags: act.flags,
             };
             if i == 0 {
                 tr.user1.push(row);

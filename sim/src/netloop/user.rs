@@ -1,0 +1,103 @@
+//! One user's side of the loop — steps 1-3 and 6 with their state — as one object.
+//! The offline simulator, the schedule replay and the networked client all drive a
+//! [`UserSide`], so the client-side orchestration exists exactly once.
+
+use super::client_step::{coupling_step, plant_force, CouplingState};
+use super::config::{ConfigError, LoopConfig};
+use crate::plant::{build_device, AnyDevice, Device};
+
+/// `R_i[n]` on the active axes, N.
+#[inline]
+pub fn human_force(cfg: &LoopConfig, user: usize, n: u64) -> [f64; 3] {
+    let r = cfg.profiles[user].value(n, cfg.period_s);
+    let mut out = [0.0; 3];
+    for a in 0..3 {
+        if cfg.axes[a] {
+            out[a] = r;
+        }
+    }
+    out
+}
+
+/// User `user`'s device and virtual coupling.
+#[derive(Debug, Clone)]
+pub struct UserSide {
+    user: usize,
+    device: AnyDevice,
+    coupling: CouplingState,
+}
+
+/// What step 6 did at one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Actuation {
+    /// Human force `R_i[n]`, N.
+    pub r: [f64; 3],
+    /// Force held on the device over the tick, N (after clamping).
+    pub force_n: [f64; 3],
+    /// Flag bits ([`super::record::FLAG_CLAMPED`]).
+    pub flags: u32,
+}
+
+impl UserSide {
+    /// User `user` (0 or 1) of `cfg`, at rest.
+    pub fn new(cfg: &LoopConfig, user: usize) -> Result<UserSide, ConfigError> {
+        Ok(UserSide {
+            user,
+            device: build_device(&cfg.plants[user], cfg.period_s, cfg.axes)?,
+            coupling: CouplingState::default(),
+        })
+    }
+
+    /// Step 1: the velocity sample `X_i[n]`, m/s.
+    #[inline]
+    pub fn velocity(&self) -> [f64; 3] {
+        self.device.velocity()
+    }
+
+    /// Steps 2-3 with the remote sample `X_j[n−d]`: returns `(O_i[n], Y_i[n])`.
+    #[inline]
+    pub fn couple(
+        &mut self,
+        cfg: &LoopConfig,
+        x_i: [f64; 3],
+        x_j_delayed: [f64; 3],
+    ) -> ([f64; 3], [f64; 3]) {
+        coupling_step(
+            &mut self.coupling,
+            &cfg.couplings[self.user],
+            cfg.period_s,
+            x_i,
+            x_j_delayed,
+        )
+    }
+
+    /// Step 6 at tick `n` with the VE force `c` (N): `Ks·(R − C)`, clamped, held on the
+    /// device for one tick.
+    #[inline]
+    pub fn actuate(&mut self, cfg: &LoopConfig, n: u64, c: [f64; 3]) -> Actuation {
+        let r = human_force(cfg, self.user, n);
+        let (force_n, flags) = plant_force(cfg.ks, r, c, cfg.axes, cfg.force_limit_n);
+        self.device.step(force_n);
+        Actuation { r, force_n, flags }
+    }
+
+    /// The device (for probing its state).
+    pub fn device(&self) -> &AnyDevice {
+        &self.device
+    }
+
+    /// Mutable device access (for probing its state).
+    pub fn device_mut(&mut self) -> &mut AnyDevice {
+        &mut self.device
+    }
+
+    /// The coupling state.
+    pub fn coupling_state(&self) -> &CouplingState {
+        &self.coupling
+    }
+
+    /// Mutable coupling state (for probing).
+    pub fn coupling_state_mut(&mut self) -> &mut CouplingState {
+        &mut self.coupling
+    }
+}
