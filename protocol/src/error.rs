@@ -80,6 +80,26 @@ impl DecodeError {
             _ => Some(RejectReason::Malformed),
         }
     }
+
+    /// A fixed name per variant (no payload), for counting rejections: a flood of
+    /// distinct bad bytes must not create distinct counters.
+    pub const fn name(&self) -> &'static str {
+        match self {
+            DecodeError::Truncated => "decode: truncated",
+            DecodeError::TrailingBytes => "decode: trailing bytes",
+            DecodeError::BadMagic(_) => "decode: bad magic",
+            DecodeError::UnsupportedVersion { .. } => "decode: unsupported version",
+            DecodeError::UnknownKind(_) => "decode: unknown kind",
+            DecodeError::InvalidSender(_) => "decode: invalid sender",
+            DecodeError::InvalidEnum { .. } => "decode: invalid enum",
+            DecodeError::InvalidUtf8 => "decode: invalid utf-8",
+            DecodeError::NonFinite { .. } => "decode: non-finite value",
+            DecodeError::Oversize { .. } => "decode: oversize field",
+            DecodeError::InvalidAxes(_) => "decode: invalid axes",
+            DecodeError::ConfigHashMismatch { .. } => "decode: welcome hash mismatch",
+            DecodeError::Malformed(_) => "decode: malformed",
+        }
+    }
 }
 
 /// Why a packet was not encoded. Nothing is sent that the other side would refuse.

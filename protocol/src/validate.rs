@@ -50,6 +50,15 @@ impl Refusal {
             Refusal::UnexpectedSender { .. } => RejectReason::Malformed,
         }
     }
+
+    /// A fixed name per variant, for counting refusals without unbounded keys.
+    pub const fn name(&self) -> &'static str {
+        match self {
+            Refusal::SessionMismatch { .. } => "session mismatch",
+            Refusal::ConfigMismatch { .. } => "config hash mismatch",
+            Refusal::UnexpectedSender { .. } => "unexpected sender",
+        }
+    }
 }
 
 /// May `sender` send `kind`? Join and Uplink come from users; Welcome, Start, Reject and

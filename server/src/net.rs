@@ -5,6 +5,7 @@ use crate::session::{Outgoing, Session};
 use protocol::{decode, encode_into, Message, Packet, Reject, RejectReason, SessionConfig};
 use recorder::Recorder;
 use sim::netloop::record::ServerRow;
+use sim::netloop::LoopConfig;
 use std::collections::{BTreeMap, HashMap};
 use std::future::Future;
 use std::net::SocketAddr;
@@ -30,10 +31,17 @@ pub struct ServerOptions {
 pub struct ServerStats {
     /// Datagrams received.
     pub received: u64,
-    /// Datagrams refused, by reason.
-    pub rejected: BTreeMap<String, u64>,
+    /// Datagrams refused, by reason (a fixed set of names, so the map stays small
+    /// whatever arrives).
+    pub rejected: BTreeMap<&'static str, u64>,
     /// Sessions that ended, with their end reason text.
     pub sessions_ended: Vec<(u64, String)>,
+}
+
+impl ServerStats {
+    fn reject(&mut self, why: &'static str) {
+        *self.rejected.entry(why).or_insert(0) += 1;
+    }
 }
 
 /// Major software version a client must have.
@@ -43,6 +51,16 @@ struct Live {
     session: Session,
     rec: Recorder<ServerRow>,
     sink: recorder::RowSink<ServerRow>,
+}
+
+/// The server's state between datagrams.
+struct Server {
+    opts: ServerOptions,
+    cfg: LoopConfig,
+    sessions: HashMap<u64, Live>,
+    stats: ServerStats,
+    out: Vec<Outgoing>,
+    rows: Vec<ServerRow>,
 }
 
 /// Serves on `socket` until `shutdown` resolves; flushes every recording.
@@ -55,74 +73,62 @@ pub async fn serve(
         .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e.to_string()))?;
     let t0 = Instant::now();
     let now_ms = || t0.elapsed().as_millis() as u64;
-    let mut sessions: HashMap<u64, Live> = HashMap::new();
-    let mut stats = ServerStats::default();
+    let mut srv = Server {
+        opts,
+        cfg,
+        sessions: HashMap::new(),
+        stats: ServerStats::default(),
+        out: Vec::with_capacity(16),
+        rows: Vec::with_capacity(16),
+    };
     let mut buf = vec![0u8; 2048];
     let mut tx = vec![0u8; protocol::MAX_PACKET_LEN];
-    let mut out: Vec<Outgoing> = Vec::with_capacity(16);
-    let mut rows: Vec<ServerRow> = Vec::with_capacity(16);
     let mut timer = tokio::time::interval(Duration::from_millis(50));
     tokio::pin!(shutdown);
-    let reject = |stats: &mut ServerStats, why: String| {
-        *stats.rejected.entry(why).or_insert(0) += 1;
-    };
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
             _ = timer.tick() => {
                 let now = now_ms();
-                for l in sessions.values_mut() {
-                    l.session.on_timer(now, &mut out);
+                for l in srv.sessions.values_mut() {
+                    l.session.on_timer(now, &mut srv.out);
                 }
             }
-            r = socket.recv_from(&mut buf) => {
-                let (n, from) = match r {
-                    Ok(v) => v,
-                    Err(e) => { tracing::warn!("recv: {e}"); continue; }
-                };
-                stats.received += 1;
-                let pkt = match decode(&buf[..n]) {
-                    Ok(p) => p,
-                    Err(e) => { reject(&mut stats, format!("decode: {e}")); continue; }
-                };
-                handle(&mut sessions, &opts, &cfg, pkt, from, now_ms(), &mut out, &mut rows, &mut stats);
-                for l in sessions.values_mut() {
-                    let _ = l;
-                }
-            }
+            r = socket.recv_from(&mut buf) => match r {
+                Ok((n, from)) => srv.datagram(&buf[..n], from, now_ms()),
+                Err(e) => tracing::warn!("recv: {e}"),
+            },
         }
-        for o in out.drain(..) {
-            match encode_into(&o.packet, &mut tx) {
-                Ok(len) => {
-                    if let Err(e) = socket.send_to(&tx[..len], o.to).await {
-                        tracing::warn!("send to {}: {e}", o.to);
-                    }
-                }
-                Err(e) => tracing::error!("encode: {e}"),
-            }
-        }
+        send_all(&socket, &mut srv.out, &mut tx).await;
         // Retire ended sessions: close their recordings.
-        let done: Vec<u64> = sessions
-            .iter()
-            .filter(|(_, l)| l.session.ended().is_some())
-            .map(|(k, _)| *k)
+        let ended: Vec<Live> = srv
+            .sessions
+            .extract_if(|_, l| l.session.ended().is_some())
+            .map(|(_, l)| l)
             .collect();
-        for k in done {
-            if let Some(l) = sessions.remove(&k) {
-                finish(l, &mut stats);
-            }
+        for l in ended {
+            finish(l, &mut srv.stats);
         }
     }
-    for (_, mut l) in sessions.drain() {
-        l.session.shutdown(&mut out);
-        finish(l, &mut stats);
+    for (_, mut l) in srv.sessions.drain() {
+        l.session.shutdown(&mut srv.out);
+        finish(l, &mut srv.stats);
     }
+    send_all(&socket, &mut srv.out, &mut tx).await;
+    Ok(srv.stats)
+}
+
+async fn send_all(socket: &UdpSocket, out: &mut Vec<Outgoing>, tx: &mut [u8]) {
     for o in out.drain(..) {
-        if let Ok(len) = encode_into(&o.packet, &mut tx) {
-            let _ = socket.send_to(&tx[..len], o.to).await;
+        match encode_into(&o.packet, tx) {
+            Ok(len) => {
+                if let Err(e) = socket.send_to(&tx[..len], o.to).await {
+                    tracing::warn!("send to {}: {e}", o.to);
+                }
+            }
+            Err(e) => tracing::error!("encode: {e}"),
         }
     }
-    Ok(stats)
 }
 
 fn finish(l: Live, stats: &mut ServerStats) {
@@ -145,26 +151,11 @@ fn finish(l: Live, stats: &mut ServerStats) {
     stats.sessions_ended.push((id, why));
 }
 
-#[allow(clippy::too_many_arguments)]
-fn handle(
-    sessions: &mut HashMap<u64, Live>,
-    opts: &ServerOptions,
-    cfg: &sim::netloop::LoopConfig,
-    pkt: Packet,
-    from: SocketAddr,
-    now: u64,
-    out: &mut Vec<Outgoing>,
-    rows: &mut Vec<ServerRow>,
-    stats: &mut ServerStats,
-) {
-    let sid = if pkt.header.session_id == 0 {
-        1
-    } else {
-        pkt.header.session_id
-    };
-    let mut refuse = |out: &mut Vec<Outgoing>, reason: RejectReason, text: String| {
-        *stats.rejected.entry(format!("{reason:?}")).or_insert(0) += 1;
-        out.push(Outgoing {
+impl Server {
+    /// Answers `from` with a Reject and counts it.
+    fn refuse(&mut self, from: SocketAddr, sid: u64, reason: RejectReason, text: String) {
+        self.stats.reject(reject_name(reason));
+        self.out.push(Outgoing {
             to: from,
             packet: Packet::new(
                 protocol::Header {
@@ -177,103 +168,121 @@ fn handle(
                 Message::Reject(Reject { reason, text }),
             ),
         });
-    };
-    if let Message::Join(j) = &pkt.message {
-        if !sessions.contains_key(&sid) {
-            if sessions.len() >= opts.max_sessions {
-                refuse(
-                    out,
-                    RejectReason::SessionFull,
-                    "server at its session limit".into(),
-                );
+    }
+
+    fn datagram(&mut self, bytes: &[u8], from: SocketAddr, now: u64) {
+        self.stats.received += 1;
+        match decode(bytes) {
+            Ok(pkt) => self.packet(pkt, from, now),
+            Err(e) => self.stats.reject(e.name()),
+        }
+    }
+
+    fn packet(&mut self, pkt: Packet, from: SocketAddr, now: u64) {
+        let sid = if pkt.header.session_id == 0 {
+            1
+        } else {
+            pkt.header.session_id
+        };
+        if let Message::Join(j) = &pkt.message {
+            self.join(sid, j, from, now);
+            return;
+        }
+        let Some(l) = self.sessions.get_mut(&sid) else {
+            self.stats.reject("unknown session");
+            return;
+        };
+        let expect = protocol::Expect {
+            session_id: sid,
+            config_hash: l.session.config_hash(),
+        };
+        if let Err(r) = protocol::validate(&pkt.header, pkt.kind(), &expect) {
+            self.stats.reject(r.name());
+            return;
+        }
+        let Some(slot) = pkt.header.sender.slot() else {
+            self.stats.reject("sender is not a user");
+            return;
+        };
+        if l.session.peer(slot) != Some(from) {
+            self.stats.reject("source address not bound to slot");
+            return;
+        }
+        l.session.heard(slot, now);
+        match &pkt.message {
+            Message::Uplink(u) => {
+                l.session
+                    .on_uplink(slot, pkt.header.tick, u, now, &mut self.out, &mut self.rows);
+                for r in self.rows.drain(..) {
+                    l.sink.push(r);
+                }
+            }
+            Message::Leave(lv) => l.session.on_leave(slot, lv, &mut self.out),
+            Message::Heartbeat => {}
+            _ => self.stats.reject("unexpected message from a user"),
+        }
+    }
+
+    fn join(&mut self, sid: u64, j: &protocol::Join, from: SocketAddr, now: u64) {
+        // Refuse before creating anything: a bad join leaves no session or file behind.
+        if j.client_version.major != CLIENT_MAJOR {
+            let text = format!("client version {:?}", j.client_version);
+            self.refuse(from, sid, RejectReason::BadVersion, text);
+            return;
+        }
+        if !self.sessions.contains_key(&sid) {
+            if self.sessions.len() >= self.opts.max_sessions {
+                let text = "server at its session limit".to_string();
+                self.refuse(from, sid, RejectReason::SessionFull, text);
                 return;
             }
-            let path = opts.out.join(format!("session-{sid}")).join("server.csv");
+            let path = self
+                .opts
+                .out
+                .join(format!("session-{sid}"))
+                .join("server.csv");
             let rec = match Recorder::<ServerRow>::create(&path) {
                 Ok(r) => r,
                 Err(e) => {
                     tracing::error!("{e}");
-                    refuse(
-                        out,
-                        RejectReason::Malformed,
-                        format!("server cannot record: {e}"),
-                    );
+                    let text = format!("server cannot record: {e}");
+                    self.refuse(from, sid, RejectReason::Malformed, text);
                     return;
                 }
             };
-            let sink = rec.sink();
-            sessions.insert(
+            let session = Session::new(
                 sid,
-                Live {
-                    session: Session::new(
-                        sid,
-                        opts.config.clone(),
-                        cfg.clone(),
-                        opts.peer_timeout_ms,
-                    ),
-                    rec,
-                    sink,
-                },
+                self.opts.config.clone(),
+                self.cfg.clone(),
+                self.opts.peer_timeout_ms,
             );
+            let sink = rec.sink();
+            self.sessions.insert(sid, Live { session, rec, sink });
             tracing::info!("session {sid} created");
         }
-        let l = sessions.get_mut(&sid).expect("inserted above");
-        if j.client_version.major != CLIENT_MAJOR {
-            refuse(
-                out,
-                RejectReason::BadVersion,
-                format!("client version {:?}", j.client_version),
-            );
-            return;
-        }
-        match l.session.on_join(from, j.requested_slot, now, out) {
+        let l = self
+            .sessions
+            .get_mut(&sid)
+            .expect("present: checked or inserted above");
+        match l
+            .session
+            .on_join(from, j.requested_slot, now, &mut self.out)
+        {
             Ok(s) => tracing::info!("session {sid}: {from} joined as user {}", s.index() + 1),
-            Err(r) => refuse(out, r, format!("join refused: {r:?}")),
+            Err(r) => self.refuse(from, sid, r, format!("join refused: {r:?}")),
         }
-        return;
     }
-    let Some(l) = sessions.get_mut(&sid) else {
-        *stats.rejected.entry("UnknownSession".into()).or_insert(0) += 1;
-        return;
-    };
-    let expect = protocol::Expect {
-        session_id: sid,
-        config_hash: l.session.config_hash(),
-    };
-    if let Err(r) = protocol::validate(&pkt.header, pkt.kind(), &expect) {
-        *stats.rejected.entry(format!("{r}")).or_insert(0) += 1;
-        return;
-    }
-    let Some(slot) = pkt.header.sender.slot() else {
-        *stats
-            .rejected
-            .entry("sender is not a user".into())
-            .or_insert(0) += 1;
-        return;
-    };
-    if l.session.peer(slot) != Some(from) {
-        *stats
-            .rejected
-            .entry("source address not bound to slot".into())
-            .or_insert(0) += 1;
-        return;
-    }
-    l.session.heard(slot, now);
-    match &pkt.message {
-        Message::Uplink(u) => {
-            l.session
-                .on_uplink(slot, pkt.header.tick, u, now, out, rows);
-            for r in rows.drain(..) {
-                l.sink.push(r);
-            }
-        }
-        Message::Leave(lv) => l.session.on_leave(slot, lv, out),
-        Message::Heartbeat => {}
-        other => {
-            *stats
-                .rejected
-                .entry(format!("unexpected {:?} from user", other.kind()))
-                .or_insert(0) += 1;
-        }
+}
+
+/// Counter name of a reject code.
+fn reject_name(r: RejectReason) -> &'static str {
+    match r {
+        RejectReason::ConfigMismatch => "reject: config mismatch",
+        RejectReason::SlotTaken => "reject: slot taken",
+        RejectReason::SessionFull => "reject: session full",
+        RejectReason::BadVersion => "reject: bad version",
+        RejectReason::Unauthorized => "reject: unauthorized",
+        RejectReason::UnknownSession => "reject: unknown session",
+        RejectReason::Malformed => "reject: malformed",
     }
 }

@@ -309,7 +309,7 @@ impl Session {
             y1_tick: y1.map(|s| s.tick),
             y2_tick: y2.map(|s| s.tick),
             flags: if held {
-                sim::netloop::record::FLAG_XJ_HELD
+                sim::netloop::record::FLAG_Y_HELD
             } else {
                 0
             },
