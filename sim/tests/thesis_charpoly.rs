@@ -157,3 +157,24 @@ fn general_polynomial_factors_into_symmetric_times_common_mode() {
         }
     }
 }
+
+/// The numbers docs/model.md quotes for the ZOH x plant and D(1).
+#[test]
+fn discrete_thesis_x_plant_and_d_at_1() {
+    let g =
+        sim::netloop::charpoly::discrete_plant(&PlantSpec::Thesis(Axis::X), Axis::X, 0.01).unwrap();
+    assert_eq!(g.z_minus_1, 1);
+    let c = g.num.coeffs()[0] / g.den.leading();
+    let mut poles: Vec<f64> = g.den.roots().iter().map(|r| r.re).collect();
+    poles.sort_by(|a, b| b.partial_cmp(a).unwrap());
+    let p = char_poly_symmetric(&cfg(1.0, 0.0, 1.0, 0.0, 1.0), Axis::X).unwrap();
+    println!(
+        "c' = {c:.7}, poles {:.6} {:.6}, D(1)/(Ks k Ke) = {:.8e}",
+        poles[0],
+        poles[1],
+        p.eval(1.0)
+    );
+    assert!((c - 0.0702548).abs() < 5e-8);
+    assert!((poles[0] - 0.990017).abs() < 5e-7 && (poles[1] - 0.048317).abs() < 5e-7);
+    assert!((p.eval(1.0) - 5.6203873e-5).abs() < 1e-12);
+}

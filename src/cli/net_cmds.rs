@@ -1,11 +1,10 @@
 //! `hapticnet server` and `hapticnet client`.
 
-use super::loop_args::parse_profile;
+use super::loop_args::{parse_profile, LoopArgs};
 use anyhow::{Context, Result};
 use clap::Args;
 use protocol::{SessionConfig, SlotRequest, TimingMode};
 use sim::netloop::LoopConfig;
-use sim::plant::PlantSpec;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -57,22 +56,23 @@ pub struct SessionArgs {
 impl SessionArgs {
     /// The loop config these arguments describe (validated).
     pub fn loop_config(&self) -> Result<LoopConfig> {
-        let plant = PlantSpec::parse(&self.plant).context("--plant")?;
         anyhow::ensure!(
             self.delay >= 1,
             "--delay must be >= 1 over the network (got {})",
             self.delay
         );
-        let mut c = LoopConfig::symmetric(
-            plant,
-            self.period,
-            self.delay as usize,
-            self.ke,
-            self.be,
-            self.k,
-            self.b,
-            self.ks,
-        );
+        let mut c = LoopArgs {
+            k: self.k,
+            b: self.b,
+            ke: self.ke,
+            be: self.be,
+            delay: self.delay as usize,
+            delay2: None,
+            ks: self.ks,
+            period: self.period,
+            plant: self.plant.clone(),
+        }
+        .to_config()?;
         c.axes = match self.axes.as_str() {
             "x" => [true, false, false],
             "xyz" => [true, true, true],
@@ -85,6 +85,30 @@ impl SessionArgs {
         c.force_limit_n = Some(sim::netloop::PHANTOM_MAX_FORCE_N);
         c.validate().context("invalid session parameters")?;
         Ok(c)
+    }
+
+    /// These arguments as command-line flags (for spawning a server with them).
+    pub fn to_flags(&self) -> Vec<String> {
+        let mut f = Vec::new();
+        for (name, v) in [
+            ("--k", self.k.to_string()),
+            ("--b", self.b.to_string()),
+            ("--ke", self.ke.to_string()),
+            ("--be", self.be.to_string()),
+            ("--delay", self.delay.to_string()),
+            ("--ks", self.ks.to_string()),
+            ("--period", self.period.to_string()),
+            ("--plant", self.plant.clone()),
+            ("--axes", self.axes.clone()),
+            ("--mode", self.mode.clone()),
+            ("--duration", self.duration.to_string()),
+            ("--profile1", self.profile1.clone()),
+            ("--profile2", self.profile2.clone()),
+        ] {
+            // `--flag=value` so that values starting with '-' are not taken as flags.
+            f.push(format!("{name}={v}"));
+        }
+        f
     }
 
     /// The wire config.

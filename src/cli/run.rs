@@ -128,35 +128,6 @@ fn session_args(a: &RunArgs) -> Result<SessionArgs> {
     Ok(s)
 }
 
-fn session_flags(s: &SessionArgs) -> Vec<String> {
-    vec![
-        "--k".into(),
-        s.k.to_string(),
-        "--b".into(),
-        s.b.to_string(),
-        "--ke".into(),
-        s.ke.to_string(),
-        "--be".into(),
-        s.be.to_string(),
-        "--delay".into(),
-        s.delay.to_string(),
-        "--ks".into(),
-        s.ks.to_string(),
-        "--period".into(),
-        s.period.to_string(),
-        "--plant".into(),
-        s.plant.clone(),
-        "--axes".into(),
-        s.axes.clone(),
-        "--mode".into(),
-        s.mode.clone(),
-        "--duration".into(),
-        s.duration.to_string(),
-        format!("--profile1={}", s.profile1),
-        format!("--profile2={}", s.profile2),
-    ]
-}
-
 /// Runs the main job.
 pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     let s = session_args(a)?;
@@ -178,7 +149,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
                 .arg("server")
                 .args(["--listen", "127.0.0.1:0", "--out"])
                 .arg(dir.join("server"))
-                .args(session_flags(&s))
+                .args(s.to_flags())
                 .stdout(Stdio::piped())
                 .stderr(Stdio::inherit())
                 .spawn()
