@@ -1,7 +1,7 @@
 //! End-to-end tests: the real binary, a server and two clients on 127.0.0.1:0.
 //! No timing assertions: lockstep runs are compared tick by tick.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn bin() -> &'static str {
@@ -14,41 +14,48 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
+/// Runs `hapticnet ARGS --out DIR`, asserts success, returns stdout.
+fn run_ok(args: &[&str], dir: &Path) -> String {
+    let out = Command::new(bin())
+        .args(args)
+        .arg("--out")
+        .arg(dir)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{args:?}: {text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    text
+}
+
+/// One numeric column of a recorded CSV.
+fn column(path: &Path, name: &str) -> Vec<f64> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let h = r.headers().unwrap().clone();
+    let i = h.iter().position(|c| c == name).unwrap();
+    r.records()
+        .map(|x| x.unwrap()[i].parse().unwrap())
+        .collect()
+}
+
 #[test]
 fn lockstep_thesis_preset_equals_offline_simulation_bit_for_bit() {
     let dir = tmp("thesis");
-    let out = Command::new(bin())
-        .args(["run", "--preset", "thesis", "--duration", "5", "--out"])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{text}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let text = run_ok(&["run", "--preset", "thesis", "--duration", "5"], &dir);
     assert!(text.contains("replay: holds"), "{text}");
     // Independent offline simulation of the same loop.
     let sim_dir = dir.join("offline");
-    let st = Command::new(bin())
-        .args([
-            "simulate", "--k", "10", "--ke", "1", "--be", "17", "--ticks", "500", "--out",
-        ])
-        .arg(&sim_dir)
-        .status()
-        .unwrap();
-    assert!(st.success());
-    let read = |p: PathBuf| -> Vec<f64> {
-        let mut r = csv::Reader::from_path(p).unwrap();
-        let h = r.headers().unwrap().clone();
-        let i = h.iter().position(|c| c == "C_x").unwrap();
-        r.records()
-            .map(|x| x.unwrap()[i].parse().unwrap())
-            .collect()
-    };
-    let net = read(dir.join("user1.csv"));
-    let off = read(sim_dir.join("user1.csv"));
+    run_ok(
+        &[
+            "simulate", "--k", "10", "--ke", "1", "--be", "17", "--ticks", "500",
+        ],
+        &sim_dir,
+    );
+    let net = column(&dir.join("user1.csv"), "C_x");
+    let off = column(&sim_dir.join("user1.csv"), "C_x");
     assert_eq!(net.len(), 500);
     for (n, (a, b)) in net.iter().zip(&off).enumerate() {
         assert!(
@@ -62,8 +69,8 @@ fn lockstep_thesis_preset_equals_offline_simulation_bit_for_bit() {
 #[test]
 fn lockstep_unstable_k30_d2_diverges_safely_and_agrees() {
     let dir = tmp("unstable");
-    let out = Command::new(bin())
-        .args([
+    let text = run_ok(
+        &[
             "run",
             "--preset",
             "thesis",
@@ -77,27 +84,16 @@ fn lockstep_unstable_k30_d2_diverges_safely_and_agrees() {
             "2",
             "--duration",
             "20",
-            "--out",
-        ])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{text}\n{}",
-        String::from_utf8_lossy(&out.stderr)
+        ],
+        &dir,
     );
     assert!(text.contains("prediction: unstable"), "{text}");
     assert!(text.contains("observed: diverging"), "{text}");
     assert!(text.contains("prediction and observation agree"), "{text}");
     assert!(text.contains("replay: holds"), "{text}");
-    // Forces stayed within the device limit.
-    let mut r = csv::Reader::from_path(dir.join("user1.csv")).unwrap();
-    let h = r.headers().unwrap().clone();
-    let ix = h.iter().position(|c| c == "X_x").unwrap();
-    for rec in r.records() {
-        let v: f64 = rec.unwrap()[ix].parse().unwrap();
+    // Velocities stayed finite: the 8.5 N clamp and the safety stop kept the
+    // diverging run from overflowing.
+    for v in column(&dir.join("user1.csv"), "X_x") {
         assert!(v.is_finite());
     }
 }
