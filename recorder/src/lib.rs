@@ -5,6 +5,10 @@
 //! rows, writes them through a buffer, flushes at least every 100 ms (so a crash loses
 //! at most the last flush interval) and fsyncs on close. A full channel drops the row
 //! and counts it; the count is reported at close.
+//!
+//! **Whole rows only.** Bytes reach the file only at row boundaries ([`RowBoundaryFile`]),
+//! so a process killed at any instant leaves a file whose every line is a complete
+//! row: readable without repair.
 
 use sim::netloop::record::{server_header, user_header, ServerRow, UserRow};
 use std::fs::File;
@@ -31,6 +35,56 @@ pub enum RecordError {
         /// Cause.
         source: std::io::Error,
     },
+}
+
+/// The file side of a recording: buffers bytes and writes them to the file only
+/// when told a row ended (`flush`, which the CSV writer calls once per row here), at
+/// most every [`FLUSH_INTERVAL_MS`] or when 256 KiB are pending.
+#[derive(Debug)]
+pub struct RowBoundaryFile {
+    file: File,
+    pending: Vec<u8>,
+    last_write: Instant,
+}
+
+impl RowBoundaryFile {
+    const MAX_PENDING: usize = 256 * 1024;
+
+    fn new(file: File) -> RowBoundaryFile {
+        RowBoundaryFile {
+            file,
+            pending: Vec::with_capacity(Self::MAX_PENDING),
+            last_write: Instant::now(),
+        }
+    }
+
+    /// Writes everything pending (whole rows) to the file.
+    fn write_out(&mut self) -> std::io::Result<()> {
+        use std::io::Write;
+        if !self.pending.is_empty() {
+            self.file.write_all(&self.pending)?;
+            self.pending.clear();
+        }
+        self.last_write = Instant::now();
+        Ok(())
+    }
+}
+
+impl std::io::Write for RowBoundaryFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.pending.extend_from_slice(buf);
+        Ok(buf.len())
+    }
+
+    /// A row boundary: write out if the interval passed or the buffer is large.
+    fn flush(&mut self) -> std::io::Result<()> {
+        if self.pending.len() >= Self::MAX_PENDING
+            || self.last_write.elapsed() >= Duration::from_millis(FLUSH_INTERVAL_MS)
+        {
+            self.write_out()?;
+        }
+        Ok(())
+    }
 }
 
 /// A row that can be written as CSV.
@@ -117,12 +171,13 @@ impl<R: CsvRow> Recorder<R> {
                     path: p.clone(),
                     source,
                 };
-                let mut w = csv::Writer::from_writer(std::io::BufWriter::new(
-                    file.try_clone().map_err(io)?,
-                ));
+                let mut w =
+                    csv::Writer::from_writer(RowBoundaryFile::new(file.try_clone().map_err(io)?));
                 w.write_record(R::header()).map_err(|e| io(e.into()))?;
+                // Each flush hands whole rows to the RowBoundaryFile, which writes
+                // them out at most every FLUSH_INTERVAL_MS.
+                w.flush().map_err(io)?;
                 let mut rows = 0u64;
-                let mut last_flush = Instant::now();
                 loop {
                     match rx.recv_timeout(Duration::from_millis(FLUSH_INTERVAL_MS / 2)) {
                         Ok(r) => {
@@ -132,13 +187,11 @@ impl<R: CsvRow> Recorder<R> {
                         Err(RecvTimeoutError::Timeout) => {}
                         Err(RecvTimeoutError::Disconnected) => break,
                     }
-                    if last_flush.elapsed() >= Duration::from_millis(FLUSH_INTERVAL_MS) {
-                        w.flush().map_err(io)?;
-                        last_flush = Instant::now();
-                    }
+                    w.flush().map_err(io)?;
                 }
                 w.flush().map_err(io)?;
-                drop(w);
+                let mut inner = w.into_inner().map_err(|e| io(e.into_error()))?;
+                inner.write_out().map_err(io)?;
                 file.sync_all().map_err(io)?;
                 Ok(rows)
             })
@@ -227,6 +280,38 @@ mod tests {
         let back = read_rows(&path, UserRow::parse).unwrap();
         assert_eq!(back.len(), 500);
         assert_eq!(back[7].x[0], 0.7000000000000001);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// Mid-run (nothing closed), the file holds only whole rows, however the bytes
+    /// were split by the CSV writer's internal buffer.
+    #[test]
+    fn open_file_holds_only_whole_rows() {
+        let dir = std::env::temp_dir().join(format!("hapticnet-rec-open-{}", std::process::id()));
+        let path = dir.join("user1.csv");
+        let rec = Recorder::<UserRow>::create(&path).unwrap();
+        let sink = rec.sink();
+        for n in 0..3000u64 {
+            let mut r = UserRow {
+                tick: n,
+                ..Default::default()
+            };
+            r.c[0] = 1.0 / (n as f64 + 3.0);
+            assert!(sink.push(r));
+        }
+        // Let at least one interval pass so some rows are written out.
+        let limit = Instant::now() + Duration::from_secs(20);
+        while std::fs::metadata(&path).map_or(0, |m| m.len()) == 0 {
+            assert!(Instant::now() < limit, "nothing written");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.ends_with('\n'), "partial row on disk");
+        let rows = read_rows(&path, UserRow::parse).unwrap();
+        assert!(rows.iter().enumerate().all(|(i, r)| r.tick == i as u64));
+        drop(sink);
+        assert_eq!(rec.close().unwrap().rows, 3000);
+        assert_eq!(read_rows(&path, UserRow::parse).unwrap().len(), 3000);
         std::fs::remove_dir_all(&dir).ok();
     }
 
