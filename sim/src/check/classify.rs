@@ -1,16 +1,30 @@
 //! Classifies an observed run as converging, diverging or undecided from a fitted
 //! growth rate of its deviation envelope.
 //!
-//! Method: the deviation is `|C_1[n] − C1ss|` (the predicted steady state, or the
-//! mean of the last 10 % of the run when none is known). The run is cut into
+//! Method: the deviation is the tick-to-tick change `|C_1[n] − C_1[n−1]|`. Every
+//! mode of the loop shows in it with its own growth rate ρ per tick, except the modes
+//! at exactly z = 1, which it removes: those are the bounded integrator modes that
+//! the characteristic polynomial cancels (see `netloop::charpoly`) and that a
+//! real-time run excites whenever a held velocity sample leaves a permanent position
+//! offset, so `C_1` settles a few 1e-8 N away from the predicted steady state. A
+//! deviation from the predicted `C1ss` would read that harmless drift as growth;
+//! the change does not. The predicted steady state (or the mean of the last 10 %)
+//! is still reported as `reference_n`. The run is cut into
 //! windows of `w` ticks (`w` = max(1 % of the run, 2 ticks, one period of the
 //! predicted dominant oscillation)); the envelope is each window's maximum. A
 //! least-squares line through `ln(envelope)` against time over the windows from the
 //! first 10 % on (stopping at the first clamped tick or at the 1e-12 N numerical
 //! floor) gives the growth rate λ in 1/s. The envelope must change by at least a
-//! factor of 2 over the fitted span (`|λ|·span ≥ ln 2`) for a decision; otherwise the
-//! run is **undecided** and the note says how long a run would decide it
-//! (3 predicted time constants).
+//! factor of 2 over the fitted span (`|λ|·span ≥ ln 2`) for a decision.
+//!
+//! **Disturbance floor.** A fast loop (τ of a few ms at 1 kHz) has finished its
+//! transient inside the first 10 %; what is left is the response to real-time
+//! disturbances (held ticks, late data), a stationary floor whose fit is flat. Such a
+//! run is still decided as converging when (a) the envelope's maximum over the last
+//! quarter is at most half its maximum over the first quarter (which contains the
+//! step), and (b) a fit over the last half shows no growth (`λ·span < ln 2 / 2`). The
+//! note then gives the floor in N. A run that fits neither rule is **undecided** and
+//! the note says how long a run would decide it (3 predicted time constants).
 
 use serde::{Deserialize, Serialize};
 
@@ -90,6 +104,10 @@ pub fn classify(inp: ClassifyInput<'_>) -> Classification {
     if n < 20 {
         return undecided(format!("undecided: only {n} ticks"), f64::NAN, 0.0);
     }
+    // Tick 0 has no predecessor: its change is taken as 0, not as |C_1[0]|.
+    let dev: Vec<f64> = std::iter::once(0.0)
+        .chain(inp.c1.windows(2).map(|p| (p[1] - p[0]).abs()))
+        .collect();
     let clamp_at = inp.clamped.iter().position(|&c| c).unwrap_or(n);
     let osc_ticks = if inp.dominant_freq_rad_s > 0.0 {
         (2.0 * std::f64::consts::PI / inp.dominant_freq_rad_s / t).ceil() as usize
@@ -101,12 +119,11 @@ pub fn classify(inp: ClassifyInput<'_>) -> Classification {
     let mut ts = Vec::new();
     let mut ls = Vec::new();
     let mut k = start;
+    let mut floor_hit = false;
     while k + w <= n.min(clamp_at.max(start + 2 * w).min(n)) {
-        let env = inp.c1[k..k + w]
-            .iter()
-            .map(|c| (c - reference).abs())
-            .fold(0.0, f64::max);
+        let env = dev[k..k + w].iter().copied().fold(0.0, f64::max);
         if env < 1e-12 {
+            floor_hit = true;
             break;
         }
         ts.push((k + w / 2) as f64 * t);
@@ -137,24 +154,24 @@ pub fn classify(inp: ClassifyInput<'_>) -> Classification {
                 note: format!("force saturated at tick {clamp_at} before a fit was possible"),
             };
         }
-        if ts.is_empty() && start < n {
+        if floor_hit {
             return Classification {
                 observed: Observed::Converging,
                 growth_rate_per_s: f64::NEG_INFINITY,
                 fit_span_s: 0.0,
                 reference_n: reference,
-                note: "deviation reached the 1e-12 N floor".into(),
+                note: format!(
+                    "the per-tick change of C_1 reached the 1e-12 N floor by t = {:.3} s",
+                    k as f64 * t
+                ),
             };
+        }
+        if let Some(c) = disturbance_floor(&dev, t, reference, w, clamp_at, f64::NAN, 0.0) {
+            return c;
         }
         return run_longer(f64::NAN, 0.0);
     }
-    let m = ts.len() as f64;
-    let mt = ts.iter().sum::<f64>() / m;
-    let ml = ls.iter().sum::<f64>() / m;
-    let sxy: f64 = ts.iter().zip(&ls).map(|(a, b)| (a - mt) * (b - ml)).sum();
-    let sxx: f64 = ts.iter().map(|a| (a - mt) * (a - mt)).sum();
-    let lam = if sxx > 0.0 { sxy / sxx } else { 0.0 };
-    let span = ts[ts.len() - 1] - ts[0];
+    let (lam, span) = fit_line(&ts, &ls);
     if lam * span >= std::f64::consts::LN_2 || (clamp_at < n && lam > 0.0) {
         Classification {
             observed: Observed::Diverging,
@@ -179,9 +196,69 @@ pub fn classify(inp: ClassifyInput<'_>) -> Classification {
                 -1.0 / lam
             ),
         }
+    } else if let Some(c) = disturbance_floor(&dev, t, reference, w, clamp_at, lam, span) {
+        c
     } else {
         run_longer(lam, span)
     }
+}
+
+/// Least-squares slope of `ls` against `ts` and the time span covered.
+fn fit_line(ts: &[f64], ls: &[f64]) -> (f64, f64) {
+    let m = ts.len() as f64;
+    let mt = ts.iter().sum::<f64>() / m;
+    let ml = ls.iter().sum::<f64>() / m;
+    let sxy: f64 = ts.iter().zip(ls).map(|(a, b)| (a - mt) * (b - ml)).sum();
+    let sxx: f64 = ts.iter().map(|a| (a - mt) * (a - mt)).sum();
+    let lam = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    (lam, ts[ts.len() - 1] - ts[0])
+}
+
+/// The disturbance-floor rule of the module docs, or None when it does not apply.
+fn disturbance_floor(
+    dev_all: &[f64],
+    period_s: f64,
+    reference: f64,
+    w: usize,
+    clamp_at: usize,
+    lam: f64,
+    span: f64,
+) -> Option<Classification> {
+    let n = dev_all.len();
+    if clamp_at < n {
+        return None;
+    }
+    let dev = |r: std::ops::Range<usize>| dev_all[r].iter().copied().fold(0.0, f64::max);
+    let (early, late) = (dev(0..n / 4), dev(n - n / 4..n));
+    if late > 0.5 * early || late.is_nan() {
+        return None;
+    }
+    let (mut ts, mut ls) = (Vec::new(), Vec::new());
+    let mut k = n / 2;
+    while k + w <= n {
+        let env = dev(k..k + w).max(1e-300);
+        ts.push((k + w / 2) as f64 * period_s);
+        ls.push(env.ln());
+        k += w;
+    }
+    if ts.len() < 3 {
+        return None;
+    }
+    let (lam_late, span_late) = fit_line(&ts, &ls);
+    if lam_late * span_late >= 0.5 * std::f64::consts::LN_2 {
+        return None;
+    }
+    Some(Classification {
+        observed: Observed::Converging,
+        growth_rate_per_s: lam,
+        fit_span_s: span,
+        reference_n: reference,
+        note: format!(
+            "transient over; the per-tick change of C_1 fell from {early:.3e} N (first \
+             quarter) to a stationary floor of {late:.3e} N (last quarter, no growth: \
+             {lam_late:.3}/s)"
+        ),
+    })
 }
 
 #[cfg(test)]
@@ -229,5 +306,28 @@ mod tests {
         let r = classify(input(&c, &cl, 20.0));
         assert_eq!(r.observed, Observed::Undecided, "{r:?}");
         assert!(r.note.contains("run longer than 60.0 s"), "{}", r.note);
+    }
+
+    /// A fast transient followed by a stationary disturbance floor (held ticks in a
+    /// real-time run) converges; the same floor growing slowly does not.
+    #[test]
+    fn disturbance_floor_after_fast_transient() {
+        let floor = |n: usize| 1e-4 * ((n * 7919 % 101) as f64 / 101.0 - 0.5);
+        let c: Vec<f64> = (0..5000)
+            .map(|n| 1.0 - (-(n as f64) / 12.0).exp() + floor(n))
+            .collect();
+        let cl = vec![false; c.len()];
+        let mut i = input(&c, &cl, 0.012);
+        i.period_s = 0.001;
+        let r = classify(i);
+        assert_eq!(r.observed, Observed::Converging, "{r:?}");
+        assert!(r.note.contains("floor"), "{}", r.note);
+        let g: Vec<f64> = (0..5000)
+            .map(|n| 1.0 - (-(n as f64) / 12.0).exp() + floor(n) * (n as f64 / 1000.0).exp())
+            .collect();
+        let mut i = input(&g, &cl, 0.012);
+        i.period_s = 0.001;
+        let r = classify(i);
+        assert_ne!(r.observed, Observed::Converging, "{r:?}");
     }
 }

@@ -38,7 +38,8 @@ struct Acc {
 impl Acc {
     fn cmp(&mut self, rec: f64, model: f64, what: impl FnOnce() -> String) {
         self.n += 1;
-        if rec.to_bits() == model.to_bits() {
+        // Numeric equality: bit-identical, or +0 against −0 (same value, sign bit only).
+        if rec.to_bits() == model.to_bits() || rec == model {
             return;
         }
         self.diff += 1;
