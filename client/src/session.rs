@@ -79,6 +79,9 @@ pub struct ClientReport {
     pub late_us: [f64; 3],
     /// Rows dropped by the recorder.
     pub dropped_rows: u64,
+    /// True when the loop ran all its ticks or made a safety stop; false when the
+    /// session ended early (peer or server gone, server shutdown).
+    pub complete: bool,
 }
 
 enum NetEvent {
@@ -125,6 +128,7 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
     let deadline = Instant::now() + opts.join_timeout;
     let mut welcome: Option<(protocol::Slot, SessionConfig, u64)> = None;
     let mut start: Option<TimingMode> = None;
+    let mut start_at = Instant::now();
     let mut last_join = Instant::now() - Duration::from_secs(1);
     while start.is_none() {
         let now = Instant::now();
@@ -145,7 +149,10 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
                     Message::Welcome(w) => {
                         welcome = Some((w.slot, w.config, p.header.session_id));
                     }
-                    Message::Start(s) if welcome.is_some() => start = Some(s.timing),
+                    Message::Start(s) if welcome.is_some() => {
+                        start = Some(s.timing);
+                        start_at = Instant::now() + protocol::START_DELAY;
+                    }
                     Message::Reject(r) => return Err(ClientError::Refused(r.reason, r.text)),
                     _ => {}
                 },
@@ -180,6 +187,7 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
         data_timeout: opts.data_timeout,
         rt_priority: opts.rt_priority,
         pin_core: opts.pin_core,
+        origin: start_at,
     };
     let handle = std::thread::Builder::new()
         .name(format!("haptic-loop-{user}"))
@@ -215,7 +223,7 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
         .join()
         .map_err(|_| ClientError::Config("loop thread panicked".into()))?;
     let summary = rec.close()?;
-    let (ticks, end, stats) = out?;
+    let (ticks, end, complete, stats) = out?;
     Ok(ClientReport {
         user,
         ticks,
@@ -223,6 +231,7 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
         missed: stats.missed(),
         late_us: [stats.p50_us(), stats.p99_us(), stats.max_us()],
         dropped_rows: summary.dropped,
+        complete,
     })
 }
 
@@ -257,6 +266,8 @@ struct LoopParams {
     data_timeout: Duration,
     rt_priority: Option<i32>,
     pin_core: Option<usize>,
+    /// Wall-clock instant of tick 0 (both clients: Start arrival + START_DELAY).
+    origin: Instant,
 }
 
 /// Downlinks of VE ticks later than the local tick wait in a ring of this many slots.
@@ -265,7 +276,8 @@ const FUTURE_SLOTS: usize = 64;
 /// Consecutive clamped ticks after which a run is stopped for safety.
 pub const SAFETY_CLAMP_TICKS: u64 = 100;
 
-type LoopOut = Result<(u64, String, LatenessStats), ClientError>;
+/// Ticks run, how the run ended, whether it completed, and the loop's lateness.
+type LoopOut = Result<(u64, String, bool, LatenessStats), ClientError>;
 
 /// What the loop holds from the server: the newest VE force and remote velocity at or
 /// before the local tick. Downlinks of later VE ticks (the server runs ahead when the
@@ -354,11 +366,15 @@ fn run_loop(
             period,
             realtime_priority: p.rt_priority,
             pin_core: p.pin_core,
+            origin: Some(p.origin),
             ..PacerConfig::default()
         })
     });
     let mut inbox = Inbox::new();
     let mut clamped_run = 0u64;
+    let mut served: Option<u64> = None;
+    let period_ns = u64::try_from(period.as_nanos()).unwrap_or(u64::MAX);
+    let mut complete = false;
     let mut end = format!("done: {} ticks", p.duration);
     let mut n = 0u64;
     while n < p.duration {
@@ -366,13 +382,26 @@ fn run_loop(
         let mut flags = 0u32;
         let mut budget_end = None;
         if let Some(pc) = pacer.as_mut() {
-            let tt = pc.wait_next();
-            stats.record_tick(&tt);
-            late_us = tt.late_us;
-            if tt.missed || tt.skipped > 0 {
+            // Tick n belongs to wall-clock deadline origin + n·T. After a stall the
+            // pacer skips to the next boundary; the ticks owed in between run back to
+            // back (catch-up), so the tick number keeps matching the wall clock and
+            // the other client, and the simulated device keeps real time. Each owed
+            // tick records its own lateness and the deadline-missed flag.
+            let deadline = p.origin + Duration::from_nanos(period_ns.saturating_mul(n));
+            if served.is_none_or(|i| n > i) {
+                let tt = pc.wait_next();
+                stats.record_tick(&tt);
+                served = Some(tt.deadline_index);
+                if tt.missed || tt.skipped > 0 {
+                    flags |= FLAG_DEADLINE_MISSED;
+                }
+            }
+            let late = Instant::now().saturating_duration_since(deadline);
+            late_us = late.as_secs_f64() * 1e6;
+            if late > period / 2 {
                 flags |= FLAG_DEADLINE_MISSED;
             }
-            budget_end = Some(tt.deadline + period.mul_f64(0.7));
+            budget_end = Some(deadline + period.mul_f64(0.7));
         }
         // Take whatever arrived since the last tick.
         let mut stop = None;
@@ -457,12 +486,14 @@ fn run_loop(
         if safety {
             end = format!("safety stop at tick {}: force clamped at the device limit for {SAFETY_CLAMP_TICKS} ticks", n - 1);
             let _ = tx.try_send((n, leave(LeaveReason::SafetyStop, end.clone())));
+            complete = true;
             break;
         }
     }
     if n >= p.duration {
         let _ = tx.try_send((n, leave(LeaveReason::Done, end.clone())));
+        complete = true;
     }
     drop(tx);
-    Ok((n, end, stats))
+    Ok((n, end, complete, stats))
 }

@@ -73,6 +73,12 @@ pub const MAX_FIELD_BYTES: usize = 256;
 /// `xj_tick` value meaning "no sample from the other user yet".
 pub const NO_TICK: u64 = u64::MAX;
 
+/// Clients begin tick 0 this long after the Start datagram arrives, so that both
+/// clients of a session (which receive Start within microseconds of each other on
+/// one host) run their ticks in phase: 20 ms, enough for thread start-up and the
+/// recording files to open before the first deadline.
+pub const START_DELAY: std::time::Duration = std::time::Duration::from_millis(20);
+
 /// Header length: magic 4 + version 2 + kind 1 + sender 1 + session id 8 + tick 8 +
 /// seq 8 + config hash 8.
 pub const HEADER_LEN: usize = 40;

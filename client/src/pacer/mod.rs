@@ -91,6 +91,10 @@ pub struct PacerConfig {
     /// CPU core (0-based) to pin the loop thread to, or `None` to leave the
     /// affinity unchanged.
     pub pin_core: Option<usize>,
+    /// Absolute instant of deadline 0, or `None` to anchor the grid one period
+    /// after the first [`Pacer::wait_next`] call. Two loops given the same origin
+    /// run in phase (how both clients of a session align their ticks).
+    pub origin: Option<Instant>,
 }
 
 impl PacerConfig {
@@ -115,6 +119,7 @@ impl Default for PacerConfig {
             spin_margin: Self::DEFAULT_SPIN_MARGIN,
             realtime_priority: None,
             pin_core: None,
+            origin: None,
         }
     }
 }
@@ -181,9 +186,9 @@ impl Pacer {
     pub fn wait_next(&mut self) -> TickTiming {
         let mut now = Instant::now();
         let period = self.cfg.period;
-        let schedule = self
-            .schedule
-            .get_or_insert_with(|| DeadlineSchedule::new(now + period, period));
+        let schedule = self.schedule.get_or_insert_with(|| {
+            DeadlineSchedule::new(self.cfg.origin.unwrap_or(now + period), period)
+        });
         loop {
             match schedule.poll(now) {
                 Poll::Ready(timing) => return timing,
