@@ -160,3 +160,161 @@ fn predict_json_has_the_documented_fields() {
         .all(|r| r.as_array().unwrap().len() == 2));
     assert!(v["dominant_pole"].is_object());
 }
+
+/// Issue #4 test 3: real time at 1 kHz for 2 s with the designed (stable) coupling.
+/// Whatever the timing was (held ticks, misses, VM stalls), the replay of the
+/// recorded schedule must reproduce the recording. No assertion on timing.
+#[test]
+fn realtime_two_seconds_completes_and_replay_holds() {
+    let dir = tmp("realtime");
+    let out = Command::new(bin())
+        .args(["run", "--mode", "realtime", "--duration", "2", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(text.contains("replay: holds"), "{text}\n{err}");
+    assert!(text.contains("prediction: stable"), "{text}");
+    for f in [
+        "user1.csv",
+        "user2.csv",
+        "server.csv",
+        "manifest.json",
+        "check.json",
+        "plot.png",
+        "plot.svg",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing: {text}\n{err}");
+    }
+    assert_eq!(column(&dir.join("user1.csv"), "C_x").len(), 2000);
+    let late = column(&dir.join("user1.csv"), "late_us");
+    assert!(late.iter().all(|l| l.is_finite() && *l >= 0.0));
+}
+
+/// A child process killed (SIGKILL) on drop.
+struct Proc(std::process::Child);
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Waits for `child` to exit by itself, at most `secs` (a hang guard, not a timing
+/// assertion: the expected exit is well under a second after the cause).
+fn wait_exit(child: &mut std::process::Child, secs: u64) -> Option<std::process::ExitStatus> {
+    let limit = std::time::Instant::now() + std::time::Duration::from_secs(secs);
+    while std::time::Instant::now() < limit {
+        if let Some(st) = child.try_wait().unwrap() {
+            return Some(st);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    None
+}
+
+/// Issue #4 test 5: a client killed with SIGKILL mid-run. The server notices the
+/// silence, ends the session and records why; the surviving client is told and
+/// exits by itself with the "ended early" code; the recordings are readable.
+#[test]
+fn client_killed_mid_run_server_ends_session_and_records_it() {
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+    let dir = tmp("killed");
+    let session = [
+        "--mode",
+        "realtime",
+        "--duration",
+        "60",
+        "--ke",
+        "1050",
+        "--be",
+        "30",
+    ];
+    let mut server = Proc(
+        Command::new(bin())
+            .args([
+                "server",
+                "--listen",
+                "127.0.0.1:0",
+                "--peer-timeout-ms",
+                "200",
+                "--out",
+            ])
+            .arg(dir.join("server"))
+            .args(session)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let mut line = String::new();
+    BufReader::new(server.0.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line.trim().strip_prefix("listening ").unwrap().to_string();
+    let client = |u: &str| {
+        Proc(
+            Command::new(bin())
+                .args(["client", "--server", &addr, "--user", u, "--out"])
+                .arg(&dir)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap(),
+        )
+    };
+    let mut c1 = client("1");
+    let mut c2 = client("2");
+    // Wait until the run is under way: user 2 has flushed rows (every ≤ 100 ms).
+    let u2 = dir.join("user2.csv");
+    let limit = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while std::fs::read_to_string(&u2).map_or(0, |t| t.lines().count()) < 300 {
+        assert!(std::time::Instant::now() < limit, "run never started");
+        assert!(c1.0.try_wait().unwrap().is_none() && c2.0.try_wait().unwrap().is_none());
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    c2.0.kill().unwrap(); // SIGKILL
+    c2.0.wait().unwrap();
+    let st = wait_exit(&mut c1.0, 30).expect("surviving client did not exit by itself");
+    assert_eq!(
+        st.code(),
+        Some(3),
+        "surviving client should report an early end"
+    );
+    let mut c1_out = String::new();
+    std::io::Read::read_to_string(c1.0.stderr.as_mut().unwrap(), &mut c1_out).unwrap();
+    assert!(c1_out.contains("silent"), "client 1 stderr: {c1_out}");
+    // The server ended the session and wrote why, while still running.
+    let summary = dir.join("server").join("session-1").join("session.json");
+    let limit = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    while !summary.is_file() {
+        assert!(
+            std::time::Instant::now() < limit,
+            "server did not end the session"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(
+        server.0.try_wait().unwrap().is_none(),
+        "server must stay up"
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(s["end_reason"], "Timeout", "{s}");
+    assert!(
+        s["end_text"].as_str().unwrap().contains("user 2 silent"),
+        "{s}"
+    );
+    let rows = s["rows_recorded"].as_u64().unwrap();
+    assert!(rows >= 200, "{s}");
+    // Every recording is complete and readable up to its end.
+    let sv = column(
+        &dir.join("server").join("session-1").join("server.csv"),
+        "tick",
+    );
+    assert_eq!(sv.len() as u64, rows);
+    assert!(column(&dir.join("user1.csv"), "C_x").len() >= 200);
+    assert!(column(&u2, "C_x").len() >= 200);
+}

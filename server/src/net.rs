@@ -107,12 +107,12 @@ pub async fn serve(
             .map(|(_, l)| l)
             .collect();
         for l in ended {
-            finish(l, &mut srv.stats);
+            finish(l, &mut srv.stats, &srv.opts.out);
         }
     }
     for (_, mut l) in srv.sessions.drain() {
         l.session.shutdown(&mut srv.out);
-        finish(l, &mut srv.stats);
+        finish(l, &mut srv.stats, &srv.opts.out);
     }
     send_all(&socket, &mut srv.out, &mut tx).await;
     Ok(srv.stats)
@@ -131,8 +131,16 @@ async fn send_all(socket: &UdpSocket, out: &mut Vec<Outgoing>, tx: &mut [u8]) {
     }
 }
 
-fn finish(l: Live, stats: &mut ServerStats) {
+/// Closes a session's recording and writes `session-<id>/session.json`: how and
+/// when it ended (reason, text, VE ticks run, rows recorded and dropped).
+fn finish(l: Live, stats: &mut ServerStats, out: &std::path::Path) {
     let id = l.session.id();
+    let ve_ticks = l.session.next_tick();
+    let (reason, text) = l
+        .session
+        .ended()
+        .map(|e| (format!("{:?}", e.reason), e.text.clone()))
+        .unwrap_or_default();
     let why = l
         .session
         .ended()
@@ -140,13 +148,31 @@ fn finish(l: Live, stats: &mut ServerStats) {
         .unwrap_or_default();
     tracing::info!("session {id} ended: {why}");
     drop(l.sink);
-    match l.rec.close() {
-        Ok(s) => tracing::info!(
-            "session {id}: {} rows recorded, {} dropped",
-            s.rows,
-            s.dropped
-        ),
-        Err(e) => tracing::error!("session {id}: recording: {e}"),
+    let (rows, dropped) = match l.rec.close() {
+        Ok(s) => {
+            tracing::info!(
+                "session {id}: {} rows recorded, {} dropped",
+                s.rows,
+                s.dropped
+            );
+            (s.rows, s.dropped)
+        }
+        Err(e) => {
+            tracing::error!("session {id}: recording: {e}");
+            (0, 0)
+        }
+    };
+    let summary = serde_json::json!({
+        "session_id": id,
+        "end_reason": reason,
+        "end_text": text,
+        "ve_ticks": ve_ticks,
+        "rows_recorded": rows,
+        "rows_dropped": dropped,
+    });
+    let path = out.join(format!("session-{id}")).join("session.json");
+    if let Err(e) = std::fs::write(&path, format!("{summary:#}\n")) {
+        tracing::error!("write {}: {e}", path.display());
     }
     stats.sessions_ended.push((id, why));
 }

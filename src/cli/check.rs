@@ -38,6 +38,8 @@ pub struct CheckOutcome {
     pub agree: Option<bool>,
     /// Readable summary.
     pub summary: String,
+    /// Plot files written next to the recording.
+    pub plots: Vec<PathBuf>,
 }
 
 /// Checks a run directory.
@@ -102,7 +104,23 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
             None => "undecided".to_string(),
         }
     );
+    let title = format!(
+        "{} run: k = {} N/m, Ke = {} N/m, be = {} N·s/m, d = {}; predicted {}, observed {}",
+        if u1.iter().any(|r| r.late_us != 0.0) {
+            "real-time"
+        } else {
+            "lockstep"
+        },
+        cfg.ve.k,
+        cfg.couplings[0].ke,
+        cfg.couplings[0].be,
+        cfg.delays[0],
+        p.verdict,
+        observed.observed
+    );
+    let plots = super::run_plot::write(dir, &u1, &u2, 0, p.c1_steady_state, &title)?;
     Ok(CheckOutcome {
+        plots,
         replay,
         predicted: p.verdict,
         max_root_modulus: p.max_root_modulus,
@@ -117,6 +135,9 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
 pub fn run(a: &CheckArgs) -> Result<std::process::ExitCode> {
     let o = check_dir(&a.run_dir, a.tolerance)?;
     println!("{}", o.summary);
+    for p in &o.plots {
+        println!("plot: {}", p.display());
+    }
     std::fs::write(
         a.run_dir.join("check.json"),
         serde_json::to_string_pretty(&o)?,

@@ -5,6 +5,7 @@ pub mod loop_args;
 pub mod net_cmds;
 pub mod predict;
 pub mod run;
+pub mod run_plot;
 pub mod simulate;
 
 use anyhow::Result;

@@ -264,5 +264,9 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
         "user {}: {} ticks, {}; deadline misses {}, lateness p50 {:.0} µs p99 {:.0} µs max {:.0} µs",
         r.user, r.ticks, r.end, r.missed, r.late_us[0], r.late_us[1], r.late_us[2]
     );
+    if !r.complete {
+        eprintln!("user {}: the session ended early: {}", r.user, r.end);
+        return Ok(std::process::ExitCode::from(3));
+    }
     Ok(std::process::ExitCode::SUCCESS)
 }

@@ -128,6 +128,63 @@ fn session_args(a: &RunArgs) -> Result<SessionArgs> {
     Ok(s)
 }
 
+/// A progress bar fed by the rows user 1 has recorded (the file is written in whole
+/// rows at least every 100 ms; only the new bytes are read each time).
+struct Progress {
+    path: PathBuf,
+    offset: u64,
+    rows: u64,
+    bar: indicatif::ProgressBar,
+}
+
+impl Progress {
+    fn new(path: PathBuf, ticks: u64) -> Progress {
+        let bar = indicatif::ProgressBar::new(ticks);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} user 1 tick {pos}/{len} [{bar:40}] {percent}% eta {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        Progress {
+            path,
+            offset: 0,
+            rows: 0,
+            bar,
+        }
+    }
+
+    fn update(&mut self) {
+        use std::io::{Read, Seek};
+        let Ok(mut f) = std::fs::File::open(&self.path) else {
+            return;
+        };
+        // A file left by an earlier run in the same directory is truncated when the
+        // client starts: count again from the start.
+        if f.metadata().is_ok_and(|m| m.len() < self.offset) {
+            self.offset = 0;
+            self.rows = 0;
+        }
+        if f.seek(std::io::SeekFrom::Start(self.offset)).is_err() {
+            return;
+        }
+        let mut buf = Vec::new();
+        if f.read_to_end(&mut buf).is_ok() {
+            self.offset += buf.len() as u64;
+            self.rows += buf.iter().filter(|&&b| b == b'\n').count() as u64;
+            // The first line is the header.
+            let len = self.bar.length().unwrap_or(u64::MAX);
+            self.bar.set_position(self.rows.saturating_sub(1).min(len));
+        }
+    }
+
+    fn finish(&mut self) {
+        self.update();
+        self.bar.finish_and_clear();
+    }
+}
+
 /// Runs the main job.
 pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     let s = session_args(a)?;
@@ -199,9 +256,12 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     let mut c2 = spawn_client(2)?;
     let limit = Instant::now() + Duration::from_secs_f64(s.duration * 20.0 + 60.0);
     let mut failed = Vec::new();
+    let ticks = (s.duration / s.period).round() as u64;
+    let mut progress = Progress::new(dir.join("user1.csv"), ticks);
     for (name, c) in [("client 1", &mut c1), ("client 2", &mut c2)] {
         let child = c.0.as_mut().expect("spawned");
         loop {
+            progress.update();
             if let Some(st) = child.try_wait()? {
                 if !st.success() {
                     failed.push(format!("{name} exited with {st}"));
@@ -216,6 +276,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             std::thread::sleep(Duration::from_millis(20));
         }
     }
+    progress.finish();
     if let Some(child) = server.0.as_mut() {
         // SAFETY: plain kill(2) on our own child's pid.
         unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
@@ -237,6 +298,9 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         serde_json::to_string_pretty(&outcome)?,
     )?;
     println!("{}", outcome.summary);
+    for p in &outcome.plots {
+        println!("plot: {}", p.display());
+    }
     println!("recorded in {}", dir.display());
     Ok(if outcome.replay.holds && outcome.agree != Some(false) {
         std::process::ExitCode::SUCCESS
