@@ -151,7 +151,7 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
                     }
                     Message::Start(s) if welcome.is_some() => {
                         start = Some(s.timing);
-                        start_at = Instant::now() + protocol::START_DELAY;
+                        start_at = instant_of_unix_us(s.start_unix_us);
                     }
                     Message::Reject(r) => return Err(ClientError::Refused(r.reason, r.text)),
                     _ => {}
@@ -170,6 +170,12 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
     .map_err(|e| ClientError::Config(e.to_string()))?;
     let user = slot.index() + 1;
     tracing::info!("joined session {sid} as user {user}: {:?}", wire);
+    tracing::info!(
+        "user {user}: tick 0 in {} µs",
+        start_at
+            .saturating_duration_since(Instant::now())
+            .as_micros()
+    );
     if user == 1 {
         write_manifest(&opts, &cfg, &wire)?;
     }
@@ -340,6 +346,16 @@ impl Inbox {
             NetEvent::Leave(r, text) => Some(format!("server ended the session: {r:?}: {text}")),
         }
     }
+}
+
+/// The monotonic instant of a wall-clock time in µs since the Unix epoch: now plus
+/// the time left until it (now if it has passed or the clock is unset).
+fn instant_of_unix_us(unix_us: u64) -> Instant {
+    let now = Instant::now();
+    let wall = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as u64);
+    now + Duration::from_micros(unix_us.saturating_sub(wall).min(10_000_000))
 }
 
 fn leave(reason: LeaveReason, text: impl Into<String>) -> Message {

@@ -391,6 +391,7 @@ mod tests {
             }),
             Message::Start(Start {
                 start_tick: 5,
+                start_unix_us: 7,
                 timing: TimingMode::Realtime,
             }),
             Message::Leave(Leave {

@@ -73,11 +73,12 @@ pub const MAX_FIELD_BYTES: usize = 256;
 /// `xj_tick` value meaning "no sample from the other user yet".
 pub const NO_TICK: u64 = u64::MAX;
 
-/// Clients begin tick 0 this long after the Start datagram arrives, so that both
-/// clients of a session (which receive Start within microseconds of each other on
-/// one host) run their ticks in phase: 20 ms, enough for thread start-up and the
-/// recording files to open before the first deadline.
-pub const START_DELAY: std::time::Duration = std::time::Duration::from_millis(20);
+/// How far ahead of sending Start the server sets `Start::start_unix_us`: 50 ms,
+/// more than the receipt skew between two clients on this busy 2-core VM (measured
+/// up to 20 ms) plus thread start-up and opening the recordings. Both clients start
+/// their tick grid at that absolute instant, so their ticks run in phase whenever
+/// each received Start.
+pub const START_DELAY: std::time::Duration = std::time::Duration::from_millis(50);
 
 /// Header length: magic 4 + version 2 + kind 1 + sender 1 + session id 8 + tick 8 +
 /// seq 8 + config hash 8.
@@ -104,8 +105,9 @@ pub const DOWNLINK_LEN: usize = HEADER_LEN + 24 + 24 + 8 + 4;
 /// Every Heartbeat packet: the header alone.
 pub const HEARTBEAT_LEN: usize = HEADER_LEN;
 
-/// Every [`Start`] packet: header + u64 start tick + u8 timing mode.
-pub const START_LEN: usize = HEADER_LEN + 8 + 1;
+/// Every [`Start`] packet: header + u64 start tick + u8 timing mode + u64 start
+/// instant (µs since the Unix epoch).
+pub const START_LEN: usize = HEADER_LEN + 8 + 1 + 8;
 
 /// Largest [`Join`] packet: header + slot 1 + token (8 + cap) + version 6.
 pub const MAX_JOIN_LEN: usize = HEADER_LEN + 1 + 8 + MAX_FIELD_BYTES + 6;

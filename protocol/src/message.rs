@@ -373,6 +373,11 @@ pub struct Start {
     pub start_tick: u64,
     /// Tick pacing (same as the config's).
     pub timing: TimingMode,
+    /// Wall-clock instant of `start_tick` in real-time mode, µs since the Unix epoch
+    /// (0 in lockstep). Both clients start their tick grid at this instant of their
+    /// own system clock: exact on one host, as good as the hosts' clock sync (NTP,
+    /// PTP) across hosts. The server sets it [`crate::START_DELAY`] ahead.
+    pub start_unix_us: u64,
 }
 
 /// Why a peer leaves (wire: `u32` enum index).

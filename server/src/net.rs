@@ -292,12 +292,19 @@ impl Server {
             .expect("present: checked or inserted above");
         match l
             .session
-            .on_join(from, j.requested_slot, now, &mut self.out)
+            .on_join(from, j.requested_slot, now, wall_clock_us(), &mut self.out)
         {
             Ok(s) => tracing::info!("session {sid}: {from} joined as user {}", s.index() + 1),
             Err(r) => self.refuse(from, sid, r, format!("join refused: {r:?}")),
         }
     }
+}
+
+/// The system clock in µs since the Unix epoch (0 if it is set before 1970).
+fn wall_clock_us() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as u64)
 }
 
 /// Counter name of a reject code.

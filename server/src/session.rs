@@ -108,6 +108,8 @@ pub struct Session {
     ended: Option<Ended>,
     peer_timeout_ms: u64,
     done: [bool; 2],
+    /// Wall-clock start instant sent in Start (real time), µs since the Unix epoch.
+    start_unix_us: Option<u64>,
 }
 
 impl Session {
@@ -128,6 +130,7 @@ impl Session {
             ended: None,
             peer_timeout_ms,
             done: [false, false],
+            start_unix_us: None,
         }
     }
 
@@ -189,6 +192,7 @@ impl Session {
         from: SocketAddr,
         req: SlotRequest,
         now_ms: u64,
+        wall_us: u64,
         out: &mut Vec<Outgoing>,
     ) -> Result<Slot, RejectReason> {
         if self.ended.is_some() {
@@ -219,9 +223,16 @@ impl Session {
         };
         self.send(out, slot, 0, Message::Welcome(w));
         if self.peers.iter().all(|p| p.is_some()) {
-            // (Re)send Start to both while nothing has run yet.
+            // (Re)send Start to both while nothing has run yet; the start instant is
+            // fixed by the first Start so a resent one names the same instant.
             if self.next_m == 0 {
                 self.started = true;
+                let start_unix_us = match self.wire.timing {
+                    TimingMode::Lockstep => 0,
+                    TimingMode::Realtime => *self.start_unix_us.get_or_insert(
+                        wall_us.saturating_add(protocol::START_DELAY.as_micros() as u64),
+                    ),
+                };
                 for i in 0..2 {
                     self.send(
                         out,
@@ -230,6 +241,7 @@ impl Session {
                         Message::Start(Start {
                             start_tick: 0,
                             timing: self.wire.timing,
+                            start_unix_us,
                         }),
                     );
                 }

@@ -40,6 +40,60 @@ pub struct CheckOutcome {
     pub summary: String,
     /// Plot files written next to the recording.
     pub plots: Vec<PathBuf>,
+    /// Per user: how many ticks used a remote velocity `d` ticks old (key: `d`, or
+    /// "none" before the first sample), and how many applied a held VE force.
+    pub effective_delay: Vec<EffectiveDelay>,
+}
+
+/// The delays a user's loop actually ran with.
+#[derive(Debug, serde::Serialize)]
+pub struct EffectiveDelay {
+    /// User 1 or 2.
+    pub user: usize,
+    /// Ticks by age of the remote velocity used, in ticks (x axis).
+    pub xj_age_ticks: std::collections::BTreeMap<String, u64>,
+    /// Ticks whose VE force was not that tick's (held).
+    pub c_held_ticks: u64,
+    /// Ticks in the recording.
+    pub ticks: u64,
+}
+
+impl EffectiveDelay {
+    fn of(user: usize, rows: &[UserRow]) -> EffectiveDelay {
+        let mut ages = std::collections::BTreeMap::new();
+        let mut held = 0;
+        for r in rows {
+            let key = match r.xj_tick {
+                Some(t) => r.tick.saturating_sub(t).to_string(),
+                None => "none".to_string(),
+            };
+            *ages.entry(key).or_insert(0) += 1;
+            if r.c_tick != Some(r.tick) {
+                held += 1;
+            }
+        }
+        EffectiveDelay {
+            user,
+            xj_age_ticks: ages,
+            c_held_ticks: held,
+            ticks: rows.len() as u64,
+        }
+    }
+
+    fn line(&self) -> String {
+        let ages: Vec<String> = self
+            .xj_age_ticks
+            .iter()
+            .map(|(k, v)| format!("{k}: {v}"))
+            .collect();
+        format!(
+            "user {}: remote velocity age in ticks {{{}}}; VE force held on {} of {} ticks",
+            self.user,
+            ages.join(", "),
+            self.c_held_ticks,
+            self.ticks
+        )
+    }
 }
 
 /// Checks a run directory.
@@ -78,11 +132,15 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         (Verdict::Marginal, _) => None,
         _ => Some(false),
     };
+    let effective_delay = vec![EffectiveDelay::of(1, &u1), EffectiveDelay::of(2, &u2)];
     let summary = format!(
-        "replay: {} ({} ticks, {} of {} values differ, max rel error {:.2e}{})\n\
+        "delays: {}\n        {}\n\
+         replay: {} ({} ticks, {} of {} values differ, max rel error {:.2e}{})\n\
          prediction: {} (rho = {:.8}, time constant {:.3} s)\n\
          observed: {} ({})\n\
          agreement: {}",
+        effective_delay[0].line(),
+        effective_delay[1].line(),
         if replay.holds { "holds" } else { "FAILS" },
         replay.ticks,
         replay.values_differing,
@@ -120,6 +178,7 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
     );
     let plots = super::run_plot::write(dir, &u1, &u2, 0, p.c1_steady_state, &title)?;
     Ok(CheckOutcome {
+        effective_delay,
         plots,
         replay,
         predicted: p.verdict,

@@ -66,6 +66,7 @@ pub fn sample(kind: MessageKind) -> Packet {
             Message::Start(Start {
                 start_tick: 100,
                 timing: TimingMode::Realtime,
+                start_unix_us: 1_797_164_130_303_438,
             }),
         ),
         MessageKind::Leave => Packet::new(
@@ -216,6 +217,7 @@ pub struct MWelcome {
 pub struct MStart {
     start_tick: u64,
     timing: u8,
+    start_unix_us: u64,
 }
 
 /// Mirror of `LeaveReason`.
@@ -403,6 +405,7 @@ pub fn bincode_bytes(p: &Packet) -> Vec<u8> {
             body: MStart {
                 start_tick: s.start_tick,
                 timing: timing_code(s.timing),
+                start_unix_us: s.start_unix_us,
             },
         }),
         Message::Leave(l) => both(&MPacket {
@@ -625,9 +628,16 @@ pub fn packet_of(kind: MessageKind) -> BoxedStrategy<Packet> {
                 Packet::new(h, Message::Welcome(Welcome { slot, config }))
             })
             .boxed(),
-        MessageKind::Start => (header(), any::<u64>(), timing())
-            .prop_map(|(h, start_tick, timing)| {
-                Packet::new(h, Message::Start(Start { start_tick, timing }))
+        MessageKind::Start => (header(), any::<u64>(), timing(), any::<u64>())
+            .prop_map(|(h, start_tick, timing, start_unix_us)| {
+                Packet::new(
+                    h,
+                    Message::Start(Start {
+                        start_tick,
+                        timing,
+                        start_unix_us,
+                    }),
+                )
             })
             .boxed(),
         MessageKind::Leave => (header(), leave_reason(), text())
