@@ -198,16 +198,33 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
     let handle = std::thread::Builder::new()
         .name(format!("haptic-loop-{user}"))
         .spawn(move || run_loop(lp, down_rx, up_tx, sink))?;
-    // Network side: datagrams both ways until the loop ends.
+    // Network side: datagrams both ways until the loop ends. A Heartbeat goes out
+    // whenever nothing was sent for HEARTBEAT_INTERVAL (e.g. a lockstep client waiting
+    // for its peer), so the server's silence timeout only fires for a peer that is gone.
     let mut seq = 1u64;
+    let mut last_tick = 0u64;
+    let mut last_sent = Instant::now();
+    let mut beat = tokio::time::interval(HEARTBEAT_INTERVAL);
     loop {
         tokio::select! {
             m = up_rx.recv() => {
                 let Some((tick, msg)) = m else { break };
                 seq += 1;
+                last_tick = tick;
                 let p = Packet::new(header(slot, sid, tick, seq, hash), msg);
                 if let Ok(len) = encode_into(&p, &mut tx) {
                     let _ = sock.send(&tx[..len]).await;
+                    last_sent = Instant::now();
+                }
+            }
+            _ = beat.tick() => {
+                if last_sent.elapsed() >= HEARTBEAT_INTERVAL {
+                    seq += 1;
+                    let p = Packet::new(header(slot, sid, last_tick, seq, hash), Message::Heartbeat);
+                    if let Ok(len) = encode_into(&p, &mut tx) {
+                        let _ = sock.send(&tx[..len]).await;
+                        last_sent = Instant::now();
+                    }
                 }
             }
             r = sock.recv(&mut buf) => {
@@ -278,6 +295,9 @@ struct LoopParams {
 
 /// Downlinks of VE ticks later than the local tick wait in a ring of this many slots.
 const FUTURE_SLOTS: usize = 64;
+
+/// A client that sent nothing for this long sends a Heartbeat.
+pub const HEARTBEAT_INTERVAL: Duration = Duration::from_millis(200);
 
 /// Consecutive clamped ticks after which a run is stopped for safety.
 pub const SAFETY_CLAMP_TICKS: u64 = 100;

@@ -36,6 +36,9 @@ pub struct ServerStats {
     pub rejected: BTreeMap<&'static str, u64>,
     /// Sessions that ended, with their end reason text.
     pub sessions_ended: Vec<(u64, String)>,
+    /// Datagrams for a session that had just ended (e.g. the peers' closing Leave);
+    /// ignored, not counted as rejections.
+    pub after_end: u64,
 }
 
 impl ServerStats {
@@ -61,7 +64,12 @@ struct Server {
     stats: ServerStats,
     out: Vec<Outgoing>,
     rows: Vec<ServerRow>,
+    /// The last [`RECENTLY_ENDED`] session ids that ended.
+    recently_ended: std::collections::VecDeque<u64>,
 }
+
+/// How many ended session ids the server remembers (bounded).
+const RECENTLY_ENDED: usize = 64;
 
 /// Serves on `socket` until `shutdown` resolves; flushes every recording.
 pub async fn serve(
@@ -80,6 +88,7 @@ pub async fn serve(
         stats: ServerStats::default(),
         out: Vec::with_capacity(16),
         rows: Vec::with_capacity(16),
+        recently_ended: std::collections::VecDeque::with_capacity(RECENTLY_ENDED),
     };
     let mut buf = vec![0u8; 2048];
     let mut tx = vec![0u8; protocol::MAX_PACKET_LEN];
@@ -107,6 +116,10 @@ pub async fn serve(
             .map(|(_, l)| l)
             .collect();
         for l in ended {
+            if srv.recently_ended.len() == RECENTLY_ENDED {
+                srv.recently_ended.pop_front();
+            }
+            srv.recently_ended.push_back(l.session.id());
             finish(l, &mut srv.stats, &srv.opts.out);
         }
     }
@@ -215,7 +228,11 @@ impl Server {
             return;
         }
         let Some(l) = self.sessions.get_mut(&sid) else {
-            self.stats.reject("unknown session");
+            if self.recently_ended.contains(&sid) {
+                self.stats.after_end += 1;
+            } else {
+                self.stats.reject("unknown session");
+            }
             return;
         };
         let expect = protocol::Expect {

@@ -165,8 +165,8 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
         };
         let stats = server::serve(sock, opts, shutdown_signal()).await?;
         eprintln!(
-            "server: {} datagrams, rejected {:?}, sessions {:?}",
-            stats.received, stats.rejected, stats.sessions_ended
+            "server: {} datagrams, rejected {:?}, {} after their session ended, sessions {:?}",
+            stats.received, stats.rejected, stats.after_end, stats.sessions_ended
         );
         Ok::<_, anyhow::Error>(())
     })?;
