@@ -11,6 +11,7 @@
 //! * [`netloop`] — the two-user networked loop of chapter 4: per-tick steps, offline
 //!   simulation, replay of recorded schedules, characteristic polynomials.
 //! * [`predict`] — verdict, ρ, dominant pole and steady state.
+//! * [`region`] — Jury stability regions over (Ke, be) grids.
 
 // Per-axis loops over `[f64; 3]` index several arrays at once; iterator chains would
 // obscure the per-axis equations, so index loops are allowed crate-wide.
@@ -23,4 +24,5 @@ pub mod netloop;
 pub mod phantom;
 pub mod plant;
 pub mod predict;
+pub mod region;
 pub mod stability;

@@ -81,6 +81,12 @@ pub fn normalise_thesis(p: &Poly) -> Poly {
 /// The general closed-loop polynomial `P(z)` (see module docs), normalised to
 /// leading coefficient 2. Valid for any plants, couplings and delays.
 pub fn char_poly_general(cfg: &LoopConfig, axis: Axis) -> Result<Poly, CharPolyError> {
+    Ok(normalise_thesis(&char_poly_general_raw(cfg, axis)?))
+}
+
+/// [`char_poly_general`] before normalisation: affine in the couplings' (Ke, be),
+/// which is what the region maps exploit.
+pub fn char_poly_general_raw(cfg: &LoopConfig, axis: Axis) -> Result<Poly, CharPolyError> {
     let t = cfg.period_s;
     let g1 = discrete_plant(&cfg.plants[0], axis, t)?;
     let g2 = discrete_plant(&cfg.plants[1], axis, t)?;
@@ -111,13 +117,18 @@ pub fn char_poly_general(cfg: &LoopConfig, axis: Axis) -> Result<Poly, CharPolyE
         .mul(&g1.den)
         .mul(&g2.den);
     let right = ven.scale(cfg.ks * t).mul(&Poly::linear_root(-1.0)).mul(&w);
-    Ok(normalise_thesis(&left.add(&right)))
+    Ok(left.add(&right))
 }
 
 /// The reduced symmetric polynomial `P_sym(z)` (thesis form, leading coefficient 2),
 /// using user 1's plant, coupling and delay. For the thesis x plant, T = 0.01, d = 1,
 /// spring VE it is (4-51); for the spring-damper VE it is (4-72)'s `G_1/T`.
 pub fn char_poly_symmetric(cfg: &LoopConfig, axis: Axis) -> Result<Poly, CharPolyError> {
+    Ok(normalise_thesis(&char_poly_symmetric_raw(cfg, axis)?))
+}
+
+/// [`char_poly_symmetric`] before normalisation (affine in (Ke, be)).
+pub fn char_poly_symmetric_raw(cfg: &LoopConfig, axis: Axis) -> Result<Poly, CharPolyError> {
     let t = cfg.period_s;
     let g = discrete_plant(&cfg.plants[0], axis, t)?;
     let (ven, ved) = ve_polys(cfg);
@@ -132,16 +143,21 @@ pub fn char_poly_symmetric(cfg: &LoopConfig, axis: Axis) -> Result<Poly, CharPol
         .mul(&zd1)
         .mul(&g.num)
         .mul(&h);
-    Ok(normalise_thesis(&left.add(&right)))
+    Ok(left.add(&right))
 }
 
 /// The polynomial the predictions use: the reduced symmetric one when the loop is
 /// symmetric (thesis form), the general one otherwise.
 pub fn char_poly(cfg: &LoopConfig, axis: Axis) -> Result<Poly, CharPolyError> {
+    Ok(normalise_thesis(&char_poly_raw(cfg, axis)?))
+}
+
+/// [`char_poly`] before normalisation.
+pub fn char_poly_raw(cfg: &LoopConfig, axis: Axis) -> Result<Poly, CharPolyError> {
     if cfg.is_symmetric() {
-        char_poly_symmetric(cfg, axis)
+        char_poly_symmetric_raw(cfg, axis)
     } else {
-        char_poly_general(cfg, axis)
+        char_poly_general_raw(cfg, axis)
     }
 }
 
