@@ -11,6 +11,8 @@
 //! * [`netloop`] — the two-user networked loop of chapter 4: per-tick steps, offline
 //!   simulation, replay of recorded schedules, characteristic polynomials.
 //! * [`predict`] — verdict, ρ, dominant pole and steady state.
+//! * [`transient`] — step-response metrics and the reproduction of Tables 4-x, 5-x
+//!   and the data of Figures 5-1..5-19 (chapters 4-5).
 
 // Per-axis loops over `[f64; 3]` index several arrays at once; iterator chains would
 // obscure the per-axis equations, so index loops are allowed crate-wide.
@@ -24,3 +26,4 @@ pub mod phantom;
 pub mod plant;
 pub mod predict;
 pub mod stability;
+pub mod transient;

@@ -1,0 +1,18 @@
+//! Transient response of the two-user loop (thesis ch. 5) as pure computation.
+//!
+//! * [`response`] — a sampled step response (times in s after the step).
+//! * [`steady`] — the steady state: known analytically or estimated from the tail.
+//! * [`metrics`] — Mp, tp, ts(5 %), ts(2 %), rise times, t_delay, with typed reasons
+//!   when a metric does not exist for a response.
+//!
+//! Definitions and readings: `docs/transient.md`.
+
+pub mod metrics;
+pub mod response;
+pub mod steady;
+
+pub use metrics::{
+    step_metrics, MetricsError, MetricsOptions, Peak, Reconstruction, StepMetrics, Unavailable,
+};
+pub use response::{ResponseError, SampledResponse};
+pub use steady::{estimate_final_value, FinalValue, SteadyStateError, TailOptions};
