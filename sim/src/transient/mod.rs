@@ -4,9 +4,12 @@
 //! * [`steady`] — the steady state: known analytically or estimated from the tail.
 //! * [`metrics`] — Mp, tp, ts(5 %), ts(2 %), rise times, t_delay, with typed reasons
 //!   when a metric does not exist for a response.
+//! * [`loop_response`] — `C_1` ("the response of system 1") and the ramp error, run
+//!   by the same per-tick loop as the networked system.
 //!
 //! Definitions and readings: `docs/transient.md`.
 
+pub mod loop_response;
 pub mod metrics;
 pub mod response;
 pub mod steady;
