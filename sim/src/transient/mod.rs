@@ -6,6 +6,7 @@
 //!   when a metric does not exist for a response.
 //! * [`loop_response`] — `C_1` ("the response of system 1") and the ramp error, run
 //!   by the same per-tick loop as the networked system.
+//! * [`thesis_data`] — the printed Tables 4-1..4-5 and 5-1..5-5.
 //!
 //! Definitions and readings: `docs/transient.md`.
 
@@ -13,6 +14,7 @@ pub mod loop_response;
 pub mod metrics;
 pub mod response;
 pub mod steady;
+pub mod thesis_data;
 
 pub use metrics::{
     step_metrics, MetricsError, MetricsOptions, Peak, Reconstruction, StepMetrics, Unavailable,
