@@ -7,13 +7,17 @@
 //! * [`loop_response`] — `C_1` ("the response of system 1") and the ramp error, run
 //!   by the same per-tick loop as the networked system.
 //! * [`thesis_data`] — the printed Tables 4-1..4-5 and 5-1..5-5.
+//! * [`tables`] — their reproduction, ours beside the thesis's.
+//! * [`figures`] — the data of Figures 5-1..5-19.
 //!
 //! Definitions and readings: `docs/transient.md`.
 
+pub mod figures;
 pub mod loop_response;
 pub mod metrics;
 pub mod response;
 pub mod steady;
+pub mod tables;
 pub mod thesis_data;
 
 pub use metrics::{
