@@ -12,6 +12,8 @@
 //!   simulation, replay of recorded schedules, characteristic polynomials.
 //! * [`predict`] — verdict, ρ, dominant pole and steady state.
 //! * [`region`] — Jury stability regions over (Ke, be) grids.
+//! * [`transient`] — step-response metrics and the reproduction of Tables 4-x, 5-x
+//!   and the data of Figures 5-1..5-19 (chapters 4-5).
 
 // Per-axis loops over `[f64; 3]` index several arrays at once; iterator chains would
 // obscure the per-axis equations, so index loops are allowed crate-wide.
@@ -26,3 +28,4 @@ pub mod plant;
 pub mod predict;
 pub mod region;
 pub mod stability;
+pub mod transient;
