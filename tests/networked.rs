@@ -318,3 +318,27 @@ fn client_killed_mid_run_server_ends_session_and_records_it() {
     assert!(column(&dir.join("user1.csv"), "C_x").len() >= 200);
     assert!(column(&u2, "C_x").len() >= 200);
 }
+
+/// `design` writes its four files, recommends a point with every margin, and says
+/// that the thesis's k = 30 pick has no delay margin.
+#[test]
+fn design_k30_recommends_a_margined_point_and_flags_the_thesis_pick() {
+    let dir = tmp("design");
+    let text = run_ok(&["design", "--k", "30", "--grid", "400:4:25:0.25"], &dir);
+    assert!(
+        text.contains("the thesis's pick sits on its boundary"),
+        "{text}"
+    );
+    for f in ["map.png", "map.svg", "map.csv", "design.json"] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("design.json")).unwrap()).unwrap();
+    let r = &j["recommended"];
+    assert_eq!(r["verdict_d"], "stable");
+    assert_eq!(r["verdict_d_plus_1"], "stable");
+    assert!(r["rho_d"].as_f64().unwrap() <= 0.999);
+    assert_eq!(j["thesis_pick"]["verdict_d_plus_1"], "unstable");
+    let rows = column(&dir.join("map.csv"), "ke").len();
+    assert_eq!(rows, 101 * 101);
+}

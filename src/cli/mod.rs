@@ -1,6 +1,7 @@
 //! Subcommand definitions and dispatch.
 
 pub mod check;
+pub mod design;
 pub mod loop_args;
 pub mod net_cmds;
 pub mod predict;
@@ -38,6 +39,8 @@ pub enum Cmd {
     Check(check::CheckArgs),
     /// The main job: server + two clients on localhost, record, check.
     Run(run::RunArgs),
+    /// Stability region maps over (Ke, be) with margins, and a recommended coupling.
+    Design(design::DesignArgs),
 }
 
 /// Sets up `tracing` on stderr.
@@ -64,5 +67,6 @@ pub fn dispatch(cli: Cli) -> Result<std::process::ExitCode> {
         Cmd::Client(a) => net_cmds::client(&a),
         Cmd::Check(a) => check::run(&a),
         Cmd::Run(a) => run::run(&a),
+        Cmd::Design(a) => design::run(&a),
     }
 }

@@ -1,6 +1,15 @@
-//! A first design helper: pick (Ke, be) on a grid that minimises the closed-loop
-//! pole radius ρ at delay d while staying stable at d + 1 (a one-tick margin).
-//! (The full design command with maps and margins builds on this.)
+//! Designing the virtual coupling (Ke, be) for a device, a VE, T and a delay d.
+//!
+//! * [`margins`] — maps of the regions stable at d, stable at d + 1 and with
+//!   ρ ≤ 1 − ε, and the recommended point in all three (`hapticnet design`).
+//! * [`thesis_point`] — the thesis's own pick for a VE, to mark on the maps.
+//! * [`recommend`] — the small-grid search `hapticnet run` uses for its default.
+
+pub mod margins;
+pub mod thesis_point;
+
+pub use margins::{design, design_work_units, evaluate, Design, PointClass, PointReport};
+pub use thesis_point::thesis_pick;
 
 use crate::lti::max_modulus;
 use crate::netloop::charpoly::char_poly;

@@ -1,0 +1,256 @@
+//! `hapticnet design`: stability region maps over (Ke, be) with explicit margins,
+//! the recommended coupling, and the thesis's own pick beside it.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use plot::{Category, Marker, RegionMap};
+use sim::design::{
+    design, design_work_units, evaluate, thesis_pick, Design, PointClass, PointReport,
+};
+use sim::netloop::LoopConfig;
+use sim::plant::{Axis, PlantSpec};
+use sim::region::Grid;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `design`.
+#[derive(Debug, Args)]
+pub struct DesignArgs {
+    /// Plant: thesis-x|y|z, derived-x|y|z, first-order[:K,m,b], tf:NUM/DEN.
+    #[arg(long, default_value = "thesis-x")]
+    pub plant: String,
+    /// VE spring k, N/m.
+    #[arg(long)]
+    pub k: f64,
+    /// VE damper b, N·s/m.
+    #[arg(long, default_value_t = 0.0)]
+    pub b: f64,
+    /// Design delay d, ticks.
+    #[arg(long, default_value_t = 1)]
+    pub delay: usize,
+    /// Sample period T, s.
+    #[arg(long, default_value_t = 0.01)]
+    pub period: f64,
+    /// Plant input gain Ks.
+    #[arg(long, default_value_t = 1.0)]
+    pub ks: f64,
+    /// Damping margin ε: every pole inside radius 1 − ε at delay d.
+    #[arg(long, default_value_t = 0.001)]
+    pub epsilon: f64,
+    /// Grid: `thesis` (Ke 0..1400 step 1 × be 0..25 step 0.1) or
+    /// `KEMAX:KESTEP:BEMAX:BESTEP`.
+    #[arg(long, default_value = "thesis")]
+    pub grid: String,
+    /// Output directory for map.png, map.svg, map.csv, design.json.
+    #[arg(long, default_value = "design")]
+    pub out: PathBuf,
+}
+
+/// The axis a plant name refers to (x for plants without one).
+pub fn named_axis(p: &PlantSpec) -> Axis {
+    match p {
+        PlantSpec::Thesis(a) | PlantSpec::Derived(a) => *a,
+        _ => Axis::X,
+    }
+}
+
+/// Parses `--grid`.
+pub fn parse_grid(s: &str) -> Result<Grid> {
+    if s == "thesis" {
+        return Ok(sim::region::thesis_grid());
+    }
+    let v: Vec<f64> = s
+        .split(':')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--grid '{s}': expected thesis or KEMAX:KESTEP:BEMAX:BESTEP"))?;
+    if v.len() != 4 || v.iter().any(|x| !x.is_finite() || *x <= 0.0) {
+        bail!("--grid '{s}': four positive numbers KEMAX:KESTEP:BEMAX:BESTEP");
+    }
+    let points = (v[0] / v[1] + 1.0) * (v[2] / v[3] + 1.0);
+    if points > 5e7 {
+        bail!("--grid '{s}': {points:.0} points is more than 5e7");
+    }
+    Ok(Grid::uniform(v[0], v[1], v[2], v[3]))
+}
+
+const COLOURS: [(u8, u8, u8); 4] = [
+    (235, 170, 170),
+    (250, 215, 140),
+    (180, 220, 180),
+    (80, 170, 90),
+];
+
+fn class_name(c: PointClass, d: usize, eps: f64) -> String {
+    match c {
+        PointClass::UnstableAtD => format!("not stable at d = {d}"),
+        PointClass::StableAtDOnly => format!("stable at d = {d} only"),
+        PointClass::StableWithDelayMargin => format!("stable at d = {} too", d + 1),
+        PointClass::AllMargins => format!("stable at d = {} and ρ(d) ≤ {}", d + 1, 1.0 - eps),
+    }
+}
+
+fn describe(p: &PointReport, d: usize) -> String {
+    format!(
+        "Ke = {} N/m, be = {} N·s/m: {} at d = {d} (rho = {:.6}), {} at d = {} (rho = {:.6}); stable up to {}",
+        p.ke,
+        p.be,
+        p.verdict_d,
+        p.rho_d,
+        p.verdict_d_plus_1,
+        d + 1,
+        p.rho_d_plus_1,
+        match p.max_stable_delay {
+            Some(m) if m >= sim::design::margins::MAX_DELAY_SEARCH => format!("at least {m} ticks"),
+            Some(m) => format!("{m} ticks of delay"),
+            None => "no delay (unstable at d)".into(),
+        }
+    )
+}
+
+fn write_csv(path: &Path, d: &Design) -> Result<()> {
+    let f = std::fs::File::create(path).with_context(|| format!("create {}", path.display()))?;
+    let mut w = std::io::BufWriter::new(f);
+    writeln!(w, "ke,be,class")?;
+    let nk = d.grid.ke.len();
+    for (n, c) in d.classes.iter().enumerate() {
+        let name = serde_json::to_value(c)?;
+        writeln!(
+            w,
+            "{},{},{}",
+            d.grid.ke[n % nk],
+            d.grid.be[n / nk],
+            name.as_str().unwrap_or("")
+        )?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// Runs `design`.
+pub fn run(a: &DesignArgs) -> Result<std::process::ExitCode> {
+    let plant = PlantSpec::parse(&a.plant).context("--plant")?;
+    let axis = named_axis(&plant);
+    anyhow::ensure!(
+        a.epsilon.is_finite() && a.epsilon > 0.0 && a.epsilon < 1.0,
+        "--epsilon must be in (0, 1)"
+    );
+    let template = LoopConfig::symmetric(plant, a.period, a.delay, 1.0, 0.0, a.k, a.b, a.ks);
+    template.validate().context("invalid loop parameters")?;
+    let grid = parse_grid(&a.grid)?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("create {}", a.out.display()))?;
+    let bar = indicatif::ProgressBar::new(design_work_units(&grid));
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} maps [{bar:40}] {percent}% eta {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let t0 = std::time::Instant::now();
+    let d = design(&template, axis, &grid, a.epsilon, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    println!(
+        "{} on axis {axis:?}, T = {} s, k = {} N/m, b = {} N·s/m, d = {}: {} grid points in {:.2} s",
+        a.plant,
+        a.period,
+        a.k,
+        a.b,
+        a.delay,
+        grid.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    let labels = [
+        PointClass::UnstableAtD,
+        PointClass::StableAtDOnly,
+        PointClass::StableWithDelayMargin,
+        PointClass::AllMargins,
+    ];
+    for (c, n) in labels.iter().zip(d.counts) {
+        println!("  {:>9} points {}", n, class_name(*c, d.delay, d.epsilon));
+    }
+    let mut markers = Vec::new();
+    match &d.recommended {
+        Some(r) => {
+            println!("recommended: {}", describe(r, d.delay));
+            println!(
+                "  margins: delay {} tick(s) beyond d, damping 1 - rho = {:.3e} (required {}), time constant {:.3} s{}",
+                r.max_stable_delay.unwrap_or(d.delay) - d.delay,
+                1.0 - r.rho_d,
+                d.epsilon,
+                a.period / -r.rho_d.ln(),
+                if d.recommended_on_grid_edge {
+                    "; on the grid's edge: a larger grid may do better"
+                } else {
+                    ""
+                }
+            );
+            markers.push(Marker {
+                label: format!("recommended ({}, {})", r.ke, r.be),
+                at: (r.ke, r.be),
+                rgb: (20, 40, 200),
+            });
+        }
+        None => println!("recommended: none — no grid point meets every margin"),
+    }
+    let thesis = thesis_pick(a.k, a.b).and_then(|(ke, be)| evaluate(&template, axis, ke, be));
+    if let Some(t) = &thesis {
+        println!("thesis pick: {}", describe(t, d.delay));
+        if t.verdict_d == sim::stability::Verdict::Stable
+            && t.verdict_d_plus_1 != sim::stability::Verdict::Stable
+        {
+            println!(
+                "  the thesis's pick sits on its boundary: stable at d = {} but not at d = {}",
+                d.delay,
+                d.delay + 1
+            );
+        }
+        markers.push(Marker {
+            label: format!("thesis ({}, {})", t.ke, t.be),
+            at: (t.ke, t.be),
+            rgb: (0, 0, 0),
+        });
+    }
+    let map = RegionMap {
+        title: format!(
+            "{} k = {} N/m, b = {} N·s/m, T = {} s, d = {}",
+            a.plant, a.k, a.b, a.period, a.delay
+        ),
+        x_label: "Ke (N/m)".into(),
+        y_label: "be (N·s/m)".into(),
+        xs: grid.ke.clone(),
+        ys: grid.be.clone(),
+        cells: d.classes.iter().map(|c| *c as u8).collect(),
+        categories: labels
+            .iter()
+            .zip(COLOURS)
+            .map(|(c, rgb)| Category {
+                name: class_name(*c, d.delay, d.epsilon),
+                rgb,
+            })
+            .collect(),
+        overlays: vec![],
+        markers,
+    };
+    for f in ["map.png", "map.svg"] {
+        map.write(&a.out.join(f))?;
+    }
+    write_csv(&a.out.join("map.csv"), &d)?;
+    let json = serde_json::json!({
+        "plant": a.plant, "axis": format!("{axis:?}"), "period_s": a.period, "k": a.k, "b": a.b,
+        "ks": a.ks, "delay": a.delay, "epsilon": a.epsilon,
+        "grid": {"ke_min": grid.ke.first(), "ke_max": grid.ke.last(), "ke_points": grid.ke.len(),
+                 "be_min": grid.be.first(), "be_max": grid.be.last(), "be_points": grid.be.len()},
+        "counts": {"unstable_at_d": d.counts[0], "stable_at_d_only": d.counts[1],
+                   "stable_with_delay_margin": d.counts[2], "all_margins": d.counts[3]},
+        "recommended": d.recommended, "recommended_on_grid_edge": d.recommended_on_grid_edge,
+        "thesis_pick": thesis,
+    });
+    std::fs::write(
+        a.out.join("design.json"),
+        serde_json::to_string_pretty(&json)?,
+    )?;
+    println!(
+        "wrote {}/{{map.png,map.svg,map.csv,design.json}}",
+        a.out.display()
+    );
+    Ok(std::process::ExitCode::SUCCESS)
+}
