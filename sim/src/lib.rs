@@ -10,6 +10,8 @@
 //! * [`plant`] — device plants selectable by name.
 //! * [`netloop`] — the two-user networked loop of chapter 4: per-tick steps, offline
 //!   simulation, replay of recorded schedules, characteristic polynomials.
+//! * [`passivity`] — chapter 3: two-port passivity and Llewellyn's unconditional
+//!   stability of (3-14), Tables 3-1..3-3, `(Ke, be)` regions, Colgate–Schenkel (1-7).
 //! * [`predict`] — verdict, ρ, dominant pole and steady state.
 
 // Per-axis loops over `[f64; 3]` index several arrays at once; iterator chains would
@@ -20,6 +22,7 @@ pub mod check;
 pub mod design;
 pub mod lti;
 pub mod netloop;
+pub mod passivity;
 pub mod phantom;
 pub mod plant;
 pub mod predict;
