@@ -25,6 +25,8 @@
 //! admittances, (m/s)/N. Every reading of a typo or gap is written next to the code
 //! and collected in `docs/passivity.md`.
 
+#![deny(missing_docs)]
+
 pub mod admittance;
 pub mod benchmark;
 pub mod colgate;
@@ -34,15 +36,22 @@ pub mod grid;
 pub mod immittance;
 pub mod low_frequency;
 pub mod region;
+#[cfg(test)]
+mod report;
 pub mod tables;
 
 pub use admittance::{DiscreteAdmittance, HdDiscretization, ZFactored};
 pub use criteria::{evaluate, CriteriaValues};
 pub use curves::{frequency_curves, FrequencyCurves};
 pub use grid::FrequencyGrid;
-pub use immittance::{HoldModel, ImmittanceMatrix, ImmittanceSample, TwoPort, TwoPortOptions};
+pub use immittance::{
+    coupling_impedance, HoldModel, ImmittanceMatrix, ImmittanceSample, TwoPort, TwoPortOptions,
+};
 pub use low_frequency::{low_frequency_slab, LowFrequencySlab};
-pub use region::{region_map, region_map_brute, RegionAxes, RegionBounds, RegionMap, Slabs};
+pub use region::{
+    region_bounds, region_map, region_map_brute, thesis_bounds, RegionAxes, RegionBounds,
+    RegionMap, Slab, Slabs,
+};
 pub use tables::{thesis_region_rows, thesis_tables, RegionRow, TableRow};
 
 /// Why a passivity computation was refused.

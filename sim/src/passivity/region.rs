@@ -27,6 +27,7 @@
 //! these as the extent of the region in the quadrant `Ke ≥ 0`, `be ≥ 0`, rounded up,
 //! and compute that extent exactly on a grid ([`RegionBounds`]).
 
+use super::admittance::reduce_omega;
 use super::criteria::evaluate;
 use super::grid::FrequencyGrid;
 use super::immittance::{ImmittanceSample, TwoPort};
@@ -157,7 +158,7 @@ pub struct RegionBounds {
     pub ke_max_n_per_m: Option<f64>,
     /// The be (N·s/m) at that corner.
     pub be_at_ke_max_n_s_per_m: Option<f64>,
-    /// Frequency (rad/sample) of the slab that binds at that corner.
+    /// Frequency (rad/sample, folded into [0, π]) of the slab that binds there.
     pub ke_max_binding_omega_rad_per_sample: Option<f64>,
     /// Largest be (N·s/m) in the region with Ke ≥ 0; `None` if empty or unbounded.
     pub be_max_n_s_per_m: Option<f64>,
@@ -165,7 +166,8 @@ pub struct RegionBounds {
     pub ke_at_be_max_n_per_m: Option<f64>,
     /// Largest be (N·s/m) at Ke = 0.
     pub be_max_at_ke0_n_s_per_m: Option<f64>,
-    /// Frequency (rad/sample) of the slab that binds at (0, be_max_at_ke0).
+    /// Frequency (rad/sample, folded into [0, π]) of the slab that binds at
+    /// (0, be_max_at_ke0).
     pub be_max_at_ke0_binding_omega_rad_per_sample: Option<f64>,
 }
 
@@ -318,8 +320,9 @@ impl Slabs {
         };
         if hi0.is_finite() {
             b.be_max_at_ke0_n_s_per_m = Some(hi0);
-            b.be_max_at_ke0_binding_omega_rad_per_sample =
-                self.binding(0.0, hi0).map(|s| s.omega_rad_per_sample);
+            b.be_max_at_ke0_binding_omega_rad_per_sample = self
+                .binding(0.0, hi0)
+                .map(|s| folded(s.omega_rad_per_sample));
         }
         // Ke: the feasible Ke ≥ 0 form an interval [0, K*] (convex region).
         let mut hi = 1.0;
@@ -346,8 +349,9 @@ impl Slabs {
         if let Some((l, u)) = self.quadrant_interval(k_star) {
             let be = if u.is_finite() { 0.5 * (l + u) } else { l };
             b.be_at_ke_max_n_s_per_m = Some(be);
-            b.ke_max_binding_omega_rad_per_sample =
-                self.binding(k_star, be).map(|s| s.omega_rad_per_sample);
+            b.ke_max_binding_omega_rad_per_sample = self
+                .binding(k_star, be)
+                .map(|s| folded(s.omega_rad_per_sample));
         }
         // be: maximize the concave upper end of the interval over [0, K*].
         let f = |ke: f64| {
@@ -434,6 +438,11 @@ impl Slabs {
             margin,
         ))
     }
+}
+
+/// `ω` folded into `[0, π]` (the criteria are even and 2π-periodic in ω).
+fn folded(omega_rad_per_sample: f64) -> f64 {
+    reduce_omega(omega_rad_per_sample).abs()
 }
 
 /// Upper envelope of the lines `y = s·x + q·ke` (sorted by slope `s`), as `(s, t)`.
