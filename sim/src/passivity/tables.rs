@@ -249,6 +249,42 @@ mod tests {
         }
     }
 
+    /// Which grid is right: a coupling inside the thesis-grid region violates (3-13)
+    /// at a frequency the thesis grid skips, checked by an independent computation
+    /// (backward-rectangular TF from the LTI toolkit, plain complex arithmetic).
+    #[test]
+    fn coarse_region_contains_couplings_that_violate_3_13() {
+        use crate::lti::c2d_backward;
+        use crate::netloop::Coupling;
+        use nalgebra::Complex;
+        let plant = PlantSpec::Thesis(Axis::X).velocity_tf(Axis::X);
+        let tp = TwoPort::symmetric(&plant, TwoPortOptions::THESIS).unwrap();
+        let coarse = Slabs::new(&tp, &FrequencyGrid::thesis_coarse()).unwrap();
+        let fine = Slabs::new(&tp, &FrequencyGrid::fine()).unwrap();
+        let hd = c2d_backward(&plant, 0.01);
+        for (ke, be) in [(1000.0, 15.0), (1.0, 17.0), (100.0, 5.0), (0.0, 15.0)] {
+            assert!(coarse.utilization(ke, be).unwrap() <= 1.0, "({ke}, {be})");
+            assert!(fine.utilization(ke, be).unwrap() > 1.0, "({ke}, {be})");
+            let w = fine.binding(ke, be).unwrap().omega_rad_per_sample;
+            assert!(w < 0.1 * std::f64::consts::PI);
+            let z = Complex::new(w.cos(), w.sin());
+            let h = hd.eval(z);
+            let vc = be + z * (ke * 0.01) / (z - 1.0);
+            let g = -(h * h * vc * (z + 1.0) / (z * 2.0)) / z;
+            let p = g * g;
+            let lhs = 2.0 * h.re * h.re - p.re - p.norm();
+            assert!(lhs < 0.0, "({ke}, {be}) at ω = {w}: {lhs}");
+            let c = Coupling { ke, be };
+            let v = crate::passivity::evaluate(&tp.matrix(w, c, c).unwrap());
+            // The plain product loses digits at ω = 1e-6 (z − 1 from cos ω):
+            // agreement to 1e-3 relative there, far better elsewhere.
+            assert!(
+                (v.llewellyn_3_13 - lhs).abs() < 1e-3 * lhs.abs(),
+                "{v:?} vs {lhs}"
+            );
+        }
+    }
+
     /// The printed bounds enclose the coarse-grid region and are within 5% of it
     /// (they were rounded up to set the figure axes); the fine-grid region is
     /// two orders of magnitude smaller.
