@@ -342,3 +342,38 @@ fn design_k30_recommends_a_margined_point_and_flags_the_thesis_pick() {
     let rows = column(&dir.join("map.csv"), "ke").len();
     assert_eq!(rows, 101 * 101);
 }
+
+/// `reproduce` writes the index, every table as JSON, and all 27 missing figures
+/// (3-6..3-8, 4-4..4-8, 5-1..5-19) as PNG and SVG.
+#[test]
+fn reproduce_writes_every_table_and_figure() {
+    let dir = tmp("reproduce");
+    run_ok(&["reproduce"], &dir);
+    let index = std::fs::read_to_string(dir.join("index.md")).unwrap();
+    for needle in [
+        "Tables 3-1..3-3",
+        "Tables 4-1..4-5",
+        "Tables 5-1..5-5",
+        "(4-51)",
+        "Chapter 2",
+    ] {
+        assert!(index.contains(needle), "index.md lacks {needle}");
+    }
+    for t in [
+        "tables_3.json",
+        "passivity_bounds.json",
+        "tables_4.json",
+        "tables_5.json",
+    ] {
+        assert!(dir.join("tables").join(t).is_file(), "{t} missing");
+    }
+    let mut figs: Vec<String> = std::fs::read_dir(dir.join("figures"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    figs.sort();
+    assert_eq!(figs.len(), 2 * (3 + 5 + 19), "{figs:?}");
+    for f in &figs {
+        assert!(index.contains(f.as_str()), "index.md does not link {f}");
+    }
+}

@@ -11,16 +11,7 @@ fn cfg(ke: f64, be: f64, k: f64, b: f64, ks: f64) -> LoopConfig {
 }
 
 /// (4-51), descending, as printed.
-fn thesis_4_51(ke: f64, be: f64, k: f64, ks: f64) -> [f64; 5] {
-    let g = ks * k;
-    [
-        2.0,
-        0.000014050968 * g * ke - 4.0766686 + 0.0014050968 * g * be,
-        0.0014050968 * g * be + 2.1723384 + 0.000028101936 * g * ke,
-        -0.095669777 - 0.0014050968 * g * be + 0.000014050968 * g * ke,
-        -0.0014050968 * g * be,
-    ]
-}
+use sim::netloop::thesis_printed::eq_4_51 as thesis_4_51;
 
 fn compare(label: &str, ours: &[f64], thesis: &[f64], tol: f64) {
     assert_eq!(ours.len(), thesis.len(), "{label}: degree");

@@ -5,6 +5,7 @@ pub mod design;
 pub mod loop_args;
 pub mod net_cmds;
 pub mod predict;
+pub mod reproduce;
 pub mod run;
 pub mod run_plot;
 pub mod simulate;
@@ -41,6 +42,8 @@ pub enum Cmd {
     Run(run::RunArgs),
     /// Stability region maps over (Ke, be) with margins, and a recommended coupling.
     Design(design::DesignArgs),
+    /// Regenerate every thesis table and the missing figures, ours beside the thesis's.
+    Reproduce(reproduce::ReproduceArgs),
 }
 
 /// Sets up `tracing` on stderr.
@@ -68,5 +71,6 @@ pub fn dispatch(cli: Cli) -> Result<std::process::ExitCode> {
         Cmd::Check(a) => check::run(&a),
         Cmd::Run(a) => run::run(&a),
         Cmd::Design(a) => design::run(&a),
+        Cmd::Reproduce(a) => reproduce::run(&a),
     }
 }

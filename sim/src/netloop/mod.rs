@@ -19,6 +19,7 @@ pub mod record;
 pub mod replay;
 pub mod server_step;
 pub mod state_matrix;
+pub mod thesis_printed;
 pub mod user;
 
 pub use config::{Coupling, ForceProfile, LoopConfig, Ve, PHANTOM_MAX_FORCE_N};
