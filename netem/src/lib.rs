@@ -30,6 +30,8 @@ pub mod config;
 pub mod dist;
 pub mod link;
 pub mod parse;
+#[cfg(feature = "proxy")]
+pub mod proxy;
 mod rng;
 pub mod stats;
 

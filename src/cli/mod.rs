@@ -3,6 +3,7 @@
 pub mod check;
 pub mod loop_args;
 pub mod net_cmds;
+pub mod netem;
 pub mod predict;
 pub mod run;
 pub mod simulate;
@@ -37,6 +38,8 @@ pub enum Cmd {
     Check(check::CheckArgs),
     /// The main job: server + two clients on localhost, record, check.
     Run(run::RunArgs),
+    /// UDP proxy impairing each direction with netem syntax (delay, loss, ...).
+    Netem(netem::NetemArgs),
 }
 
 /// Sets up `tracing` on stderr.
@@ -63,5 +66,6 @@ pub fn dispatch(cli: Cli) -> Result<std::process::ExitCode> {
         Cmd::Client(a) => net_cmds::client(&a),
         Cmd::Check(a) => check::run(&a),
         Cmd::Run(a) => run::run(&a),
+        Cmd::Netem(a) => netem::run(&a),
     }
 }
