@@ -355,7 +355,8 @@ impl<P: Packet> Link<P> {
     }
 
     /// Bounds the buffered event log to `capacity` events (0 turns logging off).
-    /// Events beyond it are counted in [`Link::events_lost`], not stored.
+    /// Events beyond a non-zero bound are counted in [`Link::events_lost`], not
+    /// stored; drain with [`Link::drain_events`] to make room.
     pub fn set_log_capacity(&mut self, capacity: usize) {
         self.log_capacity = capacity;
         self.events.truncate(capacity);
@@ -433,7 +434,7 @@ impl<P: Packet> Link<P> {
                 duplicate,
                 kind,
             });
-        } else {
+        } else if self.log_capacity > 0 {
             self.events_lost += 1;
         }
     }

@@ -264,7 +264,7 @@ impl<'a> Parser<'a> {
                         }
                     }
                 }
-                "ecn" | "slot" | "jitter" => return Err(ParseError::Unsupported(w.into())),
+                "ecn" | "slot" => return Err(ParseError::Unsupported(w.into())),
                 _ => return Err(ParseError::UnknownKeyword(w.into())),
             }
         }

@@ -541,6 +541,7 @@ fn log_is_bounded_and_counts_what_it_lost() {
     l.set_log_capacity(0);
     l.enqueue(30, vec![0]);
     assert_eq!(l.drain_events().count(), 0);
+    assert_eq!(l.events_lost(), 15, "logging off loses nothing");
 }
 
 #[test]
