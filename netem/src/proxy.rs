@@ -40,6 +40,8 @@ const MAX_DATAGRAM_BYTES: usize = 65_535;
 const CHANNEL_CAPACITY: usize = 8192;
 /// Receive buffers kept for reuse.
 const POOL_CAPACITY: usize = 2048;
+/// Pause after a receive error, so a persistent one cannot spin a core.
+const ERROR_BACKOFF: Duration = Duration::from_millis(1);
 /// Events buffered per link between two log flushes when `log` is set.
 const LOG_BUFFER_EVENTS: usize = 65_536;
 
@@ -417,7 +419,10 @@ pub async fn run_proxy(cfg: ProxyConfig) -> Result<ProxyStats, ProxyError> {
     ));
     cfg.handle.inner.bound.send_replace(Some(local));
 
+    // Capped (at ~136 years) so that adding it to an Instant cannot overflow.
+    let max_interval = Duration::from_secs(1 << 32);
     let mut interval = cfg.stats_interval.filter(|d| !d.is_zero()).map(|d| {
+        let d = d.min(max_interval);
         let mut i = tokio::time::interval_at(tokio::time::Instant::now() + d, d);
         i.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
         i
@@ -491,6 +496,7 @@ async fn receive_clients(
             Ok(x) => x,
             Err(e) => {
                 tracing::debug!("netem proxy: recv on listen socket: {e}");
+                tokio::time::sleep(ERROR_BACKOFF).await;
                 continue;
             }
         };
@@ -514,18 +520,16 @@ async fn receive_clients(
                 let (send_half, recv_half) = sock;
                 known.insert(from, idx);
                 tracing::info!("netem proxy: client {idx} is {from}");
-                if !pass(
+                // Never dropped: the scheduler must know the client before its data.
+                send_control(
                     &tx,
                     Msg::NewClient {
                         idx,
                         addr: from,
                         socket: send_half,
                     },
-                    &counters,
-                    &pool,
-                ) {
-                    return;
-                }
+                )
+                .await;
                 upstream.spawn(receive_server(
                     recv_half,
                     idx,
@@ -576,6 +580,7 @@ async fn receive_server(
             // ICMP errors (server not there yet) surface here; keep going.
             Err(e) => {
                 tracing::debug!("netem proxy: upstream {idx}: {e}");
+                tokio::time::sleep(ERROR_BACKOFF).await;
                 continue;
             }
         };

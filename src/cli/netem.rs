@@ -59,11 +59,11 @@ pub fn run(a: &NetemArgs) -> Result<std::process::ExitCode> {
     cfg.max_clients = a.max_clients;
     cfg.log = a.log.clone();
     if let Some(s) = a.stats_interval {
-        anyhow::ensure!(
-            s.is_finite() && s > 0.0,
-            "--stats-interval must be > 0 s (got {s})"
-        );
-        cfg.stats_interval = Some(Duration::from_secs_f64(s));
+        let d = Duration::try_from_secs_f64(s)
+            .ok()
+            .filter(|d| !d.is_zero())
+            .with_context(|| format!("--stats-interval must be a duration > 0 s (got {s})"))?;
+        cfg.stats_interval = Some(d);
     }
     cfg.on_report = Some(Arc::new(|s: &ProxyStats| print_stats("stats", s)));
     tracing::info!(
