@@ -4,6 +4,7 @@ pub mod check;
 pub mod design;
 pub mod loop_args;
 pub mod net_cmds;
+pub mod netem;
 pub mod predict;
 pub mod reproduce;
 pub mod run;
@@ -44,6 +45,8 @@ pub enum Cmd {
     Design(design::DesignArgs),
     /// Regenerate every thesis table and the missing figures, ours beside the thesis's.
     Reproduce(reproduce::ReproduceArgs),
+    /// UDP proxy impairing each direction with netem syntax (delay, loss, ...).
+    Netem(netem::NetemArgs),
 }
 
 /// Sets up `tracing` on stderr.
@@ -72,5 +75,6 @@ pub fn dispatch(cli: Cli) -> Result<std::process::ExitCode> {
         Cmd::Run(a) => run::run(&a),
         Cmd::Design(a) => design::run(&a),
         Cmd::Reproduce(a) => reproduce::run(&a),
+        Cmd::Netem(a) => netem::run(&a),
     }
 }
