@@ -1,45 +1,9 @@
 //! End-to-end tests: the real binary, a server and two clients on 127.0.0.1:0.
 //! No timing assertions: lockstep runs are compared tick by tick.
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::{bin, column, run_ok, tmp};
 use std::process::Command;
-
-fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_hapticnet")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hapticnet-it-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-/// Runs `hapticnet ARGS --out DIR`, asserts success, returns stdout.
-fn run_ok(args: &[&str], dir: &Path) -> String {
-    let out = Command::new(bin())
-        .args(args)
-        .arg("--out")
-        .arg(dir)
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert!(
-        out.status.success(),
-        "{args:?}: {text}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    text
-}
-
-/// One numeric column of a recorded CSV.
-fn column(path: &Path, name: &str) -> Vec<f64> {
-    let mut r = csv::Reader::from_path(path).unwrap();
-    let h = r.headers().unwrap().clone();
-    let i = h.iter().position(|c| c == name).unwrap();
-    r.records()
-        .map(|x| x.unwrap()[i].parse().unwrap())
-        .collect()
-}
 
 #[test]
 fn lockstep_thesis_preset_equals_offline_simulation_bit_for_bit() {

@@ -4,6 +4,7 @@
 //! dedicated thread ([`pacer`]) runs steps 1-3 and 6 of `sim::netloop` per tick and
 //! talks to the network task through bounded channels.
 
+pub mod impair;
 pub mod pacer;
 pub mod session;
 

@@ -39,6 +39,8 @@ pub struct ClientOptions {
     pub pin_core: Option<usize>,
     /// Pace lockstep ticks at 1/T instead of as fast as possible.
     pub paced_lockstep: bool,
+    /// Impair this client's two directions in-process (netem model).
+    pub impairment: Option<crate::impair::Impairment>,
 }
 
 /// Why the client stopped with an error.
@@ -107,7 +109,37 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
         "[::]:0".parse().expect("literal")
     };
     let sock = UdpSocket::bind(bind).await?;
-    sock.connect(opts.server).await?;
+    let (proxy, target) = match &opts.impairment {
+        Some(imp) => {
+            let (p, a) = crate::impair::Running::start(imp, opts.server).await;
+            (Some(p), a)
+        }
+        None => (None, opts.server),
+    };
+    sock.connect(target).await?;
+    let out = run_session(&opts, sock).await;
+    if let Some(p) = proxy {
+        if let Some(stats) = p.stop().await {
+            let text = stats.to_string();
+            tracing::info!("impairment: {text}");
+            let path = opts.out.join(format!("netem-{}.txt", slot_name(opts.slot)));
+            if let Err(e) = std::fs::write(&path, format!("{text}\n")) {
+                tracing::warn!("write {}: {e}", path.display());
+            }
+        }
+    }
+    out
+}
+
+fn slot_name(s: SlotRequest) -> &'static str {
+    match s {
+        SlotRequest::One => "user1",
+        SlotRequest::Two => "user2",
+        SlotRequest::Any => "user",
+    }
+}
+
+async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientReport, ClientError> {
     let mut buf = vec![0u8; 4096];
     let mut tx = vec![0u8; protocol::MAX_PACKET_LEN];
     let join = Packet::new(
@@ -177,7 +209,7 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
             .as_micros()
     );
     if user == 1 {
-        write_manifest(&opts, &cfg, &wire)?;
+        write_manifest(opts, &cfg, &wire)?;
     }
     let rec = Recorder::<UserRow>::create(&opts.out.join(format!("user{user}.csv")))?;
     let sink = rec.sink();
@@ -453,7 +485,10 @@ fn run_loop(
         }
         let x = me.velocity();
         let used_xj_tick = inbox.xj_tick;
-        if used_xj_tick != n.checked_sub(cfg.delays[i] as u64) {
+        let nominal = cfg
+            .jitter
+            .map_or(cfg.delays[i], |j| j.prediction_delay(cfg.delays[i]));
+        if used_xj_tick != n.checked_sub(nominal as u64) {
             flags |= FLAG_XJ_HELD;
         }
         let (o, y) = me.couple(cfg, x, inbox.xj);

@@ -105,6 +105,10 @@ pub(crate) fn check_config(c: &SessionConfig) -> Result<(), Invalid> {
         finite(p.freq_hz, "profile.freq_hz")?;
         finite(p.phase_rad, "profile.phase_rad")?;
     }
+    finite(c.jitter.sigma_ticks, "config.jitter.sigma_ticks")?;
+    if c.jitter.kind > 2 {
+        return Err(Invalid::Jitter(c.jitter.kind));
+    }
     Ok(())
 }
 
@@ -332,6 +336,7 @@ mod tests {
                 HumanForceProfile::step(1.0, 0),
                 HumanForceProfile::step(-1.0, 0),
             ],
+            jitter: crate::message::JitterSpec::NONE,
         }
     }
 

@@ -3,6 +3,7 @@
 //! from the same wire config with this one function, so they cannot disagree.
 
 use crate::message::{Axes, HumanForceProfile, ProfileKind, SessionConfig, TimingMode};
+use sim::netloop::jitter::{JitterDist, JitterPolicy, TickJitter};
 use sim::netloop::{Coupling, ForceProfile, LoopConfig, Ve, PHANTOM_MAX_FORCE_N};
 use sim::plant::PlantSpec;
 
@@ -18,6 +19,9 @@ pub enum ConvertError {
     /// A CSV profile needs its samples, which only the client has.
     #[error("user {0} has a CSV force profile: pass the samples")]
     CsvNeeded(usize),
+    /// The jitter kind is not 0, 1 or 2.
+    #[error("unknown jitter kind {0}")]
+    JitterKind(u8),
     /// Samples were given but the session's profile is not a CSV one.
     #[error("user {0}: force samples given, but the session's profile is {1:?}, not csv")]
     CsvUnused(usize, ProfileKind),
@@ -89,6 +93,56 @@ fn profile_to_sim(
     })
 }
 
+/// The wire jitter spec as the simulator's (None for kind 0).
+pub fn jitter_to_sim(j: &crate::message::JitterSpec) -> Result<Option<TickJitter>, ConvertError> {
+    let dist = match j.kind {
+        0 => return Ok(None),
+        1 => JitterDist::Uniform {
+            max_ticks: j.max_ticks,
+        },
+        2 => JitterDist::HalfNormal {
+            sigma_ticks: j.sigma_ticks,
+            max_ticks: j.max_ticks,
+        },
+        k => return Err(ConvertError::JitterKind(k)),
+    };
+    Ok(Some(TickJitter {
+        dist,
+        seed: j.seed,
+        policy: if j.playout_ticks == 0 {
+            JitterPolicy::HoldLast
+        } else {
+            JitterPolicy::Playout {
+                delay_ticks: j.playout_ticks,
+            }
+        },
+    }))
+}
+
+/// The simulator's jitter as the wire spec.
+pub fn jitter_to_wire(j: Option<&TickJitter>) -> crate::message::JitterSpec {
+    let Some(j) = j else {
+        return crate::message::JitterSpec::NONE;
+    };
+    let (kind, sigma_ticks, max_ticks) = match j.dist {
+        JitterDist::Uniform { max_ticks } => (1, 0.0, max_ticks),
+        JitterDist::HalfNormal {
+            sigma_ticks,
+            max_ticks,
+        } => (2, sigma_ticks, max_ticks),
+    };
+    crate::message::JitterSpec {
+        kind,
+        sigma_ticks,
+        max_ticks,
+        seed: j.seed,
+        playout_ticks: match j.policy {
+            JitterPolicy::HoldLast => 0,
+            JitterPolicy::Playout { delay_ticks } => delay_ticks,
+        },
+    }
+}
+
 /// Builds the loop config. `csv[i]` supplies user i's samples for a CSV profile; it
 /// must match the session's hash and count, and must be `None` for other profiles.
 /// The force is clamped at the PHANToM's 8.5 N.
@@ -111,6 +165,7 @@ pub fn to_loop_config(
             profile_to_sim(&w.profiles[1], csv[1], 1)?,
         ],
         force_limit_n: Some(PHANTOM_MAX_FORCE_N),
+        jitter: jitter_to_sim(&w.jitter)?,
     };
     cfg.validate()?;
     Ok(cfg)
@@ -178,6 +233,7 @@ pub fn from_loop_config(c: &LoopConfig, timing: TimingMode, duration_ticks: u64)
         timing,
         duration_ticks,
         profiles: [prof(&c.profiles[0]), prof(&c.profiles[1])],
+        jitter: jitter_to_wire(c.jitter.as_ref()),
     }
 }
 

@@ -155,6 +155,7 @@ pub(crate) enum Invalid {
         max: usize,
     },
     Axes(u8),
+    Jitter(u8),
     ConfigHash {
         header: u64,
         body: u64,
@@ -167,6 +168,7 @@ impl From<Invalid> for EncodeError {
             Invalid::NonFinite(field) => EncodeError::NonFinite { field },
             Invalid::Oversize { field, len, max } => EncodeError::Oversize { field, len, max },
             Invalid::Axes(bits) => EncodeError::InvalidAxes(bits),
+            Invalid::Jitter(_) => EncodeError::Codec("unknown jitter kind"),
             Invalid::ConfigHash { header, body } => {
                 EncodeError::ConfigHashMismatch { header, body }
             }
@@ -183,6 +185,7 @@ impl From<Invalid> for DecodeError {
                 max,
             },
             Invalid::Axes(bits) => DecodeError::InvalidAxes(bits),
+            Invalid::Jitter(_) => DecodeError::Malformed("unknown jitter kind"),
             Invalid::ConfigHash { header, body } => {
                 DecodeError::ConfigHashMismatch { header, body }
             }

@@ -53,9 +53,9 @@ pub use codec::{decode, decode_header, encode, encode_into, encode_into_vec};
 pub use error::{DecodeError, EncodeError};
 pub use hash::{config_hash, fnv1a64, FNV_OFFSET_BASIS, FNV_PRIME};
 pub use message::{
-    Axes, Downlink, Header, HumanForceProfile, Join, Leave, LeaveReason, Message, MessageKind,
-    Packet, ProfileKind, Reject, RejectReason, Sender, SessionConfig, Slot, SlotRequest,
-    SoftwareVersion, Start, TimingMode, Uplink, Welcome,
+    Axes, Downlink, Header, HumanForceProfile, JitterSpec, Join, Leave, LeaveReason, Message,
+    MessageKind, Packet, ProfileKind, Reject, RejectReason, Sender, SessionConfig, Slot,
+    SlotRequest, SoftwareVersion, Start, TimingMode, Uplink, Welcome,
 };
 pub use seq::{SeqStatus, SeqTracker};
 pub use validate::{sender_allowed, validate, Expect, Refusal};
@@ -89,8 +89,11 @@ pub const PROFILE_LEN: usize = 4 + 7 * 8;
 
 /// Encoded [`SessionConfig`] without the plant name's bytes: plant length prefix 8 +
 /// period 8 + delay 4 + ke, be, k, b, ks 5 × 8 + axes 1 + timing 1 + duration 8 + two
-/// profiles.
-pub const CONFIG_FIXED_LEN: usize = 8 + 8 + 4 + 5 * 8 + 1 + 1 + 8 + 2 * PROFILE_LEN;
+/// profiles + jitter spec (u8 + f64 + u32 + u64 + u32).
+pub const CONFIG_FIXED_LEN: usize = 8 + 8 + 4 + 5 * 8 + 1 + 1 + 8 + 2 * PROFILE_LEN + JITTER_LEN;
+
+/// Encoded [`JitterSpec`]: kind u8, σ f64, max u32, seed u64, playout u32.
+pub const JITTER_LEN: usize = 1 + 8 + 4 + 8 + 4;
 
 /// Largest encoded [`SessionConfig`] (plant name of [`MAX_FIELD_BYTES`]).
 pub const MAX_CONFIG_LEN: usize = CONFIG_FIXED_LEN + MAX_FIELD_BYTES;

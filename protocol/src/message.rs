@@ -320,6 +320,35 @@ pub struct SessionConfig {
     pub duration_ticks: u64,
     /// Human force profile of user 1 (index 0) and user 2 (index 1).
     pub profiles: [HumanForceProfile; 2],
+    /// Tick-domain jitter the server applies to relayed velocities.
+    pub jitter: JitterSpec,
+}
+
+/// Tick-domain jitter of the relayed velocity (`sim::netloop::jitter`), 25 bytes.
+/// `kind` 0 means none (every other field must then be 0).
+#[derive(Debug, Clone, Copy, PartialEq, SchemaWrite, SchemaRead)]
+pub struct JitterSpec {
+    /// 0 none, 1 uniform on {0..max_ticks}, 2 half-normal (σ, capped at max_ticks).
+    pub kind: u8,
+    /// Half-normal σ, ticks (0 otherwise).
+    pub sigma_ticks: f64,
+    /// Largest extra delay, ticks.
+    pub max_ticks: u32,
+    /// Seed of the draws.
+    pub seed: u64,
+    /// Playout delay D, ticks; 0 = hold-last.
+    pub playout_ticks: u32,
+}
+
+impl JitterSpec {
+    /// No jitter.
+    pub const NONE: JitterSpec = JitterSpec {
+        kind: 0,
+        sigma_ticks: 0.0,
+        max_ticks: 0,
+        seed: 0,
+        playout_ticks: 0,
+    };
 }
 
 /// Common header of every packet (40 bytes on the wire; see [`HEADER_LEN`](crate::HEADER_LEN)).

@@ -19,7 +19,9 @@ use sim::netloop::server_step::{ve_step, VeState};
 use sim::netloop::LoopConfig;
 use std::net::SocketAddr;
 
-const RING: usize = 1024;
+/// Uplinks kept per user, ticks: more than the longest jitter history (cap 1000 ticks
+/// plus the delays).
+const RING: usize = 2048;
 
 #[derive(Debug, Clone, Copy, Default)]
 struct Slotted {
@@ -329,7 +331,13 @@ impl Session {
         let d = self.wire.delay_ticks as u64;
         for i in 0..2 {
             let j = 1 - i;
-            let want = (m + 1).checked_sub(d);
+            // The downlink of VE tick m is applied at the user's tick m + 1. With
+            // tick-domain jitter the sample is chosen by the same function the
+            // offline simulator uses (direction i carries X_j to user i).
+            let want = match &self.cfg.jitter {
+                None => (m + 1).checked_sub(d),
+                Some(jit) => jit.source_tick(i, d as usize, m + 1).0,
+            };
             let xj = want.and_then(|t| self.hist[j].at_or_before(t));
             let dl = Downlink {
                 c: if i == 0 { c1 } else { c2 },

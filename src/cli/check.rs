@@ -80,6 +80,15 @@ impl EffectiveDelay {
         }
     }
 
+    /// The most common remote-velocity age, ticks.
+    fn modal_age(&self) -> Option<u64> {
+        self.xj_age_ticks
+            .iter()
+            .filter_map(|(k, v)| k.parse::<u64>().ok().map(|a| (*v, a)))
+            .max()
+            .map(|(_, a)| a)
+    }
+
     fn line(&self) -> String {
         let ages: Vec<String> = self
             .xj_age_ticks
@@ -110,7 +119,42 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
     let sv = recorder::read_rows(&dir.join("server.csv"), ServerRow::parse)
         .map_err(anyhow::Error::msg)?;
     let replay = check_replay(&cfg, &u1, &u2, &sv, tolerance)?;
-    let p = predict(&cfg, Axis::X)?;
+    // With a playout buffer the loop runs at the playout delay D (exactly, when
+    // d + Jmax <= D); with hold-last under jitter the nominal d is only a heuristic.
+    let mut pcfg = cfg.clone();
+    let jitter_note = match cfg.jitter {
+        None => String::new(),
+        Some(j) => {
+            pcfg.delays = cfg.delays.map(|d| j.prediction_delay(d));
+            pcfg.jitter = None;
+            match j.policy {
+                sim::netloop::jitter::JitterPolicy::HoldLast => format!(
+                    " (tick jitter up to {} ticks with hold-last: the prediction for the nominal d = {} is a heuristic)",
+                    j.dist.max_ticks(),
+                    cfg.delays[0]
+                ),
+                sim::netloop::jitter::JitterPolicy::Playout { delay_ticks } => format!(
+                    " (tick jitter up to {} ticks behind a playout buffer: predicted at d = D = {delay_ticks})",
+                    j.dist.max_ticks()
+                ),
+            }
+        }
+    };
+    let p = predict(&pcfg, Axis::X)?;
+    let effective_delay = vec![EffectiveDelay::of(1, &u1), EffectiveDelay::of(2, &u2)];
+    let mut jitter_note = jitter_note;
+    if let Some(m) = effective_delay[0].modal_age() {
+        if m != pcfg.delays[0] as u64 || effective_delay[0].c_held_ticks * 2 > u1.len() as u64 {
+            jitter_note.push_str(&format!(
+                "\n            note: the run did not run the predicted loop: remote velocity \
+                 mostly {m} ticks old (predicted d = {}), VE force held on {} of {} ticks; \
+                 the prediction is for the nominal loop",
+                pcfg.delays[0],
+                effective_delay[0].c_held_ticks,
+                u1.len()
+            ));
+        }
+    }
     let c1: Vec<f64> = u1.iter().map(|r| r.c[0]).collect();
     let clamped: Vec<bool> = u1
         .iter()
@@ -132,11 +176,10 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         (Verdict::Marginal, _) => None,
         _ => Some(false),
     };
-    let effective_delay = vec![EffectiveDelay::of(1, &u1), EffectiveDelay::of(2, &u2)];
     let summary = format!(
         "delays: {}\n        {}\n\
          replay: {} ({} ticks, {} of {} values differ, max rel error {:.2e}{})\n\
-         prediction: {} (rho = {:.8}, time constant {:.3} s)\n\
+         prediction: {} (rho = {:.8}, time constant {:.3} s){}\n\
          observed: {} ({})\n\
          agreement: {}",
         effective_delay[0].line(),
@@ -154,6 +197,7 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         p.verdict,
         p.max_root_modulus,
         p.dominant_pole.time_constant_s,
+        jitter_note,
         observed.observed,
         observed.note,
         match agree {

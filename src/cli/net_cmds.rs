@@ -51,6 +51,9 @@ pub struct SessionArgs {
     /// Human force of user 2.
     #[arg(long, default_value = "step:-1")]
     pub profile2: String,
+    /// Tick-domain jitter of the relayed velocity.
+    #[command(flatten)]
+    pub jitter: super::loop_args::JitterArgs,
 }
 
 impl SessionArgs {
@@ -83,6 +86,7 @@ impl SessionArgs {
             parse_profile(&self.profile2)?,
         ];
         c.force_limit_n = Some(sim::netloop::PHANTOM_MAX_FORCE_N);
+        c.jitter = self.jitter.to_jitter()?;
         c.validate().context("invalid session parameters")?;
         Ok(c)
     }
@@ -108,6 +112,7 @@ impl SessionArgs {
             // `--flag=value` so that values starting with '-' are not taken as flags.
             f.push(format!("{name}={v}"));
         }
+        f.extend(self.jitter.to_flags());
         f
     }
 
@@ -212,6 +217,16 @@ pub struct ClientArgs {
     /// Pace lockstep ticks at 1/T.
     #[arg(long)]
     pub paced: bool,
+    /// Impair this client's uplink (client → server), netem syntax, e.g.
+    /// "delay 2ms 500us 25% distribution normal loss 1%".
+    #[arg(long)]
+    pub netem_up: Option<String>,
+    /// Impair this client's downlink (server → client), netem syntax.
+    #[arg(long)]
+    pub netem_down: Option<String>,
+    /// Seed of the impairment.
+    #[arg(long, default_value_t = 1)]
+    pub netem_seed: u64,
 }
 
 /// Reads a force-profile CSV: first column, one sample per tick, N.
@@ -230,6 +245,28 @@ pub fn read_profile_csv(p: &PathBuf) -> Result<Vec<f64>> {
         v.push(x);
     }
     Ok(v)
+}
+
+/// The in-process impairment the netem flags ask for (None without any).
+fn impairment(a: &ClientArgs) -> Result<Option<client::impair::Impairment>> {
+    if a.netem_up.is_none() && a.netem_down.is_none() {
+        return Ok(None);
+    }
+    let parse = |s: &Option<String>, which: &str| -> Result<netem::NetemConfig> {
+        match s {
+            None => Ok(netem::NetemConfig::default()),
+            Some(t) => t
+                .parse()
+                .map_err(|e| anyhow::anyhow!("--netem-{which} '{t}': {e}")),
+        }
+    };
+    let slot = a.user.map_or("user".to_string(), |u| format!("user{u}"));
+    Ok(Some(client::impair::Impairment {
+        up: parse(&a.netem_up, "up")?,
+        down: parse(&a.netem_down, "down")?,
+        seed: a.netem_seed,
+        log: Some(a.out.join(format!("netem-{slot}.log"))),
+    }))
 }
 
 /// Runs `client`.
@@ -255,6 +292,7 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
         rt_priority: a.rt_priority,
         pin_core: a.pin_core,
         paced_lockstep: a.paced,
+        impairment: impairment(a)?,
     };
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()

@@ -49,6 +49,19 @@ pub struct RunArgs {
     /// Plant name.
     #[arg(long)]
     pub plant: Option<String>,
+    /// Tick-domain jitter of the relayed velocity.
+    #[command(flatten)]
+    pub jitter: super::loop_args::JitterArgs,
+    /// Impair both clients' uplinks in-process, netem syntax (each client its own
+    /// link and seed).
+    #[arg(long)]
+    pub netem_up: Option<String>,
+    /// Impair both clients' downlinks, netem syntax.
+    #[arg(long)]
+    pub netem_down: Option<String>,
+    /// Base seed of the impairment (user u gets seed + u).
+    #[arg(long, default_value_t = 1)]
+    pub netem_seed: u64,
 }
 
 struct Kill(Option<Child>);
@@ -85,6 +98,7 @@ fn session_args(a: &RunArgs) -> Result<SessionArgs> {
         duration: if thesis { 30.0 } else { 5.0 },
         profile1: "step:1".into(),
         profile2: "step:-1".into(),
+        jitter: a.jitter.clone(),
     };
     if let Some(v) = a.k {
         s.k = v;
@@ -235,6 +249,15 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         s.mode,
         dir.display()
     );
+    let mut netem_flags = Vec::new();
+    for (flag, v) in [("--netem-up", &a.netem_up), ("--netem-down", &a.netem_down)] {
+        if let Some(v) = v {
+            // Validate here so a typo fails before any process starts.
+            v.parse::<netem::NetemConfig>()
+                .map_err(|e| anyhow::anyhow!("{flag} '{v}': {e}"))?;
+            netem_flags.push(format!("{flag}={v}"));
+        }
+    }
     let spawn_client = |u: u8| -> Result<Kill> {
         Ok(Kill(Some(
             Command::new(&exe)
@@ -247,6 +270,8 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
                     "--out",
                 ])
                 .arg(&dir)
+                .args(netem_flags.iter())
+                .arg(format!("--netem-seed={}", a.netem_seed + u as u64))
                 .stdin(Stdio::null())
                 .spawn()
                 .with_context(|| format!("spawn client {u}"))?,

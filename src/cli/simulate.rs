@@ -10,6 +10,8 @@ use std::path::PathBuf;
 pub struct SimulateArgs {
     #[command(flatten)]
     pub loop_args: LoopArgs,
+    #[command(flatten)]
+    pub jitter: super::loop_args::JitterArgs,
     /// Number of ticks to simulate.
     #[arg(long, default_value_t = 3000)]
     pub ticks: u64,
@@ -20,7 +22,9 @@ pub struct SimulateArgs {
 
 /// Runs `simulate`.
 pub fn run(a: &SimulateArgs) -> Result<std::process::ExitCode> {
-    let cfg = a.loop_args.to_config()?;
+    let mut cfg = a.loop_args.to_config()?;
+    cfg.jitter = a.jitter.to_jitter()?;
+    cfg.validate()?;
     let tr = sim::netloop::simulate(&cfg, a.ticks)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("create {}", a.out.display()))?;
     recorder::write_rows(&a.out.join("user1.csv"), &tr.user1)?;

@@ -29,6 +29,13 @@ pub fn sample_config() -> SessionConfig {
             HumanForceProfile::step(1.0, 100),
             HumanForceProfile::csv(0x0123_4567_89ab_cdef, 5000),
         ],
+        jitter: JitterSpec {
+            kind: 1,
+            sigma_ticks: 0.0,
+            max_ticks: 3,
+            seed: 7,
+            playout_ticks: 4,
+        },
     }
 }
 
@@ -203,6 +210,17 @@ pub struct MConfig {
     timing: u8,
     duration_ticks: u64,
     profiles: [MProfile; 2],
+    jitter: MJitter,
+}
+
+/// Mirror of `JitterSpec`.
+#[derive(Serialize)]
+pub struct MJitter {
+    kind: u8,
+    sigma_ticks: f64,
+    max_ticks: u32,
+    seed: u64,
+    playout_ticks: u32,
 }
 
 /// Mirror of `Welcome`.
@@ -352,6 +370,13 @@ pub fn m_config(c: &SessionConfig) -> MConfig {
         timing: timing_code(c.timing),
         duration_ticks: c.duration_ticks,
         profiles: [m_profile(&c.profiles[0]), m_profile(&c.profiles[1])],
+        jitter: MJitter {
+            kind: c.jitter.kind,
+            sigma_ticks: c.jitter.sigma_ticks,
+            max_ticks: c.jitter.max_ticks,
+            seed: c.jitter.seed,
+            playout_ticks: c.jitter.playout_ticks,
+        },
     }
 }
 
@@ -550,9 +575,17 @@ pub fn config() -> impl Strategy<Value = SessionConfig> {
         (finite(), finite(), finite(), finite(), finite()),
         (0u8..8, timing(), any::<u64>()),
         (profile(), profile()),
+        (0u8..3, finite(), any::<u32>(), any::<u64>(), any::<u32>()),
     )
         .prop_map(
-            |(plant, (period_s, delay_ticks), (ke, be, k, b, ks), (axes, timing, d), (p1, p2))| {
+            |(
+                plant,
+                (period_s, delay_ticks),
+                (ke, be, k, b, ks),
+                (axes, timing, d),
+                (p1, p2),
+                (kind, sigma_ticks, max_ticks, seed, playout_ticks),
+            )| {
                 SessionConfig {
                     plant,
                     period_s,
@@ -566,6 +599,13 @@ pub fn config() -> impl Strategy<Value = SessionConfig> {
                     timing,
                     duration_ticks: d,
                     profiles: [p1, p2],
+                    jitter: JitterSpec {
+                        kind,
+                        sigma_ticks,
+                        max_ticks,
+                        seed,
+                        playout_ticks,
+                    },
                 }
             },
         )

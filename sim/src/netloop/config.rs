@@ -122,6 +122,9 @@ pub struct LoopConfig {
     pub profiles: [ForceProfile; 2],
     /// Saturation of the commanded device force, N (None = no clamp).
     pub force_limit_n: Option<f64>,
+    /// Tick-domain jitter of the cross path (None: exactly `delays` ticks).
+    #[serde(default)]
+    pub jitter: Option<super::jitter::TickJitter>,
 }
 
 /// Why a configuration was refused.
@@ -142,6 +145,9 @@ pub enum ConfigError {
     /// The plant cannot be used as a loop plant.
     #[error(transparent)]
     Plant(#[from] crate::plant::PlantError),
+    /// The jitter does not fit the delays.
+    #[error(transparent)]
+    Jitter(#[from] super::jitter::JitterError),
 }
 
 impl LoopConfig {
@@ -177,6 +183,7 @@ impl LoopConfig {
                 },
             ],
             force_limit_n: None,
+            jitter: None,
         }
     }
 
@@ -214,6 +221,11 @@ impl LoopConfig {
         }
         if !self.axes.iter().any(|&a| a) {
             return Err(ConfigError::NoAxis);
+        }
+        if let Some(j) = &self.jitter {
+            for &d in &self.delays {
+                j.validate(d)?;
+            }
         }
         if let Some(l) = self.force_limit_n {
             fin(l, "force limit")?;

@@ -17,6 +17,10 @@ pub struct LoopState {
     ve: VeState,
     /// `delays[0]` delays X₂ for user 1 (d21); `delays[1]` delays X₁ for user 2 (d12).
     delays: [DelayLine; 2],
+    /// With tick-domain jitter: each user's recent velocities by tick modulo the
+    /// length, which [`TickJitter::source_tick`](super::jitter::TickJitter::source_tick)
+    /// picks from (the server relays from its own history with the same function).
+    history: [Vec<[f64; 3]>; 2],
     tick: u64,
 }
 
@@ -50,6 +54,13 @@ impl LoopState {
             users: [UserSide::new(cfg, 0)?, UserSide::new(cfg, 1)?],
             ve: VeState::default(),
             delays: [DelayLine::new(cfg.delays[0]), DelayLine::new(cfg.delays[1])],
+            history: match &cfg.jitter {
+                Some(j) => {
+                    let len = j.history_ticks(cfg.delays[0].max(cfg.delays[1]));
+                    [vec![[0.0; 3]; len], vec![[0.0; 3]; len]]
+                }
+                None => [Vec::new(), Vec::new()],
+            },
             tick: 0,
             cfg: cfg.clone(),
         })
@@ -73,8 +84,32 @@ impl LoopState {
         let t = cfg.period_s;
         let x1 = self.users[0].velocity();
         let x2 = self.users[1].velocity();
-        let xj1 = self.delays[0].push(x2);
-        let xj2 = self.delays[1].push(x1);
+        let lag = |d: usize| n.checked_sub(d as u64);
+        let (xj1, xj2, src1, src2) = match &cfg.jitter {
+            None => (
+                self.delays[0].push(x2),
+                self.delays[1].push(x1),
+                lag(cfg.delays[0]),
+                lag(cfg.delays[1]),
+            ),
+            Some(j) => {
+                let len = self.history[0].len() as u64;
+                self.history[0][(n % len) as usize] = x1;
+                self.history[1][(n % len) as usize] = x2;
+                // Direction 0 carries X₂ to user 1, direction 1 X₁ to user 2.
+                let (s1, _) = j.source_tick(0, cfg.delays[0], n);
+                let (s2, _) = j.source_tick(1, cfg.delays[1], n);
+                let pick = |h: &Vec<[f64; 3]>, s: Option<u64>| {
+                    s.map_or([0.0; 3], |t| h[(t % len) as usize])
+                };
+                (
+                    pick(&self.history[1], s1),
+                    pick(&self.history[0], s2),
+                    s1,
+                    s2,
+                )
+            }
+        };
         let (o1, y1) = self.users[0].couple(cfg, x1, xj1);
         let (o2, y2) = self.users[1].couple(cfg, x2, xj2);
         let (c1, c2, v) = ve_step(&mut self.ve, &cfg.ve, t, y1, y2);
@@ -82,7 +117,6 @@ impl LoopState {
         let a2 = self.users[1].actuate(cfg, n, c2);
         self.tick += 1;
         let t_s = n as f64 * t;
-        let lag = |d: usize| n.checked_sub(d as u64);
         TickOutput {
             user1: UserRow {
                 tick: n,
@@ -92,7 +126,7 @@ impl LoopState {
                 o: o1,
                 y: y1,
                 c: c1,
-                xj_tick: lag(cfg.delays[0]),
+                xj_tick: src1,
                 c_tick: Some(n),
                 late_us: 0.0,
                 flags: a1.flags,
@@ -105,7 +139,7 @@ impl LoopState {
                 o: o2,
                 y: y2,
                 c: c2,
-                xj_tick: lag(cfg.delays[1]),
+                xj_tick: src2,
                 c_tick: Some(n),
                 late_us: 0.0,
                 flags: a2.flags,

@@ -1,0 +1,130 @@
+//! End-to-end tests of the delay experiments (issue #5): tick-domain jitter in
+//! lockstep, the playout buffer, and real-time runs through the netem model.
+//! No timing assertions: lockstep runs are compared tick by tick, and the real-time
+//! test asserts on the recorded tick numbers only.
+
+mod common;
+use common::{column, run_ok, tmp};
+
+/// A lockstep run with tick-domain jitter (hold-last) replays exactly, and equals
+/// the offline simulation of the same jittered loop bit for bit.
+#[test]
+fn lockstep_tick_jitter_replays_and_equals_offline() {
+    let dir = tmp("jitter");
+    let jit = ["--tick-jitter", "uniform:3", "--jitter-seed", "11"];
+    let mut args = vec!["run", "--preset", "thesis", "--duration", "5"];
+    args.extend(jit);
+    let text = run_ok(&args, &dir);
+    assert!(text.contains("replay: holds"), "{text}");
+    assert!(
+        text.contains("heuristic"),
+        "hold-last jitter must be flagged: {text}"
+    );
+    let ages: Vec<f64> = column(&dir.join("user1.csv"), "tick")
+        .iter()
+        .zip(column(&dir.join("user1.csv"), "xj_tick_x"))
+        .skip(10)
+        .map(|(n, t)| n - t)
+        .collect();
+    assert!(ages.iter().all(|a| (1.0..=4.0).contains(a)), "{ages:?}");
+    assert!(ages.iter().any(|a| *a > 1.0), "jitter had no effect");
+    let off = dir.join("offline");
+    let mut sim_args = vec![
+        "simulate", "--k", "10", "--ke", "1", "--be", "17", "--ticks", "500",
+    ];
+    sim_args.extend(jit);
+    run_ok(&sim_args, &off);
+    let a = column(&dir.join("user1.csv"), "C_x");
+    let b = column(&off.join("user1.csv"), "C_x");
+    assert_eq!(a.len(), b.len());
+    for (n, (x, y)) in a.iter().zip(&b).enumerate() {
+        assert_eq!(x.to_bits(), y.to_bits(), "tick {n}: {x} vs {y}");
+    }
+}
+
+/// With jitter up to 2 ticks on d = 1 behind a playout buffer of D = 3, the run is
+/// identical to a constant-delay run at d = 3, and check predicts at d = 3.
+#[test]
+fn playout_buffer_equals_constant_delay() {
+    let a = tmp("playout");
+    let b = tmp("constd3");
+    let text = run_ok(
+        &[
+            "run",
+            "--preset",
+            "thesis",
+            "--duration",
+            "5",
+            "--tick-jitter",
+            "uniform:2",
+            "--playout",
+            "3",
+        ],
+        &a,
+    );
+    assert!(text.contains("predicted at d = D = 3"), "{text}");
+    run_ok(
+        &[
+            "run",
+            "--preset",
+            "thesis",
+            "--duration",
+            "5",
+            "--delay",
+            "3",
+        ],
+        &b,
+    );
+    for col in ["C_x", "X_x", "Y_x", "xj_tick_x"] {
+        let x = column(&a.join("user1.csv"), col);
+        let y = column(&b.join("user1.csv"), col);
+        assert_eq!(x.len(), y.len());
+        for (n, (p, q)) in x.iter().zip(&y).enumerate() {
+            assert_eq!(p.to_bits(), q.to_bits(), "{col} tick {n}: {p} vs {q}");
+        }
+    }
+}
+
+/// A real-time run whose uplinks pass the netem model with `delay 3ms` runs at an
+/// effective remote-velocity delay of 3–4 ticks (nominal 1 + 3 ms at 1 kHz), as its
+/// recording shows, and its replay check holds.
+#[test]
+fn realtime_through_netem_delay_3ms() {
+    let dir = tmp("netem3ms");
+    let out = std::process::Command::new(common::bin())
+        .args([
+            "run",
+            "--mode",
+            "realtime",
+            "--duration",
+            "2",
+            "--netem-up",
+            "delay 3ms",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        text.contains("replay: holds"),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let ticks = column(&dir.join("user1.csv"), "tick");
+    let src = column(&dir.join("user1.csv"), "xj_tick_x");
+    let mut ages: Vec<u64> = ticks
+        .iter()
+        .zip(&src)
+        .skip(50)
+        .map(|(n, t)| (n - t) as u64)
+        .collect();
+    ages.sort_unstable();
+    let median = ages[ages.len() / 2];
+    assert!(
+        (3..=5).contains(&median),
+        "median remote-velocity age {median} ticks"
+    );
+    let log = std::fs::read_to_string(dir.join("netem-user1.log")).unwrap();
+    assert!(log.lines().count() > 100, "every impaired packet is logged");
+}
