@@ -1,18 +1,24 @@
 //! # plot — PNG and SVG charts with a compiled-in font
 //!
-//! Two chart kinds cover everything hapticnet draws: [`LineChart`] (time series such
-//! as `C` and `X` of both users) and [`RegionMap`] (a categorical map over a 2-D
-//! parameter grid, e.g. Jury-stable (Ke, be), with boundary lines and marked points).
+//! Four chart kinds cover everything hapticnet draws: [`LineChart`] (time series such
+//! as `C` and `X` of both users), [`RegionMap`] (a categorical map over a 2-D
+//! parameter grid, e.g. Jury-stable (Ke, be), with boundary lines and marked points),
+//! [`BarChart`] (histograms) and [`PoleMap`] (poles against the unit circle). Each
+//! writes PNG or SVG files, or returns an SVG document for inlining in HTML.
 //!
 //! The DejaVu Sans font is compiled into the binary (`assets/DejaVuSans.ttf`, Bitstream
 //! Vera licence in `assets/DejaVuSans-LICENSE.txt`) and registered with plotters'
 //! `ab_glyph` text backend, so no system font library (fontconfig/freetype) is needed.
 
+mod bars;
 mod font;
 mod line;
+mod poles;
 mod region;
 
+pub use bars::BarChart;
 pub use line::{LineChart, Panel, Series};
+pub use poles::PoleMap;
 pub use region::{Category, Marker, Overlay, RegionMap};
 
 use std::path::Path;

@@ -115,6 +115,22 @@ impl LineChart {
         }
     }
 
+    /// The chart as an SVG document.
+    pub fn svg_string(&self) -> Result<String, PlotError> {
+        if self.panels.is_empty() || self.panels.iter().all(|p| p.series.is_empty()) {
+            return Err(PlotError::Invalid("line chart has no series".into()));
+        }
+        font::ensure_registered();
+        let h = (DEFAULT_SIZE.1 / 2).max(300) * self.panels.len() as u32 + 60;
+        let mut s = String::new();
+        {
+            let root = SVGBackend::with_string(&mut s, (DEFAULT_SIZE.0, h)).into_drawing_area();
+            self.draw(&root, Path::new("<svg>"))?;
+            root.present().map_err(draw_err(Path::new("<svg>")))?;
+        }
+        Ok(s)
+    }
+
     fn draw<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,

@@ -140,6 +140,19 @@ impl RegionMap {
         }
     }
 
+    /// The map as an SVG document.
+    pub fn svg_string(&self) -> Result<String, PlotError> {
+        self.validate()?;
+        font::ensure_registered();
+        let mut s = String::new();
+        {
+            let root = SVGBackend::with_string(&mut s, DEFAULT_SIZE).into_drawing_area();
+            self.draw(&root, Path::new("<svg>"))?;
+            root.present().map_err(draw_err(Path::new("<svg>")))?;
+        }
+        Ok(s)
+    }
+
     fn draw<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
@@ -191,13 +204,16 @@ impl RegionMap {
             .map_err(&e)?;
         for o in &self.overlays {
             let c = RGBColor(o.rgb.0, o.rgb.1, o.rgb.2);
-            chart
+            let series = chart
                 .draw_series(LineSeries::new(o.points.clone(), c.stroke_width(2)))
-                .map_err(&e)?
-                .label(&o.name)
-                .legend(move |(x, y)| {
+                .map_err(&e)?;
+            // An empty name draws the curve without a legend entry (e.g. the further
+            // pieces of one boundary).
+            if !o.name.is_empty() {
+                series.label(&o.name).legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
                 });
+            }
         }
         for m in &self.markers {
             let c = RGBColor(m.rgb.0, m.rgb.1, m.rgb.2);

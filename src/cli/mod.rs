@@ -10,6 +10,7 @@ pub mod reproduce;
 pub mod run;
 pub mod run_plot;
 pub mod simulate;
+pub mod sweep;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -45,6 +46,8 @@ pub enum Cmd {
     Design(design::DesignArgs),
     /// Regenerate every thesis table and the missing figures, ours beside the thesis's.
     Reproduce(reproduce::ReproduceArgs),
+    /// Real networked runs over a grid, each checked against its prediction.
+    Sweep(sweep::SweepArgs),
     /// UDP proxy impairing each direction with netem syntax (delay, loss, ...).
     Netem(netem::NetemArgs),
 }
@@ -75,6 +78,7 @@ pub fn dispatch(cli: Cli) -> Result<std::process::ExitCode> {
         Cmd::Run(a) => run::run(&a),
         Cmd::Design(a) => design::run(&a),
         Cmd::Reproduce(a) => reproduce::run(&a),
+        Cmd::Sweep(a) => sweep::run(&a),
         Cmd::Netem(a) => netem::run(&a),
     }
 }

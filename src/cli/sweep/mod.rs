@@ -1,0 +1,309 @@
+//! `hapticnet sweep`: real networked runs over a grid, each checked against its
+//! prediction; a table, a confusion matrix and maps with the predicted boundary.
+
+mod grid;
+mod output;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use grid::{Axis, RunSpec, SweepFile};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// Arguments of `sweep` (flags override the TOML file).
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// A TOML file with the grid (keys as the flags; axes as lists or
+    /// `{ from, to, step }`).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// The flagship experiment: k = 30, Ke = 1, be = 11.6..15.6 step 0.2, d = 1, 2, 3,
+    /// lockstep, T = 0.01 s.
+    #[arg(long)]
+    pub flagship: bool,
+    /// lockstep or realtime.
+    #[arg(long)]
+    pub mode: Option<String>,
+    /// Period T, s.
+    #[arg(long)]
+    pub period: Option<f64>,
+    /// VE spring values: `A,B` or `FROM:TO:STEP`, N/m.
+    #[arg(long)]
+    pub k: Option<String>,
+    /// VE damper values, N·s/m.
+    #[arg(long)]
+    pub b: Option<String>,
+    /// Coupling Ke values, N/m.
+    #[arg(long)]
+    pub ke: Option<String>,
+    /// Coupling be values, N·s/m.
+    #[arg(long)]
+    pub be: Option<String>,
+    /// Delays d, ticks.
+    #[arg(long)]
+    pub delay: Option<String>,
+    /// Simulated length of each run, s, or `auto` (10 predicted time constants,
+    /// 60..600 s in lockstep, 2..20 s in real time).
+    #[arg(long)]
+    pub duration: Option<String>,
+    /// Tick-domain jitter specs, `;`-separated (`none` for none).
+    #[arg(long)]
+    pub tick_jitter: Option<String>,
+    /// Playout delay D for jittered runs, ticks.
+    #[arg(long)]
+    pub playout: Option<u32>,
+    /// netem specs for the uplinks, `;`-separated.
+    #[arg(long)]
+    pub netem_up: Option<String>,
+    /// netem specs for the downlinks, `;`-separated.
+    #[arg(long)]
+    pub netem_down: Option<String>,
+    /// Runs at once (default 2: this machine's cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Output directory.
+    #[arg(long, default_value = "sweeps/latest")]
+    pub out: PathBuf,
+}
+
+/// What one finished run gave.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunResult {
+    /// The run.
+    pub spec: RunSpec,
+    /// Predicted verdict.
+    pub predicted: String,
+    /// Predicted ρ.
+    pub rho: f64,
+    /// converging / diverging / undecided / failed.
+    pub observed: String,
+    /// Whether prediction and observation agree (None: undecided or failed).
+    pub agree: Option<bool>,
+    /// Whether the replay held.
+    pub replay_holds: bool,
+    /// Run directory, relative to the sweep's.
+    pub dir: String,
+    /// Why a run failed, if it did.
+    pub error: Option<String>,
+}
+
+fn flagship() -> SweepFile {
+    SweepFile {
+        mode: Some("lockstep".into()),
+        period: Some(0.01),
+        k: Some(Axis::List(vec![30.0])),
+        ke: Some(Axis::List(vec![1.0])),
+        be: Some(Axis::Range {
+            from: 11.6,
+            to: 15.6,
+            step: 0.2,
+        }),
+        delay: Some(Axis::List(vec![1.0, 2.0, 3.0])),
+        ..SweepFile::default()
+    }
+}
+
+fn merged(a: &SweepArgs) -> Result<SweepFile> {
+    let mut f = if a.flagship {
+        flagship()
+    } else {
+        SweepFile::default()
+    };
+    if let Some(p) = &a.config {
+        let text = std::fs::read_to_string(p).with_context(|| format!("read {}", p.display()))?;
+        f = toml::from_str(&text).with_context(|| format!("{}: not a sweep file", p.display()))?;
+    }
+    let axis = |s: &Option<String>| s.as_deref().map(Axis::parse).transpose();
+    let list = |s: &Option<String>| {
+        s.as_ref()
+            .map(|s| s.split(';').map(|x| x.trim().to_string()).collect())
+    };
+    if a.mode.is_some() {
+        f.mode = a.mode.clone();
+    }
+    if a.period.is_some() {
+        f.period = a.period;
+    }
+    for (slot, v) in [
+        (&mut f.k, axis(&a.k)?),
+        (&mut f.b, axis(&a.b)?),
+        (&mut f.ke, axis(&a.ke)?),
+        (&mut f.be, axis(&a.be)?),
+        (&mut f.delay, axis(&a.delay)?),
+    ] {
+        if v.is_some() {
+            *slot = v;
+        }
+    }
+    if let Some(d) = &a.duration {
+        f.duration = Some(match d.parse::<f64>() {
+            Ok(x) => toml::Value::Float(x),
+            Err(_) => toml::Value::String(d.clone()),
+        });
+    }
+    if a.tick_jitter.is_some() {
+        f.tick_jitter = list(&a.tick_jitter);
+    }
+    if a.playout.is_some() {
+        f.playout = a.playout;
+    }
+    if a.netem_up.is_some() {
+        f.netem_up = list(&a.netem_up);
+    }
+    if a.netem_down.is_some() {
+        f.netem_down = list(&a.netem_down);
+    }
+    if a.jobs.is_some() {
+        f.jobs = a.jobs;
+    }
+    Ok(f)
+}
+
+/// How a run's length is chosen.
+type DurationRule = Box<dyn Fn(&RunSpec) -> Result<f64> + Sync>;
+
+/// The run length: a number, or `auto` from the predicted time constant.
+fn duration_rule(f: &SweepFile) -> Result<DurationRule> {
+    match &f.duration {
+        Some(toml::Value::Float(x)) => {
+            let x = *x;
+            anyhow::ensure!(x > 0.0 && x.is_finite(), "duration must be > 0 s");
+            Ok(Box::new(move |_| Ok(x)))
+        }
+        Some(toml::Value::Integer(x)) => {
+            let x = *x as f64;
+            anyhow::ensure!(x > 0.0, "duration must be > 0 s");
+            Ok(Box::new(move |_| Ok(x)))
+        }
+        None => Ok(Box::new(auto_duration)),
+        Some(toml::Value::String(s)) if s == "auto" => Ok(Box::new(auto_duration)),
+        Some(v) => anyhow::bail!("duration: a number of seconds or \"auto\", got {v}"),
+    }
+}
+
+fn auto_duration(r: &RunSpec) -> Result<f64> {
+    let cfg = r.loop_config()?;
+    let p = sim::predict::predict(&cfg, sim::plant::Axis::X)?;
+    let tau = p.dominant_pole.time_constant_s;
+    let (lo, hi) = if r.mode == "lockstep" {
+        (60.0, 600.0)
+    } else {
+        (2.0, 20.0)
+    };
+    let d = if tau.is_finite() {
+        (10.0 * tau).clamp(lo, hi)
+    } else {
+        hi
+    };
+    Ok((d / r.period).round() * r.period)
+}
+
+fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
+    let rel = format!("runs/{:04}", r.index);
+    let dir = out.join(&rel);
+    let cfg = r.loop_config();
+    let (predicted, rho) =
+        match cfg.and_then(|c| Ok(sim::predict::predict(&c, sim::plant::Axis::X)?)) {
+            Ok(p) => (p.verdict.to_string(), p.max_root_modulus),
+            Err(_) => ("error".to_string(), f64::NAN),
+        };
+    let mut res = RunResult {
+        spec: r.clone(),
+        predicted,
+        rho,
+        observed: "failed".into(),
+        agree: None,
+        replay_holds: false,
+        dir: rel,
+        error: None,
+    };
+    let output = std::process::Command::new(exe)
+        .arg("run")
+        .args(r.flags())
+        .arg("--out")
+        .arg(&dir)
+        .stdin(std::process::Stdio::null())
+        .output();
+    match output {
+        Err(e) => res.error = Some(format!("spawn: {e}")),
+        Ok(o) => {
+            let check = std::fs::read_to_string(dir.join("check.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+            match check {
+                None => {
+                    let err = String::from_utf8_lossy(&o.stderr);
+                    res.error = Some(format!(
+                        "run exited with {}: {}",
+                        o.status,
+                        err.lines().last().unwrap_or("")
+                    ));
+                }
+                Some(c) => {
+                    res.observed = c["observed"]["observed"]
+                        .as_str()
+                        .unwrap_or("failed")
+                        .to_string();
+                    res.agree = c["agree"].as_bool();
+                    res.replay_holds = c["replay"]["holds"].as_bool().unwrap_or(false);
+                }
+            }
+        }
+    }
+    res
+}
+
+/// Runs `sweep`.
+pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
+    let f = merged(a)?;
+    let rule = duration_rule(&f)?;
+    let runs = grid::expand(&f, &*rule)?;
+    let jobs = f.jobs.unwrap_or(2).clamp(1, 16);
+    std::fs::create_dir_all(a.out.join("runs"))
+        .with_context(|| format!("create {}", a.out.display()))?;
+    std::fs::write(
+        a.out.join("sweep.json"),
+        serde_json::to_string_pretty(&runs)?,
+    )?;
+    let exe = std::env::current_exe().context("locate own binary")?;
+    println!(
+        "sweep: {} runs, {} at a time, recording to {}",
+        runs.len(),
+        jobs,
+        a.out.display()
+    );
+    let bar = indicatif::ProgressBar::new(runs.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} run {pos}/{len} [{bar:40}] {percent}% elapsed {elapsed} eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    let queue = Mutex::new(
+        runs.iter()
+            .collect::<Vec<_>>()
+            .into_iter()
+            .rev()
+            .collect::<Vec<_>>(),
+    );
+    let results = Mutex::new(Vec::with_capacity(runs.len()));
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| loop {
+                let next = queue.lock().map(|mut q| q.pop()).unwrap_or(None);
+                let Some(r) = next else { break };
+                let res = run_one(&exe, &a.out, r);
+                bar.inc(1);
+                if let Ok(mut v) = results.lock() {
+                    v.push(res);
+                }
+            });
+        }
+    });
+    bar.finish_and_clear();
+    let mut results = results.into_inner().unwrap_or_default();
+    results.sort_by_key(|r| r.spec.index);
+    output::write_all(&a.out, &results)?;
+    Ok(std::process::ExitCode::SUCCESS)
+}
