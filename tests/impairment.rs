@@ -136,19 +136,42 @@ fn sweep_crosses_the_d2_boundary() {
     let dir = tmp("sweep");
     let text = run_ok(
         &[
-            "sweep", "--k", "30", "--ke", "1", "--be", "12.6,13.4", "--delay", "1,2",
-            "--duration", "60",
+            "sweep",
+            "--k",
+            "30",
+            "--ke",
+            "1",
+            "--be",
+            "12.6,13.4",
+            "--delay",
+            "1,2",
+            "--duration",
+            "60",
         ],
         &dir,
     );
     assert!(text.contains("4 runs: 4 agree, 0 disagree"), "{text}");
-    assert!(text.contains("d = 2: predicted boundary at be = 12.979"), "{text}");
-    for f in ["sweep.csv", "summary.txt", "summary.json", "map.png", "map.svg", "sweep.json"] {
+    assert!(
+        text.contains("d = 2: predicted boundary at be = 12.979"),
+        "{text}"
+    );
+    for f in [
+        "sweep.csv",
+        "summary.txt",
+        "summary.json",
+        "map.png",
+        "map.svg",
+        "sweep.json",
+    ] {
         assert!(dir.join(f).is_file(), "{f} missing");
     }
     let obs: Vec<String> = {
         let mut r = csv::Reader::from_path(dir.join("sweep.csv")).unwrap();
         r.records().map(|x| x.unwrap()[15].to_string()).collect()
     };
-    assert_eq!(obs, ["converging", "converging", "converging", "diverging"], "be 12.6/13.4 at d 1, 2");
+    assert_eq!(
+        obs,
+        ["converging", "converging", "converging", "diverging"],
+        "be 12.6/13.4 at d 1, 2"
+    );
 }

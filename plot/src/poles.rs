@@ -112,6 +112,7 @@ impl PoleMap {
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font((font::FAMILY, 13))
+            .position(SeriesLabelPosition::UpperLeft)
             .draw()
             .map_err(&e)?;
         Ok(())

@@ -6,6 +6,7 @@ pub mod loop_args;
 pub mod net_cmds;
 pub mod netem;
 pub mod predict;
+pub mod report;
 pub mod reproduce;
 pub mod run;
 pub mod run_plot;
@@ -48,6 +49,8 @@ pub enum Cmd {
     Reproduce(reproduce::ReproduceArgs),
     /// Real networked runs over a grid, each checked against its prediction.
     Sweep(sweep::SweepArgs),
+    /// A self-contained HTML report of a run or a sweep.
+    Report(report::ReportArgs),
     /// UDP proxy impairing each direction with netem syntax (delay, loss, ...).
     Netem(netem::NetemArgs),
 }
@@ -79,6 +82,7 @@ pub fn dispatch(cli: Cli) -> Result<std::process::ExitCode> {
         Cmd::Design(a) => design::run(&a),
         Cmd::Reproduce(a) => reproduce::run(&a),
         Cmd::Sweep(a) => sweep::run(&a),
+        Cmd::Report(a) => report::run(&a),
         Cmd::Netem(a) => netem::run(&a),
     }
 }

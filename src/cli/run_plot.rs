@@ -8,16 +8,15 @@ use std::path::{Path, PathBuf};
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 
-/// Writes `plot.png` and `plot.svg` for the rows of both users; returns their paths.
-/// `c1_steady_n` (the predicted steady state of `C_1`, N) is drawn as a reference.
-pub fn write(
-    dir: &Path,
+/// The chart of C and X of both users; `c1_steady_n` (the predicted steady state of
+/// `C_1`, N) is drawn as a reference.
+pub fn chart(
     u1: &[UserRow],
     u2: &[UserRow],
     axis: usize,
     c1_steady_n: Option<f64>,
     title: &str,
-) -> Result<Vec<PathBuf>> {
+) -> LineChart {
     let a = AXES[axis];
     let series = |rows: &[UserRow], name: String, f: &dyn Fn(&UserRow) -> f64| Series {
         name,
@@ -33,7 +32,7 @@ pub fn write(
             points: vec![(0.0, c), (last.t_s, c)],
         });
     }
-    let chart = LineChart {
+    LineChart {
         title: title.to_string(),
         x_label: "t (s)".into(),
         panels: vec![
@@ -49,7 +48,19 @@ pub fn write(
                 ],
             },
         ],
-    };
+    }
+}
+
+/// Writes `plot.png` and `plot.svg` for the rows of both users; returns their paths.
+pub fn write(
+    dir: &Path,
+    u1: &[UserRow],
+    u2: &[UserRow],
+    axis: usize,
+    c1_steady_n: Option<f64>,
+    title: &str,
+) -> Result<Vec<PathBuf>> {
+    let chart = chart(u1, u2, axis, c1_steady_n, title);
     let mut out = Vec::new();
     for f in ["plot.png", "plot.svg"] {
         let p = dir.join(f);

@@ -1,0 +1,99 @@
+//! A minimal self-contained HTML page builder (inline CSS and SVG, no scripts, no
+//! external resources).
+
+/// HTML-escapes text.
+pub fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// An HTML document under construction.
+pub struct Page {
+    body: String,
+    title: String,
+}
+
+impl Page {
+    /// A page with a title.
+    pub fn new(title: &str) -> Page {
+        Page {
+            body: format!("<h1>{}</h1>\n", esc(title)),
+            title: title.to_string(),
+        }
+    }
+
+    /// A section heading.
+    pub fn section(&mut self, h: &str) {
+        self.body.push_str(&format!("<h2>{}</h2>\n", esc(h)));
+    }
+
+    /// A paragraph.
+    pub fn para(&mut self, t: &str) {
+        self.body.push_str(&format!("<p>{}</p>\n", esc(t)));
+    }
+
+    /// Preformatted text.
+    pub fn pre(&mut self, t: &str) {
+        self.body.push_str(&format!("<pre>{}</pre>\n", esc(t)));
+    }
+
+    /// An inline SVG document (an XML prolog, if any, is dropped).
+    pub fn svg(&mut self, svg: &str) {
+        let start = svg.find("<svg").unwrap_or(0);
+        self.body.push_str("<div class=\"fig\">");
+        self.body.push_str(&svg[start..]);
+        self.body.push_str("</div>\n");
+    }
+
+    /// A table.
+    pub fn table(&mut self, head: &[&str], rows: &[Vec<String>]) {
+        self.body.push_str("<table><tr>");
+        for h in head {
+            self.body.push_str(&format!("<th>{}</th>", esc(h)));
+        }
+        self.body.push_str("</tr>\n");
+        for r in rows {
+            self.body.push_str("<tr>");
+            for c in r {
+                self.body.push_str(&format!("<td>{}</td>", esc(c)));
+            }
+            self.body.push_str("</tr>\n");
+        }
+        self.body.push_str("</table>\n");
+    }
+
+    /// The finished document.
+    pub fn finish(self) -> String {
+        format!(
+            "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title>\n\
+             <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}\
+             pre{{background:#f4f4f4;padding:1em;overflow-x:auto}}\
+             .fig svg{{max-width:100%;height:auto}}\
+             table{{border-collapse:collapse;font-size:90%}}td,th{{border:1px solid #ccc;padding:2px 6px}}</style>\n\
+             </head><body>\n{}</body></html>\n",
+            esc(&self.title),
+            self.body
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn escapes_and_inlines() {
+        let mut p = Page::new("a <b> & c");
+        p.pre("x < y");
+        p.svg("<?xml version=\"1.0\"?><svg width=\"1\"></svg>");
+        p.table(&["h"], &[vec!["<td>".into()]]);
+        let s = p.finish();
+        assert!(s.contains("a &lt;b&gt; &amp; c"));
+        assert!(s.contains("x &lt; y"));
+        assert!(s.contains("<div class=\"fig\"><svg width"));
+        assert!(!s.contains("<?xml"));
+        assert!(s.contains("&lt;td&gt;"));
+    }
+}
