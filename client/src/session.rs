@@ -6,8 +6,10 @@ use protocol::{
     SlotRequest, SoftwareVersion, TimingMode, Uplink, NO_TICK,
 };
 use recorder::Recorder;
+use sim::netloop::jitter::JitterPolicy;
 use sim::netloop::record::{
-    UserRow, FLAG_CLAMPED, FLAG_C_HELD, FLAG_DEADLINE_MISSED, FLAG_SAFETY_STOP, FLAG_XJ_HELD,
+    UserRow, FLAG_CLAMPED, FLAG_C_HELD, FLAG_DEADLINE_MISSED, FLAG_PLAYOUT_LATE, FLAG_SAFETY_STOP,
+    FLAG_XJ_HELD,
 };
 use sim::netloop::{LoopConfig, UserSide};
 use std::net::SocketAddr;
@@ -162,12 +164,17 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
     let mut start: Option<TimingMode> = None;
     let mut start_at = Instant::now();
     let mut last_join = Instant::now() - Duration::from_secs(1);
-    while start.is_none() {
+    while start.is_none() || welcome.is_none() {
         let now = Instant::now();
         if now >= deadline {
             return Err(ClientError::NoAnswer(opts.server, opts.join_timeout));
         }
-        if welcome.is_none() && now.duration_since(last_join) >= Duration::from_millis(200) {
+        // Join again until both Welcome and Start are in: the server answers a repeated
+        // Join with Welcome (and Start, once both users are in), so a lost Welcome or
+        // Start costs one retry.
+        if (welcome.is_none() || start.is_none())
+            && now.duration_since(last_join) >= Duration::from_millis(200)
+        {
             // ECONNREFUSED from a previous send shows up here on a connected socket.
             let _ = sock.send(&tx[..n]).await;
             last_join = now;
@@ -181,7 +188,8 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
                     Message::Welcome(w) => {
                         welcome = Some((w.slot, w.config, p.header.session_id));
                     }
-                    Message::Start(s) if welcome.is_some() => {
+                    // A Start may overtake its Welcome (reordering links): keep it.
+                    Message::Start(s) => {
                         start = Some(s.timing);
                         start_at = instant_of_unix_us(s.start_unix_us);
                     }
@@ -325,6 +333,10 @@ struct LoopParams {
     origin: Instant,
 }
 
+/// Received remote velocities kept for the playout buffer, ticks (the largest
+/// playout delay a real-time client honours is one less).
+const XJ_RING: usize = 64;
+
 /// Downlinks of VE ticks later than the local tick wait in a ring of this many slots.
 const FUTURE_SLOTS: usize = 64;
 
@@ -345,6 +357,10 @@ type LoopOut = Result<(u64, String, bool, LatenessStats), ClientError>;
 struct Inbox {
     xj: [f64; 3],
     xj_tick: Option<u64>,
+    /// Every received remote velocity by tick modulo [`XJ_RING`] (playout buffer).
+    ring: [Option<(u64, [f64; 3])>; XJ_RING],
+    /// The sample the playout buffer used last (held when nothing fits).
+    played: Option<(u64, [f64; 3])>,
     c: [f64; 3],
     c_tick: Option<u64>,
     future: [Option<(u64, protocol::Downlink)>; FUTURE_SLOTS],
@@ -355,6 +371,8 @@ impl Inbox {
         Inbox {
             xj: [0.0; 3],
             xj_tick: None,
+            ring: [None; XJ_RING],
+            played: None,
             c: [0.0; 3],
             c_tick: None,
             future: [None; FUTURE_SLOTS],
@@ -369,6 +387,41 @@ impl Inbox {
         if d.xj_tick != NO_TICK && self.xj_tick.is_none_or(|old| d.xj_tick > old) {
             self.xj = d.xj;
             self.xj_tick = Some(d.xj_tick);
+        }
+        if d.xj_tick != NO_TICK {
+            self.ring[(d.xj_tick % XJ_RING as u64) as usize] = Some((d.xj_tick, d.xj));
+        }
+    }
+
+    /// Playout buffer of `delay` ticks at tick `n`: the sample of tick n − delay if it
+    /// has arrived, else the newest older one (or the last one played): the sample,
+    /// its tick, and whether it was late for the buffer. Never goes back in time.
+    fn playout(&mut self, n: u64, delay: u64) -> ([f64; 3], Option<u64>, bool) {
+        let Some(want) = n.checked_sub(delay) else {
+            return ([0.0; 3], None, false);
+        };
+        let exact = self.ring[(want % XJ_RING as u64) as usize].filter(|(t, _)| *t == want);
+        let (pick, late) = match exact {
+            Some(s) => (Some(s), false),
+            None => (
+                self.ring
+                    .iter()
+                    .flatten()
+                    .filter(|(t, _)| *t < want)
+                    .max_by_key(|(t, _)| *t)
+                    .copied(),
+                true,
+            ),
+        };
+        let pick = match (pick, self.played) {
+            (Some(p), Some(q)) if q.0 > p.0 => Some(q),
+            (None, q) => q,
+            (p, _) => p,
+        };
+        self.played = pick;
+        match pick {
+            Some((t, x)) => (x, Some(t), late),
+            None => ([0.0; 3], None, late),
         }
     }
 
@@ -441,6 +494,10 @@ fn run_loop(
     let mut inbox = Inbox::new();
     let mut clamped_run = 0u64;
     let mut served: Option<u64> = None;
+    let playout = match cfg.jitter.map(|j| j.policy) {
+        Some(JitterPolicy::Playout { delay_ticks }) if p.realtime => Some(delay_ticks as u64),
+        _ => None,
+    };
     let period_ns = u64::try_from(period.as_nanos()).unwrap_or(u64::MAX);
     let mut complete = false;
     let mut end = format!("done: {} ticks", p.duration);
@@ -484,14 +541,25 @@ fn run_loop(
             break;
         }
         let x = me.velocity();
-        let used_xj_tick = inbox.xj_tick;
         let nominal = cfg
             .jitter
             .map_or(cfg.delays[i], |j| j.prediction_delay(cfg.delays[i]));
+        // Real time with a playout policy: the client's buffer picks X_j[n − D]. In
+        // lockstep the server's relay already models arrival and buffer.
+        let (xj, used_xj_tick) = match playout {
+            Some(dp) => {
+                let (xj, t, late) = inbox.playout(n, dp);
+                if late {
+                    flags |= FLAG_PLAYOUT_LATE;
+                }
+                (xj, t)
+            }
+            None => (inbox.xj, inbox.xj_tick),
+        };
         if used_xj_tick != n.checked_sub(nominal as u64) {
             flags |= FLAG_XJ_HELD;
         }
-        let (o, y) = me.couple(cfg, x, inbox.xj);
+        let (o, y) = me.couple(cfg, x, xj);
         let _ = tx.try_send((n, Message::Uplink(Uplink { x, y, flags: 0 })));
         // Wait for this tick's VE force.
         while inbox.c_tick != Some(n) {

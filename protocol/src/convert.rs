@@ -96,6 +96,8 @@ fn profile_to_sim(
 /// The wire jitter spec as the simulator's (None for kind 0).
 pub fn jitter_to_sim(j: &crate::message::JitterSpec) -> Result<Option<TickJitter>, ConvertError> {
     let dist = match j.kind {
+        // A playout buffer without synthetic jitter (real time: the network's own).
+        0 if j.playout_ticks > 0 => JitterDist::Uniform { max_ticks: 0 },
         0 => return Ok(None),
         1 => JitterDist::Uniform {
             max_ticks: j.max_ticks,
@@ -125,6 +127,7 @@ pub fn jitter_to_wire(j: Option<&TickJitter>) -> crate::message::JitterSpec {
         return crate::message::JitterSpec::NONE;
     };
     let (kind, sigma_ticks, max_ticks) = match j.dist {
+        JitterDist::Uniform { max_ticks: 0 } => (0, 0.0, 0),
         JitterDist::Uniform { max_ticks } => (1, 0.0, max_ticks),
         JitterDist::HalfNormal {
             sigma_ticks,

@@ -225,9 +225,12 @@ impl Session {
         };
         self.send(out, slot, 0, Message::Welcome(w));
         if self.peers.iter().all(|p| p.is_some()) {
-            // (Re)send Start to both while nothing has run yet; the start instant is
-            // fixed by the first Start so a resent one names the same instant.
-            if self.next_m == 0 {
+            // Start goes to both when the second user joins; a repeated Join (a lost or
+            // reordered Start) is answered with Start again, to that user only once
+            // ticks have run. The start instant is fixed by the first Start, so every
+            // resent one names the same instant.
+            let to: &[usize] = if self.next_m == 0 { &[0, 1] } else { &[slot] };
+            {
                 self.started = true;
                 let start_unix_us = match self.wire.timing {
                     TimingMode::Lockstep => 0,
@@ -235,7 +238,7 @@ impl Session {
                         wall_us.saturating_add(protocol::START_DELAY.as_micros() as u64),
                     ),
                 };
-                for i in 0..2 {
+                for &i in to {
                     self.send(
                         out,
                         i,
@@ -329,14 +332,17 @@ impl Session {
             },
         });
         let d = self.wire.delay_ticks as u64;
+        let realtime = self.wire.timing == TimingMode::Realtime;
         for i in 0..2 {
             let j = 1 - i;
             // The downlink of VE tick m is applied at the user's tick m + 1. With
             // tick-domain jitter the sample is chosen by the same function the
             // offline simulator uses (direction i carries X_j to user i).
+            // In real time the relay sends the newest sample and the client's playout
+            // buffer (if any) does the rest.
             let want = match &self.cfg.jitter {
-                None => (m + 1).checked_sub(d),
-                Some(jit) => jit.source_tick(i, d as usize, m + 1).0,
+                Some(jit) if !realtime => jit.source_tick(i, d as usize, m + 1).0,
+                _ => (m + 1).checked_sub(d),
             };
             let xj = want.and_then(|t| self.hist[j].at_or_before(t));
             let dl = Downlink {

@@ -56,13 +56,19 @@ pub struct EffectiveDelay {
     pub c_held_ticks: u64,
     /// Ticks in the recording.
     pub ticks: u64,
+    /// Ticks whose playout-buffer sample had not arrived (real-time playout).
+    pub playout_late_ticks: u64,
 }
 
 impl EffectiveDelay {
     fn of(user: usize, rows: &[UserRow]) -> EffectiveDelay {
         let mut ages = std::collections::BTreeMap::new();
         let mut held = 0;
+        let mut late = 0;
         for r in rows {
+            if r.flags & sim::netloop::record::FLAG_PLAYOUT_LATE != 0 {
+                late += 1;
+            }
             let key = match r.xj_tick {
                 Some(t) => r.tick.saturating_sub(t).to_string(),
                 None => "none".to_string(),
@@ -77,6 +83,7 @@ impl EffectiveDelay {
             xj_age_ticks: ages,
             c_held_ticks: held,
             ticks: rows.len() as u64,
+            playout_late_ticks: late,
         }
     }
 
@@ -96,11 +103,19 @@ impl EffectiveDelay {
             .map(|(k, v)| format!("{k}: {v}"))
             .collect();
         format!(
-            "user {}: remote velocity age in ticks {{{}}}; VE force held on {} of {} ticks",
+            "user {}: remote velocity age in ticks {{{}}}; VE force held on {} of {} ticks{}",
             self.user,
             ages.join(", "),
             self.c_held_ticks,
-            self.ticks
+            self.ticks,
+            if self.playout_late_ticks > 0 {
+                format!(
+                    "; {} ticks too late for the playout buffer",
+                    self.playout_late_ticks
+                )
+            } else {
+                String::new()
+            }
         )
     }
 }

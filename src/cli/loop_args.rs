@@ -79,10 +79,13 @@ impl JitterArgs {
     pub fn to_jitter(&self) -> Result<Option<sim::netloop::jitter::TickJitter>> {
         use sim::netloop::jitter::{JitterDist, JitterPolicy, TickJitter};
         Ok(match &self.tick_jitter {
-            None => {
-                anyhow::ensure!(self.playout.is_none(), "--playout needs --tick-jitter");
-                None
-            }
+            None => self.playout.map(|d| TickJitter {
+                // A playout buffer without synthetic jitter: in real time it absorbs
+                // the network's jitter; in lockstep it is a constant delay D.
+                dist: JitterDist::Uniform { max_ticks: 0 },
+                seed: self.jitter_seed,
+                policy: JitterPolicy::Playout { delay_ticks: d },
+            }),
             Some(s) => Some(TickJitter {
                 dist: JitterDist::parse(s)?,
                 seed: self.jitter_seed,

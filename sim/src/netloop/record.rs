@@ -16,6 +16,9 @@ pub const FLAG_C_HELD: u32 = 1 << 3;
 pub const FLAG_SAFETY_STOP: u32 = 1 << 4;
 /// Flag bit (server rows): a user's coupling force was held from an earlier tick.
 pub const FLAG_Y_HELD: u32 = 1 << 5;
+/// User row: the playout buffer's sample (tick n − D) had not arrived; an older one
+/// was used (real-time playout policy).
+pub const FLAG_PLAYOUT_LATE: u32 = 1 << 6;
 
 /// One user's view of one tick. Forces in N, velocities in m/s.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
