@@ -59,6 +59,12 @@ pub struct RunArgs {
     /// Impair both clients' downlinks, netem syntax.
     #[arg(long)]
     pub netem_down: Option<String>,
+    /// User 2's uplink impairment, if different from --netem-up.
+    #[arg(long)]
+    pub netem_up2: Option<String>,
+    /// User 2's downlink impairment, if different from --netem-down.
+    #[arg(long)]
+    pub netem_down2: Option<String>,
     /// Base seed of the impairment (user u gets seed + u).
     #[arg(long, default_value_t = 1)]
     pub netem_seed: u64,
@@ -249,13 +255,25 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         s.mode,
         dir.display()
     );
-    let mut netem_flags = Vec::new();
-    for (flag, v) in [("--netem-up", &a.netem_up), ("--netem-down", &a.netem_down)] {
-        if let Some(v) = v {
-            // Validate here so a typo fails before any process starts.
-            v.parse::<netem::NetemConfig>()
-                .map_err(|e| anyhow::anyhow!("{flag} '{v}': {e}"))?;
-            netem_flags.push(format!("{flag}={v}"));
+    // Per client and direction: --netem-up/--netem-down for both, --netem-up2 /
+    // --netem-down2 override them for user 2.
+    let mut netem_flags: [Vec<String>; 2] = [Vec::new(), Vec::new()];
+    for (u, flags) in netem_flags.iter_mut().enumerate() {
+        let (up, down) = if u == 1 {
+            (
+                a.netem_up2.as_ref().or(a.netem_up.as_ref()),
+                a.netem_down2.as_ref().or(a.netem_down.as_ref()),
+            )
+        } else {
+            (a.netem_up.as_ref(), a.netem_down.as_ref())
+        };
+        for (flag, v) in [("--netem-up", up), ("--netem-down", down)] {
+            if let Some(v) = v {
+                // Validate here so a typo fails before any process starts.
+                v.parse::<netem::NetemConfig>()
+                    .map_err(|e| anyhow::anyhow!("{flag} '{v}': {e}"))?;
+                flags.push(format!("{flag}={v}"));
+            }
         }
     }
     let spawn_client = |u: u8| -> Result<Kill> {
@@ -270,7 +288,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
                     "--out",
                 ])
                 .arg(&dir)
-                .args(netem_flags.iter())
+                .args(netem_flags[u as usize - 1].iter())
                 .arg(format!("--netem-seed={}", a.netem_seed + u as u64))
                 .stdin(Stdio::null())
                 .spawn()
