@@ -1,6 +1,6 @@
 //! Bar charts (histograms with labelled bins).
 
-use crate::{draw_err, font, Format, PlotError, DEFAULT_SIZE};
+use crate::{draw_err, font, PlotError, DEFAULT_SIZE};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -21,7 +21,17 @@ pub struct BarChart {
 }
 
 impl BarChart {
-    fn check(&self) -> Result<(), PlotError> {
+    /// Writes the chart to `path` (`.png` or `.svg`).
+    pub fn write(&self, path: &Path) -> Result<(), PlotError> {
+        crate::write_file(self, path)
+    }
+
+    /// The chart as an SVG document (for inlining in HTML).
+    pub fn svg_string(&self) -> Result<String, PlotError> {
+        crate::svg_doc(self)
+    }
+
+    fn checked(&self) -> Result<(), PlotError> {
         if self.bars.is_empty() {
             return Err(PlotError::Invalid("bar chart has no bars".into()));
         }
@@ -31,40 +41,7 @@ impl BarChart {
         Ok(())
     }
 
-    /// Writes the chart to `path` (`.png` or `.svg`).
-    pub fn write(&self, path: &Path) -> Result<(), PlotError> {
-        self.check()?;
-        font::ensure_registered();
-        let size = (DEFAULT_SIZE.0, DEFAULT_SIZE.1 * 2 / 3);
-        match Format::of(path)? {
-            Format::Png => {
-                let root = BitMapBackend::new(path, size).into_drawing_area();
-                self.draw(&root, path)?;
-                root.present().map_err(draw_err(path))
-            }
-            Format::Svg => {
-                let root = SVGBackend::new(path, size).into_drawing_area();
-                self.draw(&root, path)?;
-                root.present().map_err(draw_err(path))
-            }
-        }
-    }
-
-    /// The chart as an SVG document.
-    pub fn svg_string(&self) -> Result<String, PlotError> {
-        self.check()?;
-        font::ensure_registered();
-        let mut s = String::new();
-        {
-            let root = SVGBackend::with_string(&mut s, (DEFAULT_SIZE.0, DEFAULT_SIZE.1 * 2 / 3))
-                .into_drawing_area();
-            self.draw(&root, Path::new("<svg>"))?;
-            root.present().map_err(draw_err(Path::new("<svg>")))?;
-        }
-        Ok(s)
-    }
-
-    fn draw<DB: DrawingBackend>(
+    fn draw_on<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
         path: &Path,
@@ -142,6 +119,24 @@ impl BarChart {
                 .map_err(&e)?;
         }
         Ok(())
+    }
+}
+
+impl crate::Chart for BarChart {
+    fn size(&self) -> (u32, u32) {
+        (DEFAULT_SIZE.0, DEFAULT_SIZE.1 * 2 / 3)
+    }
+
+    fn check(&self) -> Result<(), PlotError> {
+        self.checked()
+    }
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        path: &Path,
+    ) -> Result<(), PlotError> {
+        self.draw_on(root, path)
     }
 }
 

@@ -65,6 +65,54 @@ impl Format {
 /// Default chart size in pixels.
 pub const DEFAULT_SIZE: (u32, u32) = (1000, 600);
 
+/// What the shared writers need of a chart.
+pub(crate) trait Chart {
+    /// Canvas size in pixels.
+    fn size(&self) -> (u32, u32);
+    /// Refuses charts that cannot be drawn.
+    fn check(&self) -> Result<(), PlotError>;
+    /// Draws onto `root` (`path` names the output in errors).
+    fn draw<DB: plotters::prelude::DrawingBackend>(
+        &self,
+        root: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+        path: &Path,
+    ) -> Result<(), PlotError>;
+}
+
+/// Writes any chart as PNG or SVG by the file extension.
+pub(crate) fn write_file<C: Chart>(c: &C, path: &Path) -> Result<(), PlotError> {
+    use plotters::prelude::*;
+    c.check()?;
+    font::ensure_registered();
+    match Format::of(path)? {
+        Format::Png => {
+            let root = BitMapBackend::new(path, c.size()).into_drawing_area();
+            c.draw(&root, path)?;
+            root.present().map_err(draw_err(path))
+        }
+        Format::Svg => {
+            let root = SVGBackend::new(path, c.size()).into_drawing_area();
+            c.draw(&root, path)?;
+            root.present().map_err(draw_err(path))
+        }
+    }
+}
+
+/// Any chart as an SVG document.
+pub(crate) fn svg_doc<C: Chart>(c: &C) -> Result<String, PlotError> {
+    use plotters::prelude::*;
+    c.check()?;
+    font::ensure_registered();
+    let here = Path::new("<svg>");
+    let mut s = String::new();
+    {
+        let root = SVGBackend::with_string(&mut s, c.size()).into_drawing_area();
+        c.draw(&root, here)?;
+        root.present().map_err(draw_err(here))?;
+    }
+    Ok(s)
+}
+
 fn draw_err<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> PlotError + '_ {
     move |e| PlotError::Draw {
         path: path.display().to_string(),

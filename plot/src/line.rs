@@ -1,6 +1,6 @@
 //! Line charts: one or more stacked panels sharing the x axis.
 
-use crate::{draw_err, font, Format, PlotError, DEFAULT_SIZE};
+use crate::{draw_err, font, PlotError, DEFAULT_SIZE};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -92,46 +92,24 @@ fn range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 }
 
 impl LineChart {
-    /// Writes the chart to `path` (`.png` or `.svg`) at [`DEFAULT_SIZE`] per panel
-    /// row scaled to the number of panels.
+    fn checked(&self) -> Result<(), PlotError> {
+        if self.panels.is_empty() || self.panels.iter().all(|p| p.series.is_empty()) {
+            return Err(PlotError::Invalid("line chart has no series".into()));
+        }
+        Ok(())
+    }
+
+    /// Writes the chart to `path` (`.png` or `.svg`).
     pub fn write(&self, path: &Path) -> Result<(), PlotError> {
-        if self.panels.is_empty() || self.panels.iter().all(|p| p.series.is_empty()) {
-            return Err(PlotError::Invalid("line chart has no series".into()));
-        }
-        font::ensure_registered();
-        let h = (DEFAULT_SIZE.1 / 2).max(300) * self.panels.len() as u32 + 60;
-        let size = (DEFAULT_SIZE.0, h);
-        match Format::of(path)? {
-            Format::Png => {
-                let root = BitMapBackend::new(path, size).into_drawing_area();
-                self.draw(&root, path)?;
-                root.present().map_err(draw_err(path))
-            }
-            Format::Svg => {
-                let root = SVGBackend::new(path, size).into_drawing_area();
-                self.draw(&root, path)?;
-                root.present().map_err(draw_err(path))
-            }
-        }
+        crate::write_file(self, path)
     }
 
-    /// The chart as an SVG document.
+    /// The chart as an SVG document (for inlining in HTML).
     pub fn svg_string(&self) -> Result<String, PlotError> {
-        if self.panels.is_empty() || self.panels.iter().all(|p| p.series.is_empty()) {
-            return Err(PlotError::Invalid("line chart has no series".into()));
-        }
-        font::ensure_registered();
-        let h = (DEFAULT_SIZE.1 / 2).max(300) * self.panels.len() as u32 + 60;
-        let mut s = String::new();
-        {
-            let root = SVGBackend::with_string(&mut s, (DEFAULT_SIZE.0, h)).into_drawing_area();
-            self.draw(&root, Path::new("<svg>"))?;
-            root.present().map_err(draw_err(Path::new("<svg>")))?;
-        }
-        Ok(s)
+        crate::svg_doc(self)
     }
 
-    fn draw<DB: DrawingBackend>(
+    fn draw_on<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
         path: &Path,
@@ -190,6 +168,25 @@ impl LineChart {
                 .map_err(&e)?;
         }
         Ok(())
+    }
+}
+
+impl crate::Chart for LineChart {
+    fn size(&self) -> (u32, u32) {
+        let h = (DEFAULT_SIZE.1 / 2).max(300) * self.panels.len() as u32 + 60;
+        (DEFAULT_SIZE.0, h)
+    }
+
+    fn check(&self) -> Result<(), PlotError> {
+        self.checked()
+    }
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        path: &Path,
+    ) -> Result<(), PlotError> {
+        self.draw_on(root, path)
     }
 }
 

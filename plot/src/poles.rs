@@ -1,6 +1,6 @@
 //! Pole maps: points in the complex z-plane against the unit circle.
 
-use crate::{draw_err, font, Format, PlotError};
+use crate::{draw_err, font, PlotError};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -17,7 +17,17 @@ pub struct PoleMap {
 const SIZE: (u32, u32) = (640, 640);
 
 impl PoleMap {
-    fn check(&self) -> Result<(), PlotError> {
+    /// Writes the chart to `path` (`.png` or `.svg`).
+    pub fn write(&self, path: &Path) -> Result<(), PlotError> {
+        crate::write_file(self, path)
+    }
+
+    /// The chart as an SVG document (for inlining in HTML).
+    pub fn svg_string(&self) -> Result<String, PlotError> {
+        crate::svg_doc(self)
+    }
+
+    fn checked(&self) -> Result<(), PlotError> {
         if self
             .poles
             .iter()
@@ -28,38 +38,7 @@ impl PoleMap {
         Ok(())
     }
 
-    /// Writes the map to `path` (`.png` or `.svg`).
-    pub fn write(&self, path: &Path) -> Result<(), PlotError> {
-        self.check()?;
-        font::ensure_registered();
-        match Format::of(path)? {
-            Format::Png => {
-                let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-                self.draw(&root, path)?;
-                root.present().map_err(draw_err(path))
-            }
-            Format::Svg => {
-                let root = SVGBackend::new(path, SIZE).into_drawing_area();
-                self.draw(&root, path)?;
-                root.present().map_err(draw_err(path))
-            }
-        }
-    }
-
-    /// The map as an SVG document.
-    pub fn svg_string(&self) -> Result<String, PlotError> {
-        self.check()?;
-        font::ensure_registered();
-        let mut s = String::new();
-        {
-            let root = SVGBackend::with_string(&mut s, SIZE).into_drawing_area();
-            self.draw(&root, Path::new("<svg>"))?;
-            root.present().map_err(draw_err(Path::new("<svg>")))?;
-        }
-        Ok(s)
-    }
-
-    fn draw<DB: DrawingBackend>(
+    fn draw_on<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
         path: &Path,
@@ -116,6 +95,24 @@ impl PoleMap {
             .draw()
             .map_err(&e)?;
         Ok(())
+    }
+}
+
+impl crate::Chart for PoleMap {
+    fn size(&self) -> (u32, u32) {
+        SIZE
+    }
+
+    fn check(&self) -> Result<(), PlotError> {
+        self.checked()
+    }
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        path: &Path,
+    ) -> Result<(), PlotError> {
+        self.draw_on(root, path)
     }
 }
 

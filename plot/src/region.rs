@@ -1,7 +1,7 @@
 //! Region maps: a categorical value on a rectangular (x, y) grid, with boundary
 //! curves and marked points on top.
 
-use crate::{draw_err, font, Format, PlotError, DEFAULT_SIZE};
+use crate::{draw_err, font, PlotError, DEFAULT_SIZE};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -92,7 +92,17 @@ pub(crate) fn runs(nx: usize, cells: &[u8]) -> Vec<(usize, usize, usize, u8)> {
 }
 
 impl RegionMap {
-    fn validate(&self) -> Result<(), PlotError> {
+    /// Writes the chart to `path` (`.png` or `.svg`).
+    pub fn write(&self, path: &Path) -> Result<(), PlotError> {
+        crate::write_file(self, path)
+    }
+
+    /// The chart as an SVG document (for inlining in HTML).
+    pub fn svg_string(&self) -> Result<String, PlotError> {
+        crate::svg_doc(self)
+    }
+
+    fn checked(&self) -> Result<(), PlotError> {
         let inc = |v: &[f64]| v.windows(2).all(|w| w[0] < w[1]) && v.iter().all(|x| x.is_finite());
         if self.xs.is_empty() || self.ys.is_empty() {
             return Err(PlotError::Invalid("region map has an empty axis".into()));
@@ -122,38 +132,7 @@ impl RegionMap {
         Ok(())
     }
 
-    /// Writes the map to `path` (`.png` or `.svg`).
-    pub fn write(&self, path: &Path) -> Result<(), PlotError> {
-        self.validate()?;
-        font::ensure_registered();
-        match Format::of(path)? {
-            Format::Png => {
-                let root = BitMapBackend::new(path, DEFAULT_SIZE).into_drawing_area();
-                self.draw(&root, path)?;
-                root.present().map_err(draw_err(path))
-            }
-            Format::Svg => {
-                let root = SVGBackend::new(path, DEFAULT_SIZE).into_drawing_area();
-                self.draw(&root, path)?;
-                root.present().map_err(draw_err(path))
-            }
-        }
-    }
-
-    /// The map as an SVG document.
-    pub fn svg_string(&self) -> Result<String, PlotError> {
-        self.validate()?;
-        font::ensure_registered();
-        let mut s = String::new();
-        {
-            let root = SVGBackend::with_string(&mut s, DEFAULT_SIZE).into_drawing_area();
-            self.draw(&root, Path::new("<svg>"))?;
-            root.present().map_err(draw_err(Path::new("<svg>")))?;
-        }
-        Ok(s)
-    }
-
-    fn draw<DB: DrawingBackend>(
+    fn draw_on<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
         path: &Path,
@@ -235,6 +214,24 @@ impl RegionMap {
             .draw()
             .map_err(&e)?;
         Ok(())
+    }
+}
+
+impl crate::Chart for RegionMap {
+    fn size(&self) -> (u32, u32) {
+        DEFAULT_SIZE
+    }
+
+    fn check(&self) -> Result<(), PlotError> {
+        self.checked()
+    }
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        path: &Path,
+    ) -> Result<(), PlotError> {
+        self.draw_on(root, path)
     }
 }
 
