@@ -2,8 +2,10 @@
 //!
 //! [`session`] joins a server and runs the loop: a tokio task moves datagrams, a
 //! dedicated thread ([`pacer`]) runs steps 1-3 and 6 of `sim::netloop` per tick and
-//! talks to the network task through bounded channels.
+//! talks to the network task through bounded channels. [`auth_link`] authenticates
+//! the datagrams when a session secret is set.
 
+pub mod auth_link;
 pub mod pacer;
 pub mod session;
 

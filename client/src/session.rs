@@ -1,5 +1,6 @@
 //! Joining a session and running the per-tick loop.
 
+use crate::auth_link::{AuthLink, Refused};
 use crate::pacer::{LatenessStats, Pacer, PacerConfig};
 use protocol::{
     decode, encode_into, Header, Join, Leave, LeaveReason, Message, Packet, SessionConfig,
@@ -39,6 +40,9 @@ pub struct ClientOptions {
     pub pin_core: Option<usize>,
     /// Pace lockstep ticks at 1/T instead of as fast as possible.
     pub paced_lockstep: bool,
+    /// Session secret: with it every datagram is authenticated; without it the client
+    /// runs unauthenticated (and says so loudly).
+    pub secret: Option<protocol::auth::Secret>,
 }
 
 /// Why the client stopped with an error.
@@ -109,7 +113,18 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
     let sock = UdpSocket::bind(bind).await?;
     sock.connect(opts.server).await?;
     let mut buf = vec![0u8; 4096];
-    let mut tx = vec![0u8; protocol::MAX_PACKET_LEN];
+    let mut tx = vec![0u8; protocol::MAX_PACKET_LEN + 2 * protocol::auth::TAG_LEN];
+    let mut link = match &opts.secret {
+        Some(s) => Some(AuthLink::new(s.clone(), crate::auth_link::random_nonce()?)),
+        None => {
+            tracing::warn!(
+                "NO SESSION SECRET: this client runs UNAUTHENTICATED; anyone on the path \
+                 can inject forces (set --secret, --secret-file or HAPTICNET_SECRET)"
+            );
+            None
+        }
+    };
+    let mut unverified: Option<protocol::Reject> = None;
     let join = Packet::new(
         Header {
             sender: protocol::Sender::User1,
@@ -120,11 +135,17 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
         },
         Message::Join(Join {
             requested_slot: opts.slot,
-            token: Vec::new(),
+            token: link.as_ref().map(AuthLink::token).unwrap_or_default(),
             client_version: SoftwareVersion::new(0, 1, 0),
         }),
     );
     let n = encode_into(&join, &mut tx).map_err(|e| ClientError::Config(e.to_string()))?;
+    let n = match &link {
+        Some(l) => l
+            .seal_join(&mut tx, n)
+            .ok_or_else(|| ClientError::Config("cannot seal the Join".into()))?,
+        None => n,
+    };
     let deadline = Instant::now() + opts.join_timeout;
     let mut welcome: Option<(protocol::Slot, SessionConfig, u64)> = None;
     let mut start: Option<TimingMode> = None;
@@ -133,6 +154,10 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
     while start.is_none() {
         let now = Instant::now();
         if now >= deadline {
+            if let Some(r) = unverified {
+                let text = format!("{} (unauthenticated answer: is the secret right?)", r.text);
+                return Err(ClientError::Refused(r.reason, text));
+            }
             return Err(ClientError::NoAnswer(opts.server, opts.join_timeout));
         }
         if welcome.is_none() && now.duration_since(last_join) >= Duration::from_millis(200) {
@@ -144,7 +169,7 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
         match tokio::time::timeout(wait, sock.recv(&mut buf)).await {
             Err(_) => continue,
             Ok(Err(_)) => continue, // e.g. ECONNREFUSED: nobody listens yet
-            Ok(Ok(len)) => match decode(&buf[..len]) {
+            Ok(Ok(len)) => match receive(&mut link, &buf[..len]) {
                 Ok(p) => match p.message {
                     Message::Welcome(w) => {
                         welcome = Some((w.slot, w.config, p.header.session_id));
@@ -156,7 +181,15 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
                     Message::Reject(r) => return Err(ClientError::Refused(r.reason, r.text)),
                     _ => {}
                 },
-                Err(e) => tracing::warn!("bad packet from server: {e}"),
+                Err(Refused::UnverifiedReject(r)) => {
+                    tracing::warn!(
+                        "unauthenticated Reject (ignored): {:?}: {}",
+                        r.reason,
+                        r.text
+                    );
+                    unverified = Some(r);
+                }
+                Err(Refused::Dropped(e)) => tracing::warn!("bad packet from server: {e}"),
             },
         }
     }
@@ -212,7 +245,7 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
                 seq += 1;
                 last_tick = tick;
                 let p = Packet::new(header(slot, sid, tick, seq, hash), msg);
-                if let Ok(len) = encode_into(&p, &mut tx) {
+                if let Some(len) = encode_sealed(&link, &p, &mut tx) {
                     let _ = sock.send(&tx[..len]).await;
                     last_sent = Instant::now();
                 }
@@ -221,7 +254,7 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
                 if last_sent.elapsed() >= HEARTBEAT_INTERVAL {
                     seq += 1;
                     let p = Packet::new(header(slot, sid, last_tick, seq, hash), Message::Heartbeat);
-                    if let Ok(len) = encode_into(&p, &mut tx) {
+                    if let Some(len) = encode_sealed(&link, &p, &mut tx) {
                         let _ = sock.send(&tx[..len]).await;
                         last_sent = Instant::now();
                     }
@@ -229,7 +262,7 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
             }
             r = sock.recv(&mut buf) => {
                 let Ok(len) = r else { continue };
-                let Ok(p) = decode(&buf[..len]) else { continue };
+                let Ok(p) = receive(&mut link, &buf[..len]) else { continue };
                 if p.header.session_id != sid || p.header.sender != protocol::Sender::Server {
                     continue;
                 }
@@ -256,6 +289,23 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
         dropped_rows: summary.dropped,
         complete,
     })
+}
+
+/// Encodes `p` into `tx` and, with a secret, seals it; the datagram's length.
+fn encode_sealed(link: &Option<AuthLink>, p: &Packet, tx: &mut [u8]) -> Option<usize> {
+    let len = encode_into(p, tx).ok()?;
+    match link {
+        Some(l) => l.seal_up(tx, len),
+        None => Some(len),
+    }
+}
+
+/// Decodes a datagram from the server, verifying it first with a secret.
+fn receive(link: &mut Option<AuthLink>, d: &[u8]) -> Result<Packet, Refused> {
+    match link {
+        Some(l) => l.open(d),
+        None => decode(d).map_err(|e| Refused::Dropped(e.name())),
+    }
 }
 
 fn write_manifest(

@@ -41,6 +41,7 @@
 
 #![deny(missing_docs)]
 
+pub mod auth;
 mod codec;
 pub mod convert;
 mod error;

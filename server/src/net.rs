@@ -1,6 +1,7 @@
 //! The tokio shell: one UDP socket, datagrams in, datagrams out, a 50 ms timer for
 //! peer timeouts, and per-session recordings.
 
+use crate::auth_gate::{Admit, Gate, SlotAuth};
 use crate::session::{Outgoing, Session};
 use protocol::{decode, encode_into, Message, Packet, Reject, RejectReason, SessionConfig};
 use recorder::Recorder;
@@ -24,6 +25,9 @@ pub struct ServerOptions {
     pub peer_timeout_ms: u64,
     /// Most sessions at once.
     pub max_sessions: usize,
+    /// Session secret: with it every datagram is authenticated (`docs/wire.md`,
+    /// "Authentication"); without it the server runs unauthenticated.
+    pub secret: Option<protocol::auth::Secret>,
 }
 
 /// Counters the server reports at exit.
@@ -39,6 +43,8 @@ pub struct ServerStats {
     /// Datagrams for a session that had just ended (e.g. the peers' closing Leave);
     /// ignored, not counted as rejections.
     pub after_end: u64,
+    /// Slots moved to a new source address by an authenticated packet (NAT rebinding).
+    pub rebinds: u64,
 }
 
 impl ServerStats {
@@ -54,6 +60,8 @@ struct Live {
     session: Session,
     rec: Recorder<ServerRow>,
     sink: recorder::RowSink<ServerRow>,
+    /// Keys and replay windows of the two slots (authenticated mode).
+    auth: [Option<SlotAuth>; 2],
 }
 
 /// The server's state between datagrams.
@@ -66,7 +74,21 @@ struct Server {
     rows: Vec<ServerRow>,
     /// The last [`RECENTLY_ENDED`] session ids that ended.
     recently_ended: std::collections::VecDeque<u64>,
+    /// Authenticated mode: the secret's gate.
+    gate: Option<Gate>,
+    /// Sealed Rejects (authenticated mode), sent after `out`.
+    raw: Vec<(SocketAddr, Vec<u8>)>,
+    /// Unauthenticated Rejects still allowed until the next timer tick (no reflection
+    /// flood from spoofed Joins).
+    plain_reject_budget: u32,
 }
+
+/// Unauthenticated Rejects allowed per 50 ms timer tick.
+const PLAIN_REJECTS_PER_TICK: u32 = 20;
+
+/// Room after a packet for the trailer of an authenticated datagram (server nonce +
+/// tag).
+const TRAILER_MAX: usize = protocol::auth::NONCE_LEN + protocol::auth::TAG_LEN;
 
 /// How many ended session ids the server remembers (bounded).
 const RECENTLY_ENDED: usize = 64;
@@ -79,6 +101,13 @@ pub async fn serve(
 ) -> std::io::Result<ServerStats> {
     let cfg = protocol::convert::to_loop_config_server(&opts.config)
         .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e.to_string()))?;
+    let gate = opts.secret.clone().map(Gate::new);
+    if gate.is_none() {
+        tracing::warn!(
+            "NO SESSION SECRET: the server runs UNAUTHENTICATED; anyone who can reach it \
+             can join and inject forces (set --secret, --secret-file or HAPTICNET_SECRET)"
+        );
+    }
     let t0 = Instant::now();
     let now_ms = || t0.elapsed().as_millis() as u64;
     let mut srv = Server {
@@ -89,9 +118,12 @@ pub async fn serve(
         out: Vec::with_capacity(16),
         rows: Vec::with_capacity(16),
         recently_ended: std::collections::VecDeque::with_capacity(RECENTLY_ENDED),
+        gate,
+        raw: Vec::new(),
+        plain_reject_budget: PLAIN_REJECTS_PER_TICK,
     };
     let mut buf = vec![0u8; 2048];
-    let mut tx = vec![0u8; protocol::MAX_PACKET_LEN];
+    let mut tx = vec![0u8; protocol::MAX_PACKET_LEN + TRAILER_MAX];
     let mut timer = tokio::time::interval(Duration::from_millis(50));
     tokio::pin!(shutdown);
     loop {
@@ -99,6 +131,7 @@ pub async fn serve(
             _ = &mut shutdown => break,
             _ = timer.tick() => {
                 let now = now_ms();
+                srv.plain_reject_budget = PLAIN_REJECTS_PER_TICK;
                 for l in srv.sessions.values_mut() {
                     l.session.on_timer(now, &mut srv.out);
                 }
@@ -108,7 +141,10 @@ pub async fn serve(
                 Err(e) => tracing::warn!("recv: {e}"),
             },
         }
-        send_all(&socket, &mut srv.out, &mut tx).await;
+        send_all(&socket, &mut srv.out, &mut tx, &srv.gate, &srv.sessions).await;
+        for (to, bytes) in srv.raw.drain(..) {
+            let _ = socket.send_to(&bytes, to).await;
+        }
         // Retire ended sessions: close their recordings.
         let ended: Vec<Live> = srv
             .sessions
@@ -127,20 +163,52 @@ pub async fn serve(
         l.session.shutdown(&mut srv.out);
         finish(l, &mut srv.stats, &srv.opts.out);
     }
-    send_all(&socket, &mut srv.out, &mut tx).await;
+    send_all(&socket, &mut srv.out, &mut tx, &srv.gate, &srv.sessions).await;
     Ok(srv.stats)
 }
 
-async fn send_all(socket: &UdpSocket, out: &mut Vec<Outgoing>, tx: &mut [u8]) {
+async fn send_all(
+    socket: &UdpSocket,
+    out: &mut Vec<Outgoing>,
+    tx: &mut [u8],
+    gate: &Option<Gate>,
+    sessions: &HashMap<u64, Live>,
+) {
     for o in out.drain(..) {
         match encode_into(&o.packet, tx) {
             Ok(len) => {
+                let Some(len) = seal_outgoing(&o, tx, len, gate, sessions) else {
+                    tracing::warn!("no keys to seal a packet to {}; not sent", o.to);
+                    continue;
+                };
                 if let Err(e) = socket.send_to(&tx[..len], o.to).await {
                     tracing::warn!("send to {}: {e}", o.to);
                 }
             }
             Err(e) => tracing::error!("encode: {e}"),
         }
+    }
+}
+
+/// In authenticated mode, appends the trailer to the encoded packet in `tx[..len]`:
+/// a Welcome gets the server nonce and the handshake tag, everything else the tag
+/// under the slot's server → client key. `None` when the slot has no keys.
+fn seal_outgoing(
+    o: &Outgoing,
+    tx: &mut [u8],
+    len: usize,
+    gate: &Option<Gate>,
+    sessions: &HashMap<u64, Live>,
+) -> Option<usize> {
+    let Some(gate) = gate else { return Some(len) };
+    let l = sessions.get(&o.packet.header.session_id)?;
+    let slot = [protocol::Slot::One, protocol::Slot::Two]
+        .into_iter()
+        .find(|&s| l.session.peer(s) == Some(o.to))?;
+    let a = l.auth[slot.index()].as_ref()?;
+    match o.packet.message {
+        Message::Welcome(_) => gate.seal_welcome(a, tx, len),
+        _ => a.seal_down(tx, len),
     }
 }
 
@@ -191,40 +259,119 @@ fn finish(l: Live, stats: &mut ServerStats, out: &std::path::Path) {
 }
 
 impl Server {
-    /// Answers `from` with a Reject and counts it.
-    fn refuse(&mut self, from: SocketAddr, sid: u64, reason: RejectReason, text: String) {
+    /// Answers `from` with a Reject and counts it. In authenticated mode the Reject
+    /// is sealed with the handshake key bound to `nonce_c` (the nonce of the verified Join it answers),
+    /// or sent unauthenticated, within a small budget, when there is none.
+    fn refuse_bound(
+        &mut self,
+        from: SocketAddr,
+        sid: u64,
+        reason: RejectReason,
+        text: String,
+        nonce_c: Option<protocol::auth::Nonce>,
+    ) {
         self.stats.reject(reject_name(reason));
-        self.out.push(Outgoing {
-            to: from,
-            packet: Packet::new(
-                protocol::Header {
-                    sender: protocol::Sender::Server,
-                    session_id: sid,
-                    tick: 0,
-                    seq: 0,
-                    config_hash: 0,
-                },
-                Message::Reject(Reject { reason, text }),
-            ),
-        });
+        let packet = Packet::new(
+            protocol::Header {
+                sender: protocol::Sender::Server,
+                session_id: sid,
+                tick: 0,
+                seq: 0,
+                config_hash: 0,
+            },
+            Message::Reject(Reject { reason, text }),
+        );
+        let Some(gate) = &self.gate else {
+            self.out.push(Outgoing { to: from, packet });
+            return;
+        };
+        if nonce_c.is_none() {
+            if self.plain_reject_budget == 0 {
+                return;
+            }
+            self.plain_reject_budget -= 1;
+        }
+        let mut buf = vec![0u8; protocol::MAX_PACKET_LEN + TRAILER_MAX];
+        let Ok(len) = encode_into(&packet, &mut buf) else {
+            return;
+        };
+        let len = match &nonce_c {
+            Some(n) => gate.seal_reject(n, &mut buf, len),
+            None => Some(len),
+        };
+        if let Some(len) = len {
+            buf.truncate(len);
+            self.raw.push((from, buf));
+        }
     }
 
     fn datagram(&mut self, bytes: &[u8], from: SocketAddr, now: u64) {
         self.stats.received += 1;
+        if self.gate.is_some() {
+            let sealed = protocol::auth::split_tag(bytes)
+                .ok()
+                .and_then(|(covered, tag)| Some((decode(covered).ok()?, covered, tag)));
+            match sealed {
+                Some((pkt, covered, tag)) => self.packet(pkt, from, now, Some((covered, tag))),
+                // An untagged Join (a client without the secret) is told so.
+                None => match decode(bytes) {
+                    Ok(
+                        p @ Packet {
+                            message: Message::Join(_),
+                            ..
+                        },
+                    ) => {
+                        self.stats.reject(crate::auth_gate::BAD_JOIN);
+                        let text = "this server requires the session secret".into();
+                        let sid = p.header.session_id;
+                        self.refuse_bound(from, sid, RejectReason::Unauthorized, text, None);
+                    }
+                    _ => {
+                        let why = match protocol::auth::split_tag(bytes) {
+                            Err(e) => e.name(),
+                            Ok((covered, _)) => {
+                                decode(covered).err().map_or("decode", |e| e.name())
+                            }
+                        };
+                        self.stats.reject(why);
+                    }
+                },
+            }
+            return;
+        }
         match decode(bytes) {
-            Ok(pkt) => self.packet(pkt, from, now),
+            Ok(pkt) => self.packet(pkt, from, now, None),
             Err(e) => self.stats.reject(e.name()),
         }
     }
 
-    fn packet(&mut self, pkt: Packet, from: SocketAddr, now: u64) {
+    /// `auth`: in authenticated mode, the bytes the tag covers and the tag.
+    fn packet(
+        &mut self,
+        pkt: Packet,
+        from: SocketAddr,
+        now: u64,
+        auth: Option<(&[u8], &[u8; protocol::auth::TAG_LEN])>,
+    ) {
         let sid = if pkt.header.session_id == 0 {
             1
         } else {
             pkt.header.session_id
         };
         if let Message::Join(j) = &pkt.message {
-            self.join(sid, j, from, now);
+            let mut nonce_c = None;
+            if let (Some(gate), Some((covered, tag))) = (&self.gate, auth) {
+                match gate.open_join(covered, tag, j) {
+                    Ok(n) => nonce_c = Some(n),
+                    Err(why) => {
+                        self.stats.reject(why);
+                        let text = "join not authenticated (wrong or missing secret)".into();
+                        self.refuse_bound(from, sid, RejectReason::Unauthorized, text, None);
+                        return;
+                    }
+                }
+            }
+            self.join(sid, j, from, now, nonce_c);
             return;
         }
         let Some(l) = self.sessions.get_mut(&sid) else {
@@ -247,7 +394,27 @@ impl Server {
             self.stats.reject("sender is not a user");
             return;
         };
-        if l.session.peer(slot) != Some(from) {
+        if let Some((covered, tag)) = auth {
+            // Authenticated mode: tag, replay window, source address (module docs of
+            // `auth_gate`), before anything else looks at the packet.
+            let Some(a) = l.auth[slot.index()].as_mut() else {
+                self.stats.reject(crate::auth_gate::NO_KEYS);
+                return;
+            };
+            let bound = l.session.peer(slot) == Some(from);
+            match a.admit(covered, tag, pkt.header.seq, bound) {
+                Ok(Admit::Bound) => {}
+                Ok(Admit::Rebind) => {
+                    tracing::info!("session {sid}: user {} rebound to {from}", slot.code());
+                    l.session.rebind(slot, from);
+                    self.stats.rebinds += 1;
+                }
+                Err(why) => {
+                    self.stats.reject(why);
+                    return;
+                }
+            }
+        } else if l.session.peer(slot) != Some(from) {
             self.stats.reject("source address not bound to slot");
             return;
         }
@@ -266,17 +433,25 @@ impl Server {
         }
     }
 
-    fn join(&mut self, sid: u64, j: &protocol::Join, from: SocketAddr, now: u64) {
+    /// `nonce_c`: the client nonce of a verified Join (authenticated mode).
+    fn join(
+        &mut self,
+        sid: u64,
+        j: &protocol::Join,
+        from: SocketAddr,
+        now: u64,
+        nonce_c: Option<protocol::auth::Nonce>,
+    ) {
         // Refuse before creating anything: a bad join leaves no session or file behind.
         if j.client_version.major != CLIENT_MAJOR {
             let text = format!("client version {:?}", j.client_version);
-            self.refuse(from, sid, RejectReason::BadVersion, text);
+            self.refuse_bound(from, sid, RejectReason::BadVersion, text, nonce_c);
             return;
         }
         if !self.sessions.contains_key(&sid) {
             if self.sessions.len() >= self.opts.max_sessions {
                 let text = "server at its session limit".to_string();
-                self.refuse(from, sid, RejectReason::SessionFull, text);
+                self.refuse_bound(from, sid, RejectReason::SessionFull, text, nonce_c);
                 return;
             }
             let path = self
@@ -289,7 +464,7 @@ impl Server {
                 Err(e) => {
                     tracing::error!("{e}");
                     let text = format!("server cannot record: {e}");
-                    self.refuse(from, sid, RejectReason::Malformed, text);
+                    self.refuse_bound(from, sid, RejectReason::Malformed, text, nonce_c);
                     return;
                 }
             };
@@ -300,7 +475,15 @@ impl Server {
                 self.opts.peer_timeout_ms,
             );
             let sink = rec.sink();
-            self.sessions.insert(sid, Live { session, rec, sink });
+            self.sessions.insert(
+                sid,
+                Live {
+                    session,
+                    rec,
+                    sink,
+                    auth: [None, None],
+                },
+            );
             tracing::info!("session {sid} created");
         }
         let l = self
@@ -311,8 +494,22 @@ impl Server {
             .session
             .on_join(from, j.requested_slot, now, wall_clock_us(), &mut self.out)
         {
-            Ok(s) => tracing::info!("session {sid}: {from} joined as user {}", s.index() + 1),
-            Err(r) => self.refuse(from, sid, r, format!("join refused: {r:?}")),
+            Ok(s) => {
+                if let (Some(gate), Some(nc)) = (&self.gate, nonce_c) {
+                    // A repeated Join (same nonce) keeps its keys; a new nonce re-keys.
+                    let a = &mut l.auth[s.index()];
+                    if a.as_ref().is_none_or(|a| a.nonce_c != nc) {
+                        let mut ns = [0u8; protocol::auth::NONCE_LEN];
+                        if let Err(e) = getrandom::fill(&mut ns) {
+                            tracing::error!("no randomness for the server nonce: {e}");
+                            return;
+                        }
+                        *a = Some(gate.slot_auth(nc, ns, sid, s));
+                    }
+                }
+                tracing::info!("session {sid}: {from} joined as user {}", s.index() + 1)
+            }
+            Err(r) => self.refuse_bound(from, sid, r, format!("join refused: {r:?}"), nonce_c),
         }
     }
 }

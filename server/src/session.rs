@@ -154,6 +154,12 @@ impl Session {
         self.peers[slot.index()]
     }
 
+    /// Moves `slot` to a new source address (NAT rebinding; the caller has
+    /// authenticated the packet that asked for it).
+    pub fn rebind(&mut self, slot: Slot, to: SocketAddr) {
+        self.peers[slot.index()] = Some(to);
+    }
+
     /// How the session ended, if it did.
     pub fn ended(&self) -> Option<&Ended> {
         self.ended.as_ref()

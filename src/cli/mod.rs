@@ -6,6 +6,7 @@ pub mod net_cmds;
 pub mod predict;
 pub mod run;
 pub mod run_plot;
+pub mod secret;
 pub mod simulate;
 
 use anyhow::Result;

@@ -142,11 +142,14 @@ pub struct ServerArgs {
     pub peer_timeout_ms: u64,
     #[command(flatten)]
     pub session: SessionArgs,
+    #[command(flatten)]
+    pub secret: super::secret::SecretArgs,
 }
 
 /// Runs `server` until SIGINT/SIGTERM.
 pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
     let wire = a.session.wire()?;
+    let secret = a.secret.resolve()?;
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()?;
@@ -162,11 +165,12 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
             out: a.out.clone(),
             peer_timeout_ms: a.peer_timeout_ms,
             max_sessions: 1024,
+            secret,
         };
         let stats = server::serve(sock, opts, shutdown_signal()).await?;
         eprintln!(
-            "server: {} datagrams, rejected {:?}, {} after their session ended, sessions {:?}",
-            stats.received, stats.rejected, stats.after_end, stats.sessions_ended
+            "server: {} datagrams, rejected {:?}, {} after their session ended, {} rebinds, sessions {:?}",
+            stats.received, stats.rejected, stats.after_end, stats.rebinds, stats.sessions_ended
         );
         Ok::<_, anyhow::Error>(())
     })?;
@@ -212,6 +216,8 @@ pub struct ClientArgs {
     /// Pace lockstep ticks at 1/T.
     #[arg(long)]
     pub paced: bool,
+    #[command(flatten)]
+    pub secret: super::secret::SecretArgs,
 }
 
 /// Reads a force-profile CSV: first column, one sample per tick, N.
@@ -255,6 +261,7 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
         rt_priority: a.rt_priority,
         pin_core: a.pin_core,
         paced_lockstep: a.paced,
+        secret: a.secret.resolve()?,
     };
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()

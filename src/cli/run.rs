@@ -198,11 +198,25 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     });
     std::fs::create_dir_all(&dir).with_context(|| format!("create {}", dir.display()))?;
     let exe = std::env::current_exe().context("locate own binary")?;
+    // Our own server gets a fresh random secret, passed to the children in the
+    // environment (not on their command lines); with --server the operator's
+    // HAPTICNET_SECRET, if any, is inherited as it is.
+    let secret = match (a.server, std::env::var_os(super::secret::SECRET_ENV)) {
+        (None, None) => Some(client::auth_link::random_secret_hex().context("random secret")?),
+        _ => None,
+    };
+    let with_secret = |c: &mut Command| {
+        if let Some(s) = &secret {
+            c.env(super::secret::SECRET_ENV, s);
+        }
+    };
     let mut server = Kill(None);
     let addr = match a.server {
         Some(addr) => addr,
         None => {
-            let mut child = Command::new(&exe)
+            let mut cmd = Command::new(&exe);
+            with_secret(&mut cmd);
+            let mut child = cmd
                 .arg("server")
                 .args(["--listen", "127.0.0.1:0", "--out"])
                 .arg(dir.join("server"))
@@ -236,9 +250,10 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         dir.display()
     );
     let spawn_client = |u: u8| -> Result<Kill> {
+        let mut cmd = Command::new(&exe);
+        with_secret(&mut cmd);
         Ok(Kill(Some(
-            Command::new(&exe)
-                .arg("client")
+            cmd.arg("client")
                 .args([
                     "--server",
                     &addr.to_string(),
