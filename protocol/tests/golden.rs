@@ -41,11 +41,64 @@ fn expected() -> BTreeMap<String, String> {
             to_hex(&encode(&sample(kind)).unwrap()),
         );
     }
+    for (name, bytes) in auth_vectors() {
+        m.insert(name.to_string(), to_hex(&bytes));
+    }
     m.insert(
         HASH_NAME.to_string(),
         format!("{:#018x}\n", config_hash(&sample_config())),
     );
     m
+}
+
+/// The authentication sample: secret, nonces, session 1, slot 1.
+const AUTH_SECRET: &[u8] = b"correct horse battery staple";
+const NONCE_C: [u8; 16] = [
+    0x00, 0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x07, 0x08, 0x09, 0x0a, 0x0b, 0x0c, 0x0d, 0x0e, 0x0f,
+];
+const NONCE_S: [u8; 16] = [
+    0x10, 0x11, 0x12, 0x13, 0x14, 0x15, 0x16, 0x17, 0x18, 0x19, 0x1a, 0x1b, 0x1c, 0x1d, 0x1e, 0x1f,
+];
+
+/// Golden vectors of `docs/wire.md` "Authentication": the three keys (K_hs, K_up,
+/// K_down, 32 bytes each), and the sealed Join (token = client nonce), Welcome and
+/// Uplink of the samples.
+fn auth_vectors() -> Vec<(&'static str, Vec<u8>)> {
+    use protocol::auth::*;
+    let secret = Secret::new(AUTH_SECRET.to_vec()).unwrap();
+    let (up, down) = secret.session_key_bytes(&NONCE_C, &NONCE_S, 1, Slot::One);
+    let mut keys = secret.handshake_key_bytes().to_vec();
+    keys.extend_from_slice(&up);
+    keys.extend_from_slice(&down);
+    let hs = secret.handshake_key();
+    let k = secret.session_keys(&NONCE_C, &NONCE_S, 1, Slot::One);
+    let sealed = |p: &Packet, f: &dyn Fn(&mut [u8], usize) -> usize| {
+        let mut buf = vec![0u8; MAX_PACKET_LEN + 32];
+        let n = encode_into(p, &mut buf).unwrap();
+        let n = f(&mut buf, n);
+        buf.truncate(n);
+        buf
+    };
+    let mut join = sample(MessageKind::Join);
+    if let Message::Join(j) = &mut join.message {
+        j.token = NONCE_C.to_vec();
+    }
+    vec![
+        ("auth_keys", keys),
+        ("auth_join", sealed(&join, &|b, n| seal(&hs, b, n).unwrap())),
+        (
+            "auth_welcome",
+            sealed(&sample(MessageKind::Welcome), &|b, n| {
+                seal_with(&hs, b, n, &NONCE_S, &NONCE_C).unwrap()
+            }),
+        ),
+        (
+            "auth_uplink",
+            sealed(&sample(MessageKind::Uplink), &|b, n| {
+                seal(&k.up, b, n).unwrap()
+            }),
+        ),
+    ]
 }
 
 fn file_for(name: &str) -> PathBuf {
@@ -172,4 +225,27 @@ fn golden_config_hash_is_fnv_of_the_welcome_config_bytes() {
     assert_eq!(config_hash(&sample_config()), hash);
     // Every sample after the Join carries it in header bytes 32..40.
     assert_eq!(&welcome[32..40], &hash.to_le_bytes());
+}
+
+#[test]
+fn golden_auth_vectors_open_with_the_documented_keys() {
+    bless_if_asked();
+    use protocol::auth::*;
+    let read = |n: &str| from_hex(&std::fs::read_to_string(file_for(n)).unwrap());
+    let keys = read("auth_keys");
+    let hs = MacKey::new(keys[..32].try_into().unwrap());
+    let up = MacKey::new(keys[32..64].try_into().unwrap());
+    let join = read("auth_join");
+    let p = decode(open(&hs, &join).unwrap()).unwrap();
+    assert!(matches!(&p.message, Message::Join(j) if j.token == NONCE_C));
+    let welcome = read("auth_welcome");
+    let (p, ns) = open_with(&hs, &welcome, NONCE_LEN, &NONCE_C).unwrap();
+    assert_eq!(ns, NONCE_S);
+    assert_eq!(decode(p), Ok(sample(MessageKind::Welcome)));
+    let uplink = read("auth_uplink");
+    assert_eq!(
+        decode(open(&up, &uplink).unwrap()),
+        Ok(sample(MessageKind::Uplink))
+    );
+    assert_eq!(open(&hs, &uplink), Err(AuthError::BadTag));
 }
