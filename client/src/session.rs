@@ -8,8 +8,10 @@ use protocol::{
 };
 use recorder::Recorder;
 use sim::netloop::record::{
-    UserRow, FLAG_CLAMPED, FLAG_C_HELD, FLAG_DEADLINE_MISSED, FLAG_SAFETY_STOP, FLAG_XJ_HELD,
+    UserRow, FLAG_CLAMPED, FLAG_C_HELD, FLAG_DEADLINE_MISSED, FLAG_SAFETY_STOP, FLAG_WATCHDOG,
+    FLAG_XJ_HELD,
 };
+use sim::netloop::watchdog::{ForceWatchdog, Transition, WatchdogConfig};
 use sim::netloop::{LoopConfig, UserSide};
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -43,6 +45,31 @@ pub struct ClientOptions {
     /// Session secret: with it every datagram is authenticated; without it the client
     /// runs unauthenticated (and says so loudly).
     pub secret: Option<protocol::auth::Secret>,
+    /// Force watchdog settings.
+    pub watchdog: WatchdogOptions,
+}
+
+/// Force watchdog settings (see `sim::netloop::watchdog`), converted to ticks at the
+/// session's period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WatchdogOptions {
+    /// Trip after this long without fresh VE data, ms.
+    pub trip_ms: f64,
+    /// Ramp the force to zero over this long, ms.
+    pub ramp_ms: f64,
+    /// Largest force change per tick, N.
+    pub max_step_n: f64,
+}
+
+impl Default for WatchdogOptions {
+    fn default() -> Self {
+        use sim::netloop::watchdog::*;
+        WatchdogOptions {
+            trip_ms: DEFAULT_TRIP_MS,
+            ramp_ms: DEFAULT_RAMP_MS,
+            max_step_n: DEFAULT_MAX_STEP_N,
+        }
+    }
 }
 
 /// Why the client stopped with an error.
@@ -86,6 +113,8 @@ pub struct ClientReport {
     /// True when the loop ran all its ticks or made a safety stop; false when the
     /// session ended early (peer or server gone, server shutdown).
     pub complete: bool,
+    /// Force-watchdog state changes (trip, resume, recover); 0 when it never tripped.
+    pub watchdog_transitions: u64,
 }
 
 enum NetEvent {
@@ -209,8 +238,10 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
             .saturating_duration_since(Instant::now())
             .as_micros()
     );
+    let w = opts.watchdog;
+    let watchdog = WatchdogConfig::from_ms(cfg.period_s, w.trip_ms, w.ramp_ms, w.max_step_n);
     if user == 1 {
-        write_manifest(&opts, &cfg, &wire)?;
+        write_manifest(&opts, &cfg, &wire, &watchdog)?;
     }
     let rec = Recorder::<UserRow>::create(&opts.out.join(format!("user{user}.csv")))?;
     let sink = rec.sink();
@@ -227,6 +258,7 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
         rt_priority: opts.rt_priority,
         pin_core: opts.pin_core,
         origin: start_at,
+        watchdog,
     };
     let handle = std::thread::Builder::new()
         .name(format!("haptic-loop-{user}"))
@@ -279,7 +311,7 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
         .join()
         .map_err(|_| ClientError::Config("loop thread panicked".into()))?;
     let summary = rec.close()?;
-    let (ticks, end, complete, stats) = out?;
+    let (ticks, end, complete, stats, watchdog_transitions) = out?;
     Ok(ClientReport {
         user,
         ticks,
@@ -288,6 +320,7 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
         late_us: [stats.p50_us(), stats.p99_us(), stats.max_us()],
         dropped_rows: summary.dropped,
         complete,
+        watchdog_transitions,
     })
 }
 
@@ -312,10 +345,12 @@ fn write_manifest(
     opts: &ClientOptions,
     cfg: &LoopConfig,
     wire: &SessionConfig,
+    watchdog: &WatchdogConfig,
 ) -> Result<(), ClientError> {
     std::fs::create_dir_all(&opts.out)?;
     let m = serde_json::json!({
         "config": cfg,
+        "watchdog": watchdog,
         "mode": if wire.timing == TimingMode::Realtime { "realtime" } else { "lockstep" },
         "duration_ticks": wire.duration_ticks,
         "software_version": env!("CARGO_PKG_VERSION"),
@@ -341,6 +376,8 @@ struct LoopParams {
     pin_core: Option<usize>,
     /// Wall-clock instant of tick 0 (both clients: Start arrival + START_DELAY).
     origin: Instant,
+    /// Force watchdog settings, ticks.
+    watchdog: WatchdogConfig,
 }
 
 /// Downlinks of VE ticks later than the local tick wait in a ring of this many slots.
@@ -352,8 +389,9 @@ pub const HEARTBEAT_INTERVAL: Duration = Duration::from_millis(200);
 /// Consecutive clamped ticks after which a run is stopped for safety.
 pub const SAFETY_CLAMP_TICKS: u64 = 100;
 
-/// Ticks run, how the run ended, whether it completed, and the loop's lateness.
-type LoopOut = Result<(u64, String, bool, LatenessStats), ClientError>;
+/// Ticks run, how the run ended, whether it completed, the loop's lateness, and the
+/// watchdog's transitions.
+type LoopOut = Result<(u64, String, bool, LatenessStats, u64), ClientError>;
 
 /// What the loop holds from the server: the newest VE force and remote velocity at or
 /// before the local tick. Downlinks of later VE ticks (the server runs ahead when the
@@ -457,6 +495,7 @@ fn run_loop(
         })
     });
     let mut inbox = Inbox::new();
+    let mut watchdog = ForceWatchdog::new(p.watchdog);
     let mut clamped_run = 0u64;
     let mut served: Option<u64> = None;
     let period_ns = u64::try_from(period.as_nanos()).unwrap_or(u64::MAX);
@@ -544,7 +583,16 @@ fn run_loop(
             flags |= FLAG_C_HELD;
         }
         let c = inbox.c;
-        let act = me.actuate(cfg, n, c);
+        // The force limiter: after `trip_ticks` without fresh VE data the applied force
+        // ramps to zero (bit-exact pass-through otherwise); the replay runs the same.
+        let lim = watchdog.apply(inbox.c_tick == Some(n), c);
+        if lim.degraded {
+            flags |= FLAG_WATCHDOG;
+        }
+        if let Some(tr) = lim.transition {
+            log_transition(i + 1, n, tr);
+        }
+        let act = me.actuate(cfg, n, lim.force);
         flags |= act.flags;
         clamped_run = if act.flags & FLAG_CLAMPED != 0 {
             clamped_run + 1
@@ -581,5 +629,21 @@ fn run_loop(
         complete = true;
     }
     drop(tx);
-    Ok((n, end, complete, stats))
+    Ok((n, end, complete, stats, watchdog.transitions()))
+}
+
+/// Logs a watchdog state change (rare: not on the per-tick path).
+#[cold]
+fn log_transition(user: usize, n: u64, tr: Transition) {
+    match tr {
+        Transition::Tripped => tracing::warn!(
+            "user {user}: no VE data: watchdog tripped at tick {n}, force ramping to zero (session degraded)"
+        ),
+        Transition::Resuming => {
+            tracing::warn!("user {user}: VE data back at tick {n}, force slewing back")
+        }
+        Transition::Recovered => {
+            tracing::info!("user {user}: watchdog recovered at tick {n}, session no longer degraded")
+        }
+    }
 }

@@ -28,6 +28,9 @@ pub struct ServerOptions {
     /// Session secret: with it every datagram is authenticated (`docs/wire.md`,
     /// "Authentication"); without it the server runs unauthenticated.
     pub secret: Option<protocol::auth::Secret>,
+    /// Watchdog: a real-time session whose user is silent this long is degraded and
+    /// the other user's downlinks are withheld (ms).
+    pub watchdog_ms: f64,
 }
 
 /// Counters the server reports at exit.
@@ -250,6 +253,7 @@ fn finish(l: Live, stats: &mut ServerStats, out: &std::path::Path) {
         "ve_ticks": ve_ticks,
         "rows_recorded": rows,
         "rows_dropped": dropped,
+        "watchdog_transitions": l.session.watchdog_transitions(),
     });
     let path = out.join(format!("session-{id}")).join("session.json");
     if let Err(e) = std::fs::write(&path, format!("{summary:#}\n")) {
@@ -473,6 +477,17 @@ impl Server {
                 self.opts.config.clone(),
                 self.cfg.clone(),
                 self.opts.peer_timeout_ms,
+            );
+            let mut session = session;
+            let period = self.opts.config.period_s;
+            session.set_watchdog_ticks(
+                sim::netloop::watchdog::WatchdogConfig::from_ms(
+                    period,
+                    self.opts.watchdog_ms,
+                    1.0,
+                    1.0,
+                )
+                .trip_ticks,
             );
             let sink = rec.sink();
             self.sessions.insert(

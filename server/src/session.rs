@@ -9,6 +9,14 @@
 //! tick was used). **Relay.** The downlink of VE tick m carries the other user's
 //! `X_j[m + 1 − d]` (the latest one at or before that tick), which the client uses at
 //! its tick m + 1: a delay of d ticks, the relay itself giving d = 1.
+//!
+//! **Watchdog.** In real time, when VE tick m runs while user j's newest uplink is
+//! `watchdog_ticks` or more ticks old (default 50 ms), the session is degraded: the
+//! row is flagged `FLAG_WATCHDOG` and the downlink to the other user is withheld, so
+//! that user's client watchdog ramps its force to zero instead of rendering a spring
+//! driven by a stale partner. When j's uplinks catch up, downlinks resume (the
+//! client slews back); the peer timeout still ends a session whose user stays
+//! silent. Every change of the degraded state is counted.
 
 use protocol::{
     Downlink, Header, Leave, LeaveReason, Message, Packet, RejectReason, SessionConfig, Slot,
@@ -110,11 +118,19 @@ pub struct Session {
     done: [bool; 2],
     /// Wall-clock start instant sent in Start (real time), µs since the Unix epoch.
     start_unix_us: Option<u64>,
+    /// Watchdog: a user whose newest uplink is this many VE ticks old degrades the session.
+    watchdog_ticks: u64,
+    /// Which users are currently silent beyond `watchdog_ticks`.
+    silent: [bool; 2],
+    /// Changes of `silent`.
+    watchdog_transitions: u64,
 }
 
 impl Session {
     /// A new, empty session with the server's config.
     pub fn new(id: u64, wire: SessionConfig, cfg: LoopConfig, peer_timeout_ms: u64) -> Session {
+        let watchdog_ticks =
+            sim::netloop::watchdog::WatchdogConfig::default_for(cfg.period_s).trip_ticks;
         Session {
             id,
             hash: protocol::config_hash(&wire),
@@ -131,7 +147,20 @@ impl Session {
             peer_timeout_ms,
             done: [false, false],
             start_unix_us: None,
+            watchdog_ticks,
+            silent: [false; 2],
+            watchdog_transitions: 0,
         }
+    }
+
+    /// Sets the watchdog threshold, VE ticks (≥ 1).
+    pub fn set_watchdog_ticks(&mut self, ticks: u64) {
+        self.watchdog_ticks = ticks.max(1);
+    }
+
+    /// Changes of the degraded state so far (a user falling silent or coming back).
+    pub fn watchdog_transitions(&self) -> u64 {
+        self.watchdog_transitions
     }
 
     /// Session id.
@@ -317,6 +346,18 @@ impl Session {
             yv(y2),
         );
         let held = y1.is_none_or(|s| s.tick != m) || y2.is_none_or(|s| s.tick != m);
+        let mut degraded = false;
+        if self.wire.timing == TimingMode::Realtime {
+            for j in 0..2 {
+                let age = self.hist[j].latest.map_or(m + 1, |t| m.saturating_sub(t));
+                let silent = age >= self.watchdog_ticks;
+                if silent != self.silent[j] {
+                    self.silent[j] = silent;
+                    self.watchdog_transitions += 1;
+                }
+                degraded |= silent;
+            }
+        }
         rows.push(ServerRow {
             tick: m,
             t_s: m as f64 * self.cfg.period_s,
@@ -330,11 +371,18 @@ impl Session {
                 sim::netloop::record::FLAG_Y_HELD
             } else {
                 0
+            } | if degraded {
+                sim::netloop::record::FLAG_WATCHDOG
+            } else {
+                0
             },
         });
         let d = self.wire.delay_ticks as u64;
         for i in 0..2 {
             let j = 1 - i;
+            if self.silent[j] {
+                continue; // withheld: user i's client watchdog ramps its force down
+            }
             let want = (m + 1).checked_sub(d);
             let xj = want.and_then(|t| self.hist[j].at_or_before(t));
             let dl = Downlink {

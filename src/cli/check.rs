@@ -3,7 +3,7 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use sim::check::{check_replay, classify, ClassifyInput, Observed};
+use sim::check::{classify, ClassifyInput, Observed};
 use sim::netloop::record::{ServerRow, UserRow, FLAG_CLAMPED};
 use sim::netloop::LoopConfig;
 use sim::plant::Axis;
@@ -109,7 +109,9 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         recorder::read_rows(&dir.join("user2.csv"), UserRow::parse).map_err(anyhow::Error::msg)?;
     let sv = recorder::read_rows(&dir.join("server.csv"), ServerRow::parse)
         .map_err(anyhow::Error::msg)?;
-    let replay = check_replay(&cfg, &u1, &u2, &sv, tolerance)?;
+    // Runs recorded with the force watchdog name its settings in the manifest.
+    let wd = serde_json::from_value(man["watchdog"].clone()).ok();
+    let replay = sim::check::check_replay_with_watchdog(&cfg, wd, &u1, &u2, &sv, tolerance)?;
     let p = predict(&cfg, Axis::X)?;
     let c1: Vec<f64> = u1.iter().map(|r| r.c[0]).collect();
     let clamped: Vec<bool> = u1

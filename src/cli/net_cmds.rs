@@ -144,6 +144,9 @@ pub struct ServerArgs {
     pub session: SessionArgs,
     #[command(flatten)]
     pub secret: super::secret::SecretArgs,
+    /// Watchdog: a real-time session whose user is silent this long is degraded, ms.
+    #[arg(long, default_value_t = sim::netloop::watchdog::DEFAULT_TRIP_MS)]
+    pub watchdog_ms: f64,
 }
 
 /// Runs `server` until SIGINT/SIGTERM.
@@ -166,6 +169,7 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
             peer_timeout_ms: a.peer_timeout_ms,
             max_sessions: 1024,
             secret,
+            watchdog_ms: a.watchdog_ms,
         };
         let stats = server::serve(sock, opts, shutdown_signal()).await?;
         eprintln!(
@@ -218,6 +222,15 @@ pub struct ClientArgs {
     pub paced: bool,
     #[command(flatten)]
     pub secret: super::secret::SecretArgs,
+    /// Force watchdog: trip after this long without VE data, ms.
+    #[arg(long, default_value_t = sim::netloop::watchdog::DEFAULT_TRIP_MS)]
+    pub watchdog_ms: f64,
+    /// Force watchdog: ramp the force to zero over this long, ms.
+    #[arg(long, default_value_t = sim::netloop::watchdog::DEFAULT_RAMP_MS)]
+    pub watchdog_ramp_ms: f64,
+    /// Force watchdog: largest force change per tick, N.
+    #[arg(long, default_value_t = sim::netloop::watchdog::DEFAULT_MAX_STEP_N)]
+    pub watchdog_max_step: f64,
 }
 
 /// Reads a force-profile CSV: first column, one sample per tick, N.
@@ -262,6 +275,11 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
         pin_core: a.pin_core,
         paced_lockstep: a.paced,
         secret: a.secret.resolve()?,
+        watchdog: client::session::WatchdogOptions {
+            trip_ms: a.watchdog_ms,
+            ramp_ms: a.watchdog_ramp_ms,
+            max_step_n: a.watchdog_max_step,
+        },
     };
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
@@ -271,6 +289,12 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
         "user {}: {} ticks, {}; deadline misses {}, lateness p50 {:.0} µs p99 {:.0} µs max {:.0} µs",
         r.user, r.ticks, r.end, r.missed, r.late_us[0], r.late_us[1], r.late_us[2]
     );
+    if r.watchdog_transitions > 0 {
+        eprintln!(
+            "user {}: force watchdog changed state {} times (session was degraded)",
+            r.user, r.watchdog_transitions
+        );
+    }
     if !r.complete {
         eprintln!("user {}: the session ended early: {}", r.user, r.end);
         return Ok(std::process::ExitCode::from(3));

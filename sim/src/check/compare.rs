@@ -2,7 +2,7 @@
 //! quantity with what the model computes.
 
 use crate::netloop::record::{ServerRow, UserRow};
-use crate::netloop::replay::{replay, ReplayError, Schedule};
+use crate::netloop::replay::{ReplayError, Schedule};
 use crate::netloop::LoopConfig;
 use serde::{Deserialize, Serialize};
 
@@ -64,9 +64,22 @@ pub fn check_replay(
     server: &[ServerRow],
     tolerance: f64,
 ) -> Result<ReplayReport, ReplayError> {
+    check_replay_with_watchdog(cfg, None, user1, user2, server, tolerance)
+}
+
+/// [`check_replay`] of a run whose clients ran the force watchdog with settings `wd`
+/// (from the manifest).
+pub fn check_replay_with_watchdog(
+    cfg: &LoopConfig,
+    wd: Option<crate::netloop::watchdog::WatchdogConfig>,
+    user1: &[UserRow],
+    user2: &[UserRow],
+    server: &[ServerRow],
+    tolerance: f64,
+) -> Result<ReplayReport, ReplayError> {
     let ticks = user1.len().min(user2.len()).min(server.len());
     let sched = Schedule::from_rows(&user1[..ticks], &user2[..ticks], &server[..ticks]);
-    let tr = replay(cfg, &sched)?;
+    let tr = crate::netloop::replay::replay_with_watchdog(cfg, &sched, wd)?;
     let mut acc = Acc {
         max_abs: 0.0,
         max_rel: 0.0,

@@ -5,4 +5,4 @@ pub mod classify;
 pub mod compare;
 
 pub use classify::{classify, Classification, ClassifyInput, Observed};
-pub use compare::{check_replay, ReplayReport};
+pub use compare::{check_replay, check_replay_with_watchdog, ReplayReport};

@@ -20,6 +20,7 @@ pub mod replay;
 pub mod server_step;
 pub mod state_matrix;
 pub mod user;
+pub mod watchdog;
 
 pub use config::{Coupling, ForceProfile, LoopConfig, Ve, PHANTOM_MAX_FORCE_N};
 pub use offline::{simulate, LoopState, Trajectory};

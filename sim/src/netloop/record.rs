@@ -16,6 +16,10 @@ pub const FLAG_C_HELD: u32 = 1 << 3;
 pub const FLAG_SAFETY_STOP: u32 = 1 << 4;
 /// Flag bit (server rows): a user's coupling force was held from an earlier tick.
 pub const FLAG_Y_HELD: u32 = 1 << 5;
+/// Flag bit: degraded — the force watchdog ([`super::watchdog`]) was limiting the
+/// force at this tick (user rows), or the server withheld this tick's downlinks
+/// because the other user has been silent (server rows).
+pub const FLAG_WATCHDOG: u32 = 1 << 6;
 
 /// One user's view of one tick. Forces in N, velocities in m/s.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

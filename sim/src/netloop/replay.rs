@@ -118,7 +118,20 @@ fn fetch(
 
 /// Replays `cfg` under `sched`. The ticks run are the length of the user schedules.
 pub fn replay(cfg: &LoopConfig, sched: &Schedule) -> Result<Trajectory, ReplayError> {
+    replay_with_watchdog(cfg, sched, None)
+}
+
+/// [`replay`] of a run whose clients limited the force with a
+/// [`ForceWatchdog`](super::watchdog::ForceWatchdog) of settings `wd`: the same state
+/// machine runs on the recorded schedule (fresh = the VE force of the tick itself
+/// was used), so a run in which it acted still replays exactly.
+pub fn replay_with_watchdog(
+    cfg: &LoopConfig,
+    sched: &Schedule,
+    wd: Option<super::watchdog::WatchdogConfig>,
+) -> Result<Trajectory, ReplayError> {
     cfg.validate()?;
+    let mut wds = wd.map(|w| [0, 1].map(|_| super::watchdog::ForceWatchdog::new(w)));
     let ticks = sched.users[0].len();
     if sched.users[1].len() != ticks || sched.server.len() != ticks {
         return Err(ReplayError::Length(
@@ -173,7 +186,11 @@ pub fn replay(cfg: &LoopConfig, sched: &Schedule) -> Result<Trajectory, ReplayEr
                     *v = -*v;
                 }
             }
-            let act = users[i].actuate(cfg, n, c);
+            let force = match wds.as_mut() {
+                Some(w) => w[i].apply(us.c_tick == Some(n), c).force,
+                None => c,
+            };
+            let act = users[i].actuate(cfg, n, force);
             let row = UserRow {
                 tick: n,
                 t_s: n as f64 * t,

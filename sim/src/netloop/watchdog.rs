@@ -1,0 +1,246 @@
+//! The force watchdog: after `trip_ticks` ticks without fresh data, the commanded
+//! force ramps to zero over `ramp_ticks` ticks, never moving more than `max_step_n`
+//! per tick on any axis; when fresh data returns, the force slews back to the
+//! commanded one at `max_step_n` per tick and then passes through unchanged.
+//!
+//! Sans-IO and allocation-free: it counts ticks, reads no clock. While it has never
+//! tripped, its output is its input bit for bit, so runs without outages (every
+//! lockstep run) are untouched. The client applies it before step 6, and the replay
+//! runs the same state machine from the recorded schedule, so a run in which it
+//! acted still replays exactly.
+//!
+//! **Recovery policy: resume.** The session is *degraded* (rows flagged
+//! [`FLAG_WATCHDOG`](super::record::FLAG_WATCHDOG)) from the trip until the output
+//! has caught up with the commanded force again; then the flag clears. The session
+//! is ended only by the server's peer timeout (`--peer-timeout-ms`), not here.
+
+use serde::{Deserialize, Serialize};
+
+/// Watchdog settings, in ticks.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WatchdogConfig {
+    /// Trips after this many consecutive ticks without fresh data (≥ 1).
+    pub trip_ticks: u64,
+    /// Ramps the force to zero over this many ticks (≥ 1).
+    pub ramp_ticks: u64,
+    /// Largest change of the output force per tick on any axis, N (> 0).
+    pub max_step_n: f64,
+}
+
+/// Default trip time: 50 ms without data.
+pub const DEFAULT_TRIP_MS: f64 = 50.0;
+/// Default ramp time to zero: 100 ms.
+pub const DEFAULT_RAMP_MS: f64 = 100.0;
+/// Default largest force step per tick, N.
+pub const DEFAULT_MAX_STEP_N: f64 = 0.1;
+
+impl WatchdogConfig {
+    /// Settings for times in ms at period `period_s` (each at least one tick).
+    pub fn from_ms(period_s: f64, trip_ms: f64, ramp_ms: f64, max_step_n: f64) -> WatchdogConfig {
+        let ticks = |ms: f64| ((ms * 1e-3 / period_s).ceil() as u64).max(1);
+        WatchdogConfig {
+            trip_ticks: ticks(trip_ms),
+            ramp_ticks: ticks(ramp_ms),
+            max_step_n: if max_step_n.is_finite() && max_step_n > 0.0 {
+                max_step_n
+            } else {
+                DEFAULT_MAX_STEP_N
+            },
+        }
+    }
+
+    /// The defaults (50 ms, 100 ms, 0.1 N) at period `period_s`.
+    pub fn default_for(period_s: f64) -> WatchdogConfig {
+        Self::from_ms(
+            period_s,
+            DEFAULT_TRIP_MS,
+            DEFAULT_RAMP_MS,
+            DEFAULT_MAX_STEP_N,
+        )
+    }
+}
+
+/// A change of the watchdog's state at one tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Transition {
+    /// Tripped: ramping to zero from this tick.
+    Tripped,
+    /// Fresh data again: slewing back to the commanded force.
+    Resuming,
+    /// Caught up: passing the commanded force through again.
+    Recovered,
+}
+
+/// The watchdog's state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForceWatchdog {
+    cfg: WatchdogConfig,
+    stale: u64,
+    out: [f64; 3],
+    step: [f64; 3],
+    engaged: bool,
+    tripped: bool,
+    transitions: u64,
+}
+
+/// What one tick of the watchdog gave.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limited {
+    /// The force to apply, N.
+    pub force: [f64; 3],
+    /// True while degraded (tripped, ramping, or slewing back).
+    pub degraded: bool,
+    /// The state change at this tick, if any.
+    pub transition: Option<Transition>,
+}
+
+fn toward(from: f64, to: f64, step: f64) -> f64 {
+    if (to - from).abs() <= step {
+        to
+    } else if to > from {
+        from + step
+    } else {
+        from - step
+    }
+}
+
+impl ForceWatchdog {
+    /// A watchdog that has seen fresh data.
+    pub fn new(cfg: WatchdogConfig) -> ForceWatchdog {
+        ForceWatchdog {
+            cfg,
+            stale: 0,
+            out: [0.0; 3],
+            step: [0.0; 3],
+            engaged: false,
+            tripped: false,
+            transitions: 0,
+        }
+    }
+
+    /// State changes so far.
+    pub fn transitions(&self) -> u64 {
+        self.transitions
+    }
+
+    /// One tick: `fresh` when this tick's data arrived, `c` the commanded (possibly
+    /// held) force. Returns the force to apply.
+    pub fn apply(&mut self, fresh: bool, c: [f64; 3]) -> Limited {
+        self.stale = if fresh {
+            0
+        } else {
+            self.stale.saturating_add(1)
+        };
+        let trip = self.stale >= self.cfg.trip_ticks;
+        if !self.engaged && !trip {
+            self.out = c;
+            return Limited {
+                force: c,
+                degraded: false,
+                transition: None,
+            };
+        }
+        let mut transition = None;
+        if trip && !self.tripped {
+            self.tripped = true;
+            self.engaged = true;
+            let r = self.cfg.ramp_ticks as f64;
+            for a in 0..3 {
+                self.step[a] = (self.out[a].abs() / r).min(self.cfg.max_step_n);
+            }
+            transition = Some(Transition::Tripped);
+        } else if !trip && self.tripped {
+            self.tripped = false;
+            self.step = [self.cfg.max_step_n; 3];
+            transition = Some(Transition::Resuming);
+        }
+        for a in 0..3 {
+            let target = if self.tripped { 0.0 } else { c[a] };
+            self.out[a] = toward(self.out[a], target, self.step[a]);
+        }
+        if !self.tripped && self.out == c {
+            self.engaged = false;
+            transition = Some(Transition::Recovered);
+        }
+        if transition.is_some() {
+            self.transitions += 1;
+        }
+        Limited {
+            force: self.out,
+            degraded: self.engaged,
+            transition,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg() -> WatchdogConfig {
+        WatchdogConfig {
+            trip_ticks: 3,
+            ramp_ticks: 10,
+            max_step_n: 0.5,
+        }
+    }
+
+    #[test]
+    fn passes_through_bit_exact_until_it_trips() {
+        let mut w = ForceWatchdog::new(cfg());
+        for k in 0..100 {
+            let c = [0.1 * k as f64, -1.0 / 3.0, f64::MIN_POSITIVE];
+            let l = w.apply(k % 3 != 2, c);
+            assert_eq!(l.force.map(f64::to_bits), c.map(f64::to_bits));
+            assert!(!l.degraded);
+        }
+    }
+
+    #[test]
+    fn ramps_to_zero_within_the_step_bound_then_resumes() {
+        let mut w = ForceWatchdog::new(cfg());
+        w.apply(true, [2.0, -8.0, 0.0]);
+        let mut prev = [2.0, -8.0, 0.0];
+        let mut tripped_at = None;
+        for k in 0..40 {
+            let l = w.apply(false, [2.0, -8.0, 0.0]);
+            for a in 0..3 {
+                assert!((l.force[a] - prev[a]).abs() <= 0.5 + 1e-12, "tick {k}");
+            }
+            if l.transition == Some(Transition::Tripped) {
+                tripped_at = Some(k);
+            }
+            prev = l.force;
+        }
+        assert_eq!(tripped_at, Some(2));
+        assert_eq!(prev, [0.0; 3]);
+        // x ramped over the ramp time (2 N / 10 ticks), z (-8 N) at the step bound.
+        let mut w2 = ForceWatchdog::new(cfg());
+        w2.apply(true, [2.0, -8.0, 0.0]);
+        for _ in 0..3 {
+            w2.apply(false, [2.0, -8.0, 0.0]);
+        }
+        assert!((w2.out[0] - 1.8).abs() < 1e-12 && (w2.out[1] + 7.5).abs() < 1e-12);
+        // Fresh data again: slews back at <= 0.5 N per tick, then passes through.
+        let mut l = w.apply(true, [1.0, 1.0, 1.0]);
+        assert_eq!(l.transition, Some(Transition::Resuming));
+        assert_eq!(l.force, [0.5, 0.5, 0.5]);
+        l = w.apply(true, [1.0, 1.0, 1.0]);
+        assert_eq!(l.transition, Some(Transition::Recovered));
+        assert!(!l.degraded);
+        assert_eq!(w.apply(true, [3.0, 0.0, 0.0]).force, [3.0, 0.0, 0.0]);
+        assert_eq!(w.transitions(), 3);
+    }
+
+    #[test]
+    fn from_ms_rounds_up_to_whole_ticks() {
+        let c = WatchdogConfig::default_for(0.001);
+        assert_eq!((c.trip_ticks, c.ramp_ticks), (50, 100));
+        let c = WatchdogConfig::default_for(0.01);
+        assert_eq!((c.trip_ticks, c.ramp_ticks), (5, 10));
+        assert_eq!(
+            WatchdogConfig::from_ms(0.001, 0.0, 0.0, f64::NAN).trip_ticks,
+            1
+        );
+    }
+}

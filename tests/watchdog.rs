@@ -1,0 +1,123 @@
+//! The force watchdog end to end: user 2's process is stopped (SIGSTOP) for 300 ms in
+//! a real-time run, far beyond the 50 ms trip time. The server withholds user 1's
+//! downlinks while user 2 is silent, user 1's watchdog ramps its force to zero and
+//! resumes when user 2 is back, the rows are flagged, and the recording still
+//! replays exactly. No timing assertions: the stop is the cause, its length is far
+//! from any threshold.
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+const FLAG_WATCHDOG: u64 = 1 << 6;
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_hapticnet")
+}
+
+struct Proc(std::process::Child);
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn column(path: &Path, name: &str) -> Vec<f64> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let h = r.headers().unwrap().clone();
+    let i = h.iter().position(|c| c == name).unwrap();
+    r.records()
+        .map(|x| x.unwrap()[i].parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn stalled_peer_trips_the_watchdog_and_the_run_still_replays() {
+    let dir = std::env::temp_dir().join(format!("hapticnet-wd-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let session = ["--mode", "realtime", "--duration", "3"];
+    let mut server = Proc(
+        Command::new(bin())
+            .args([
+                "server",
+                "--listen",
+                "127.0.0.1:0",
+                "--secret",
+                "wd-test",
+                "--out",
+            ])
+            .arg(dir.join("server"))
+            .args(session)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let mut line = String::new();
+    BufReader::new(server.0.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line.trim().strip_prefix("listening ").unwrap().to_string();
+    let client = |u: &str| {
+        Proc(
+            Command::new(bin())
+                .args([
+                    "client", "--server", &addr, "--user", u, "--secret", "wd-test",
+                ])
+                .arg("--out")
+                .arg(&dir)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap(),
+        )
+    };
+    let mut c1 = client("1");
+    let mut c2 = client("2");
+    let u2 = dir.join("user2.csv");
+    let limit = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while std::fs::read_to_string(&u2).map_or(0, |t| t.lines().count()) < 500 {
+        assert!(std::time::Instant::now() < limit, "run never started");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let pid = c2.0.id() as i32;
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(pid, libc::SIGSTOP) };
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    unsafe { libc::kill(pid, libc::SIGCONT) };
+    for c in [&mut c1, &mut c2] {
+        let st = c.0.wait().unwrap();
+        let mut err = String::new();
+        std::io::Read::read_to_string(c.0.stderr.as_mut().unwrap(), &mut err).unwrap();
+        assert!(st.success(), "client failed: {err}");
+    }
+    // SAFETY: as above; SIGTERM flushes the server's recording.
+    unsafe { libc::kill(server.0.id() as i32, libc::SIGTERM) };
+    server.0.wait().unwrap();
+    std::fs::copy(
+        dir.join("server/session-1/server.csv"),
+        dir.join("server.csv"),
+    )
+    .unwrap();
+    let flags = column(&dir.join("user1.csv"), "flags");
+    let tripped = flags
+        .iter()
+        .filter(|f| (**f as u64) & FLAG_WATCHDOG != 0)
+        .count();
+    assert!(tripped > 0, "user 1's watchdog never acted");
+    let sflags = column(&dir.join("server.csv"), "flags");
+    assert!(sflags.iter().any(|f| (*f as u64) & FLAG_WATCHDOG != 0));
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("server/session-1/session.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(
+        summary["watchdog_transitions"].as_u64().unwrap() >= 2,
+        "{summary}"
+    );
+    let out = Command::new(bin()).arg("check").arg(&dir).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("replay: holds"), "{text}");
+    println!("user 1 rows flagged by the watchdog: {tripped}");
+}
