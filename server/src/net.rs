@@ -386,14 +386,6 @@ impl Server {
             }
             return;
         };
-        let expect = protocol::Expect {
-            session_id: sid,
-            config_hash: l.session.config_hash(),
-        };
-        if let Err(r) = protocol::validate(&pkt.header, pkt.kind(), &expect) {
-            self.stats.reject(r.name());
-            return;
-        }
         let Some(slot) = pkt.header.sender.slot() else {
             self.stats.reject("sender is not a user");
             return;
@@ -420,6 +412,14 @@ impl Server {
             }
         } else if l.session.peer(slot) != Some(from) {
             self.stats.reject("source address not bound to slot");
+            return;
+        }
+        let expect = protocol::Expect {
+            session_id: sid,
+            config_hash: l.session.config_hash(),
+        };
+        if let Err(r) = protocol::validate(&pkt.header, pkt.kind(), &expect) {
+            self.stats.reject(r.name());
             return;
         }
         l.session.heard(slot, now);

@@ -160,6 +160,7 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
         let sock = tokio::net::UdpSocket::bind(a.listen)
             .await
             .with_context(|| format!("cannot bind {} (port taken?)", a.listen))?;
+        grow_receive_buffer(&sock, RECEIVE_BUFFER_BYTES);
         println!("listening {}", sock.local_addr()?);
         use std::io::Write;
         std::io::stdout().flush()?;
@@ -179,6 +180,28 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
         Ok::<_, anyhow::Error>(())
     })?;
     Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// Receive buffer asked for on the server's socket: a flood of hostile datagrams must
+/// not crowd the legitimate 1 kHz packets out of the kernel's queue while the server
+/// is descheduled (the kernel caps it at `net.core.rmem_max`).
+const RECEIVE_BUFFER_BYTES: i32 = 4 << 20;
+
+fn grow_receive_buffer(sock: &tokio::net::UdpSocket, bytes: i32) {
+    use std::os::fd::AsRawFd;
+    // SAFETY: setsockopt(2) on a socket we own, with a pointer to a live i32.
+    let rc = unsafe {
+        libc::setsockopt(
+            sock.as_raw_fd(),
+            libc::SOL_SOCKET,
+            libc::SO_RCVBUF,
+            (&bytes as *const i32).cast(),
+            std::mem::size_of::<i32>() as libc::socklen_t,
+        )
+    };
+    if rc != 0 {
+        tracing::warn!("SO_RCVBUF: {}", std::io::Error::last_os_error());
+    }
 }
 
 async fn shutdown_signal() {
