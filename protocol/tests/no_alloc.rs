@@ -87,3 +87,33 @@ fn hot_path_does_not_allocate() {
     assert!(allocations() > before);
     drop(v);
 }
+
+#[test]
+fn sealing_and_opening_do_not_allocate() {
+    use protocol::auth::*;
+    let secret = Secret::new(b"no-alloc".to_vec()).unwrap();
+    let keys = secret.session_keys(&[1; 16], &[2; 16], 1, Slot::One);
+    let mut window = ReplayWindow::new();
+    let mut p = Packet::new(
+        Header {
+            sender: Sender::User1,
+            session_id: 1,
+            tick: 0,
+            seq: 0,
+            config_hash: 0xfeed,
+        },
+        Message::Uplink(Uplink::default()),
+    );
+    let mut buf = [0u8; MAX_PACKET_LEN + TAG_LEN];
+    let before = allocations();
+    for n in 0..2000u64 {
+        p.header.seq = n;
+        let len = encode_into(&p, &mut buf).unwrap();
+        let len = seal(&keys.up, &mut buf, len).unwrap();
+        window.check(n).unwrap();
+        let body = open(&keys.up, &buf[..len]).unwrap();
+        window.accept(n);
+        assert_eq!(decode(body).unwrap(), p);
+    }
+    assert_eq!(allocations() - before, 0, "seal/open/window allocated");
+}
