@@ -1,0 +1,157 @@
+//! NAT rebinding: user 1 reaches the server through a relay that, mid-run, switches
+//! to a new upstream socket (a NAT giving the flow a new public port). The server
+//! accepts the new address only because the packets carry valid tags and fresh
+//! sequence numbers, rebinds the slot, and the lockstep session completes and replays
+//! exactly. No timing assertions.
+
+use std::io::{BufRead, BufReader, Read};
+use std::net::{SocketAddr, UdpSocket};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_hapticnet")
+}
+
+struct Proc(std::process::Child);
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+struct Nat {
+    front: UdpSocket,
+    up: Mutex<Arc<UdpSocket>>,
+    client: Mutex<Option<SocketAddr>>,
+    stop: AtomicBool,
+}
+
+/// Forwards what the server sends to `up` back to the client.
+fn downstream(nat: Arc<Nat>, up: Arc<UdpSocket>) {
+    std::thread::spawn(move || {
+        let mut buf = [0u8; 2048];
+        while !nat.stop.load(Ordering::Relaxed) {
+            if let Ok(n) = up.recv(&mut buf) {
+                if let Some(c) = *nat.client.lock().unwrap() {
+                    let _ = nat.front.send_to(&buf[..n], c);
+                }
+            }
+        }
+    });
+}
+
+fn upstream_socket(server: SocketAddr) -> Arc<UdpSocket> {
+    let s = UdpSocket::bind("127.0.0.1:0").unwrap();
+    s.connect(server).unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(50))).unwrap();
+    Arc::new(s)
+}
+
+#[test]
+fn slot_rebinds_to_a_new_source_address_with_valid_tags() {
+    let dir = std::env::temp_dir().join(format!("hapticnet-rebind-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut server = Proc(
+        Command::new(bin())
+            .args(["server", "--listen", "127.0.0.1:0", "--secret", "nat"])
+            .args(["--mode", "lockstep", "--duration", "2", "--out"])
+            .arg(dir.join("server"))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let mut line = String::new();
+    BufReader::new(server.0.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let server_addr: SocketAddr = line
+        .trim()
+        .strip_prefix("listening ")
+        .unwrap()
+        .parse()
+        .unwrap();
+    let front = UdpSocket::bind("127.0.0.1:0").unwrap();
+    front
+        .set_read_timeout(Some(Duration::from_millis(50)))
+        .unwrap();
+    let nat = Arc::new(Nat {
+        front,
+        up: Mutex::new(upstream_socket(server_addr)),
+        client: Mutex::new(None),
+        stop: AtomicBool::new(false),
+    });
+    downstream(nat.clone(), nat.up.lock().unwrap().clone());
+    let n2 = nat.clone();
+    let forwarder = std::thread::spawn(move || {
+        let mut buf = [0u8; 2048];
+        let mut forwarded = 0u64;
+        while !n2.stop.load(Ordering::Relaxed) {
+            let Ok((n, from)) = n2.front.recv_from(&mut buf) else {
+                continue;
+            };
+            *n2.client.lock().unwrap() = Some(from);
+            forwarded += 1;
+            if forwarded == 600 {
+                // The NAT's mapping changes: a new public port from now on.
+                let fresh = upstream_socket(server_addr);
+                downstream(n2.clone(), fresh.clone());
+                *n2.up.lock().unwrap() = fresh;
+            }
+            let _ = n2.up.lock().unwrap().send(&buf[..n]);
+        }
+    });
+    let nat_addr = nat.front.local_addr().unwrap().to_string();
+    let client = |u: &str, to: &str| {
+        Proc(
+            Command::new(bin())
+                .args(["client", "--server", to, "--user", u, "--paced", "--out"])
+                .arg(&dir)
+                .env("HAPTICNET_SECRET", "nat")
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap(),
+        )
+    };
+    let mut c1 = client("1", &nat_addr);
+    let mut c2 = client("2", &server_addr.to_string());
+    for (name, c) in [("client 1", &mut c1), ("client 2", &mut c2)] {
+        let st = c.0.wait().unwrap();
+        let mut err = String::new();
+        c.0.stderr
+            .as_mut()
+            .unwrap()
+            .read_to_string(&mut err)
+            .unwrap();
+        assert!(st.success(), "{name}: {err}");
+    }
+    nat.stop.store(true, Ordering::Relaxed);
+    forwarder.join().unwrap();
+    // SAFETY: kill(2) on our own child's pid; SIGTERM makes the server print its stats.
+    unsafe { libc::kill(server.0.id() as i32, libc::SIGTERM) };
+    server.0.wait().unwrap();
+    let mut stats = String::new();
+    server
+        .0
+        .stderr
+        .as_mut()
+        .unwrap()
+        .read_to_string(&mut stats)
+        .unwrap();
+    let line = stats.lines().find(|l| l.starts_with("server: ")).unwrap();
+    println!("{line}");
+    assert!(line.contains(" 1 rebinds"), "{line}");
+    std::fs::copy(
+        dir.join("server/session-1/server.csv"),
+        dir.join("server.csv"),
+    )
+    .unwrap();
+    let out = Command::new(bin()).arg("check").arg(&dir).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("replay: holds"), "{text}");
+}
