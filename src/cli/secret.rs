@@ -28,6 +28,10 @@ impl SecretArgs {
     pub fn resolve(&self) -> Result<Option<Secret>> {
         let bytes: Vec<u8> = if let Some(p) = &self.secret_file {
             let mut b = std::fs::read(p).with_context(|| format!("read {}", p.display()))?;
+            use std::os::unix::fs::PermissionsExt;
+            if std::fs::metadata(p).is_ok_and(|m| m.permissions().mode() & 0o077 != 0) {
+                tracing::warn!("{} is readable by other users; chmod 600 it", p.display());
+            }
             while b.last().is_some_and(|c| *c == b'\n' || *c == b'\r') {
                 b.pop();
             }
