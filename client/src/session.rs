@@ -1,5 +1,6 @@
 //! Joining a session and running the per-tick loop.
 
+use crate::auth_link::{AuthLink, Refused};
 use crate::pacer::{LatenessStats, Pacer, PacerConfig};
 use protocol::{
     decode, encode_into, Header, Join, Leave, LeaveReason, Message, Packet, SessionConfig,
@@ -9,8 +10,9 @@ use recorder::Recorder;
 use sim::netloop::jitter::JitterPolicy;
 use sim::netloop::record::{
     UserRow, FLAG_CLAMPED, FLAG_C_HELD, FLAG_DEADLINE_MISSED, FLAG_PLAYOUT_LATE, FLAG_SAFETY_STOP,
-    FLAG_XJ_HELD,
+    FLAG_WATCHDOG, FLAG_XJ_HELD,
 };
+use sim::netloop::watchdog::{ForceWatchdog, Transition, WatchdogConfig};
 use sim::netloop::{LoopConfig, UserSide};
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -43,6 +45,34 @@ pub struct ClientOptions {
     pub paced_lockstep: bool,
     /// Impair this client's two directions in-process (netem model).
     pub impairment: Option<crate::impair::Impairment>,
+    /// Session secret: with it every datagram is authenticated; without it the client
+    /// runs unauthenticated (and says so loudly).
+    pub secret: Option<protocol::auth::Secret>,
+    /// Force watchdog settings.
+    pub watchdog: WatchdogOptions,
+}
+
+/// Force watchdog settings (see `sim::netloop::watchdog`), converted to ticks at the
+/// session's period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WatchdogOptions {
+    /// Trip after this long without fresh VE data, ms.
+    pub trip_ms: f64,
+    /// Ramp the force to zero over this long, ms.
+    pub ramp_ms: f64,
+    /// Largest force change per tick, N.
+    pub max_step_n: f64,
+}
+
+impl Default for WatchdogOptions {
+    fn default() -> Self {
+        use sim::netloop::watchdog::*;
+        WatchdogOptions {
+            trip_ms: DEFAULT_TRIP_MS,
+            ramp_ms: DEFAULT_RAMP_MS,
+            max_step_n: DEFAULT_MAX_STEP_N,
+        }
+    }
 }
 
 /// Why the client stopped with an error.
@@ -86,6 +116,8 @@ pub struct ClientReport {
     /// True when the loop ran all its ticks or made a safety stop; false when the
     /// session ended early (peer or server gone, server shutdown).
     pub complete: bool,
+    /// Force-watchdog state changes (trip, resume, recover); 0 when it never tripped.
+    pub watchdog_transitions: u64,
 }
 
 enum NetEvent {
@@ -143,7 +175,18 @@ fn slot_name(s: SlotRequest) -> &'static str {
 
 async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientReport, ClientError> {
     let mut buf = vec![0u8; 4096];
-    let mut tx = vec![0u8; protocol::MAX_PACKET_LEN];
+    let mut tx = vec![0u8; protocol::MAX_PACKET_LEN + 2 * protocol::auth::TAG_LEN];
+    let mut link = match &opts.secret {
+        Some(s) => Some(AuthLink::new(s.clone(), crate::auth_link::random_nonce()?)),
+        None => {
+            tracing::warn!(
+                "NO SESSION SECRET: this client runs UNAUTHENTICATED; anyone on the path \
+                 can inject forces (set --secret, --secret-file or HAPTICNET_SECRET)"
+            );
+            None
+        }
+    };
+    let mut unverified: Option<protocol::Reject> = None;
     let join = Packet::new(
         Header {
             sender: protocol::Sender::User1,
@@ -154,11 +197,17 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
         },
         Message::Join(Join {
             requested_slot: opts.slot,
-            token: Vec::new(),
+            token: link.as_ref().map(AuthLink::token).unwrap_or_default(),
             client_version: SoftwareVersion::new(0, 1, 0),
         }),
     );
     let n = encode_into(&join, &mut tx).map_err(|e| ClientError::Config(e.to_string()))?;
+    let n = match &link {
+        Some(l) => l
+            .seal_join(&mut tx, n)
+            .ok_or_else(|| ClientError::Config("cannot seal the Join".into()))?,
+        None => n,
+    };
     let deadline = Instant::now() + opts.join_timeout;
     let mut welcome: Option<(protocol::Slot, SessionConfig, u64)> = None;
     let mut start: Option<TimingMode> = None;
@@ -167,6 +216,10 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
     while start.is_none() || welcome.is_none() {
         let now = Instant::now();
         if now >= deadline {
+            if let Some(r) = unverified {
+                let text = format!("{} (unauthenticated answer: is the secret right?)", r.text);
+                return Err(ClientError::Refused(r.reason, text));
+            }
             return Err(ClientError::NoAnswer(opts.server, opts.join_timeout));
         }
         // Join again until both Welcome and Start are in: the server answers a repeated
@@ -183,7 +236,7 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
         match tokio::time::timeout(wait, sock.recv(&mut buf)).await {
             Err(_) => continue,
             Ok(Err(_)) => continue, // e.g. ECONNREFUSED: nobody listens yet
-            Ok(Ok(len)) => match decode(&buf[..len]) {
+            Ok(Ok(len)) => match receive(&mut link, &buf[..len]) {
                 Ok(p) => match p.message {
                     Message::Welcome(w) => {
                         welcome = Some((w.slot, w.config, p.header.session_id));
@@ -196,7 +249,15 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
                     Message::Reject(r) => return Err(ClientError::Refused(r.reason, r.text)),
                     _ => {}
                 },
-                Err(e) => tracing::warn!("bad packet from server: {e}"),
+                Err(Refused::UnverifiedReject(r)) => {
+                    tracing::warn!(
+                        "unauthenticated Reject (ignored): {:?}: {}",
+                        r.reason,
+                        r.text
+                    );
+                    unverified = Some(r);
+                }
+                Err(Refused::Dropped(e)) => tracing::warn!("bad packet from server: {e}"),
             },
         }
     }
@@ -216,8 +277,10 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
             .saturating_duration_since(Instant::now())
             .as_micros()
     );
+    let w = opts.watchdog;
+    let watchdog = WatchdogConfig::from_ms(cfg.period_s, w.trip_ms, w.ramp_ms, w.max_step_n);
     if user == 1 {
-        write_manifest(opts, &cfg, &wire)?;
+        write_manifest(opts, &cfg, &wire, &watchdog)?;
     }
     let rec = Recorder::<UserRow>::create(&opts.out.join(format!("user{user}.csv")))?;
     let sink = rec.sink();
@@ -234,6 +297,7 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
         rt_priority: opts.rt_priority,
         pin_core: opts.pin_core,
         origin: start_at,
+        watchdog,
     };
     let handle = std::thread::Builder::new()
         .name(format!("haptic-loop-{user}"))
@@ -252,7 +316,7 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
                 seq += 1;
                 last_tick = tick;
                 let p = Packet::new(header(slot, sid, tick, seq, hash), msg);
-                if let Ok(len) = encode_into(&p, &mut tx) {
+                if let Some(len) = encode_sealed(&link, &p, &mut tx) {
                     let _ = sock.send(&tx[..len]).await;
                     last_sent = Instant::now();
                 }
@@ -261,7 +325,7 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
                 if last_sent.elapsed() >= HEARTBEAT_INTERVAL {
                     seq += 1;
                     let p = Packet::new(header(slot, sid, last_tick, seq, hash), Message::Heartbeat);
-                    if let Ok(len) = encode_into(&p, &mut tx) {
+                    if let Some(len) = encode_sealed(&link, &p, &mut tx) {
                         let _ = sock.send(&tx[..len]).await;
                         last_sent = Instant::now();
                     }
@@ -269,7 +333,7 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
             }
             r = sock.recv(&mut buf) => {
                 let Ok(len) = r else { continue };
-                let Ok(p) = decode(&buf[..len]) else { continue };
+                let Ok(p) = receive(&mut link, &buf[..len]) else { continue };
                 if p.header.session_id != sid || p.header.sender != protocol::Sender::Server {
                     continue;
                 }
@@ -286,7 +350,7 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
         .join()
         .map_err(|_| ClientError::Config("loop thread panicked".into()))?;
     let summary = rec.close()?;
-    let (ticks, end, complete, stats) = out?;
+    let (ticks, end, complete, stats, watchdog_transitions) = out?;
     Ok(ClientReport {
         user,
         ticks,
@@ -295,17 +359,37 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
         late_us: [stats.p50_us(), stats.p99_us(), stats.max_us()],
         dropped_rows: summary.dropped,
         complete,
+        watchdog_transitions,
     })
+}
+
+/// Encodes `p` into `tx` and, with a secret, seals it; the datagram's length.
+fn encode_sealed(link: &Option<AuthLink>, p: &Packet, tx: &mut [u8]) -> Option<usize> {
+    let len = encode_into(p, tx).ok()?;
+    match link {
+        Some(l) => l.seal_up(tx, len),
+        None => Some(len),
+    }
+}
+
+/// Decodes a datagram from the server, verifying it first with a secret.
+fn receive(link: &mut Option<AuthLink>, d: &[u8]) -> Result<Packet, Refused> {
+    match link {
+        Some(l) => l.open(d),
+        None => decode(d).map_err(|e| Refused::Dropped(e.name())),
+    }
 }
 
 fn write_manifest(
     opts: &ClientOptions,
     cfg: &LoopConfig,
     wire: &SessionConfig,
+    watchdog: &WatchdogConfig,
 ) -> Result<(), ClientError> {
     std::fs::create_dir_all(&opts.out)?;
     let m = serde_json::json!({
         "config": cfg,
+        "watchdog": watchdog,
         "mode": if wire.timing == TimingMode::Realtime { "realtime" } else { "lockstep" },
         "duration_ticks": wire.duration_ticks,
         "software_version": env!("CARGO_PKG_VERSION"),
@@ -331,6 +415,8 @@ struct LoopParams {
     pin_core: Option<usize>,
     /// Wall-clock instant of tick 0 (both clients: Start arrival + START_DELAY).
     origin: Instant,
+    /// Force watchdog settings, ticks.
+    watchdog: WatchdogConfig,
 }
 
 /// Received remote velocities kept for the playout buffer, ticks (the largest
@@ -346,8 +432,9 @@ pub const HEARTBEAT_INTERVAL: Duration = Duration::from_millis(200);
 /// Consecutive clamped ticks after which a run is stopped for safety.
 pub const SAFETY_CLAMP_TICKS: u64 = 100;
 
-/// Ticks run, how the run ended, whether it completed, and the loop's lateness.
-type LoopOut = Result<(u64, String, bool, LatenessStats), ClientError>;
+/// Ticks run, how the run ended, whether it completed, the loop's lateness, and the
+/// watchdog's transitions.
+type LoopOut = Result<(u64, String, bool, LatenessStats, u64), ClientError>;
 
 /// What the loop holds from the server: the newest VE force and remote velocity at or
 /// before the local tick. Downlinks of later VE ticks (the server runs ahead when the
@@ -492,6 +579,7 @@ fn run_loop(
         })
     });
     let mut inbox = Inbox::new();
+    let mut watchdog = ForceWatchdog::new(p.watchdog);
     let mut clamped_run = 0u64;
     let mut served: Option<u64> = None;
     let playout = match cfg.jitter.map(|j| j.policy) {
@@ -597,7 +685,16 @@ fn run_loop(
             flags |= FLAG_C_HELD;
         }
         let c = inbox.c;
-        let act = me.actuate(cfg, n, c);
+        // The force limiter: after `trip_ticks` without fresh VE data the applied force
+        // ramps to zero (bit-exact pass-through otherwise); the replay runs the same.
+        let lim = watchdog.apply(inbox.c_tick == Some(n), c);
+        if lim.degraded {
+            flags |= FLAG_WATCHDOG;
+        }
+        if let Some(tr) = lim.transition {
+            log_transition(i + 1, n, tr);
+        }
+        let act = me.actuate(cfg, n, lim.force);
         flags |= act.flags;
         clamped_run = if act.flags & FLAG_CLAMPED != 0 {
             clamped_run + 1
@@ -634,5 +731,21 @@ fn run_loop(
         complete = true;
     }
     drop(tx);
-    Ok((n, end, complete, stats))
+    Ok((n, end, complete, stats, watchdog.transitions()))
+}
+
+/// Logs a watchdog state change (rare: not on the per-tick path).
+#[cold]
+fn log_transition(user: usize, n: u64, tr: Transition) {
+    match tr {
+        Transition::Tripped => tracing::warn!(
+            "user {user}: no VE data: watchdog tripped at tick {n}, force ramping to zero (session degraded)"
+        ),
+        Transition::Resuming => {
+            tracing::warn!("user {user}: VE data back at tick {n}, force slewing back")
+        }
+        Transition::Recovered => {
+            tracing::info!("user {user}: watchdog recovered at tick {n}, session no longer degraded")
+        }
+    }
 }

@@ -3,7 +3,7 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use sim::check::{check_replay, classify, ClassifyInput, Observed};
+use sim::check::{classify, ClassifyInput, Observed};
 use sim::netloop::record::{ServerRow, UserRow, FLAG_CLAMPED};
 use sim::netloop::LoopConfig;
 use sim::plant::Axis;
@@ -133,7 +133,9 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         recorder::read_rows(&dir.join("user2.csv"), UserRow::parse).map_err(anyhow::Error::msg)?;
     let sv = recorder::read_rows(&dir.join("server.csv"), ServerRow::parse)
         .map_err(anyhow::Error::msg)?;
-    let replay = check_replay(&cfg, &u1, &u2, &sv, tolerance)?;
+    // Runs recorded with the force watchdog name its settings in the manifest.
+    let wd = serde_json::from_value(man["watchdog"].clone()).ok();
+    let replay = sim::check::check_replay_with_watchdog(&cfg, wd, &u1, &u2, &sv, tolerance)?;
     // With a playout buffer the loop runs at the playout delay D (exactly, when
     // d + Jmax <= D); with hold-last under jitter the nominal d is only a heuristic.
     let mut pcfg = cfg.clone();

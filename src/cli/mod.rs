@@ -10,6 +10,7 @@ pub mod report;
 pub mod reproduce;
 pub mod run;
 pub mod run_plot;
+pub mod secret;
 pub mod simulate;
 pub mod sweep;
 

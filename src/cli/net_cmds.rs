@@ -154,11 +154,17 @@ pub struct ServerArgs {
     pub peer_timeout_ms: u64,
     #[command(flatten)]
     pub session: SessionArgs,
+    #[command(flatten)]
+    pub secret: super::secret::SecretArgs,
+    /// Watchdog: a real-time session whose user is silent this long is degraded, ms.
+    #[arg(long, default_value_t = sim::netloop::watchdog::DEFAULT_TRIP_MS)]
+    pub watchdog_ms: f64,
 }
 
 /// Runs `server` until SIGINT/SIGTERM.
 pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
     let wire = a.session.wire()?;
+    let secret = a.secret.resolve()?;
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()?;
@@ -166,6 +172,7 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
         let sock = tokio::net::UdpSocket::bind(a.listen)
             .await
             .with_context(|| format!("cannot bind {} (port taken?)", a.listen))?;
+        grow_receive_buffer(&sock, RECEIVE_BUFFER_BYTES);
         println!("listening {}", sock.local_addr()?);
         use std::io::Write;
         std::io::stdout().flush()?;
@@ -174,15 +181,39 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
             out: a.out.clone(),
             peer_timeout_ms: a.peer_timeout_ms,
             max_sessions: 1024,
+            secret,
+            watchdog_ms: a.watchdog_ms,
         };
         let stats = server::serve(sock, opts, shutdown_signal()).await?;
         eprintln!(
-            "server: {} datagrams, rejected {:?}, {} after their session ended, sessions {:?}",
-            stats.received, stats.rejected, stats.after_end, stats.sessions_ended
+            "server: {} datagrams, rejected {:?}, {} after their session ended, {} rebinds, sessions {:?}",
+            stats.received, stats.rejected, stats.after_end, stats.rebinds, stats.sessions_ended
         );
         Ok::<_, anyhow::Error>(())
     })?;
     Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// Receive buffer asked for on the server's socket: a flood of hostile datagrams must
+/// not crowd the legitimate 1 kHz packets out of the kernel's queue while the server
+/// is descheduled (the kernel caps it at `net.core.rmem_max`).
+const RECEIVE_BUFFER_BYTES: i32 = 4 << 20;
+
+fn grow_receive_buffer(sock: &tokio::net::UdpSocket, bytes: i32) {
+    use std::os::fd::AsRawFd;
+    // SAFETY: setsockopt(2) on a socket we own, with a pointer to a live i32.
+    let rc = unsafe {
+        libc::setsockopt(
+            sock.as_raw_fd(),
+            libc::SOL_SOCKET,
+            libc::SO_RCVBUF,
+            (&bytes as *const i32).cast(),
+            std::mem::size_of::<i32>() as libc::socklen_t,
+        )
+    };
+    if rc != 0 {
+        tracing::warn!("SO_RCVBUF: {}", std::io::Error::last_os_error());
+    }
 }
 
 async fn shutdown_signal() {
@@ -234,6 +265,17 @@ pub struct ClientArgs {
     /// Seed of the impairment.
     #[arg(long, default_value_t = 1)]
     pub netem_seed: u64,
+    #[command(flatten)]
+    pub secret: super::secret::SecretArgs,
+    /// Force watchdog: trip after this long without VE data, ms.
+    #[arg(long, default_value_t = sim::netloop::watchdog::DEFAULT_TRIP_MS)]
+    pub watchdog_ms: f64,
+    /// Force watchdog: ramp the force to zero over this long, ms.
+    #[arg(long, default_value_t = sim::netloop::watchdog::DEFAULT_RAMP_MS)]
+    pub watchdog_ramp_ms: f64,
+    /// Force watchdog: largest force change per tick, N.
+    #[arg(long, default_value_t = sim::netloop::watchdog::DEFAULT_MAX_STEP_N)]
+    pub watchdog_max_step: f64,
 }
 
 /// Reads a force-profile CSV: first column, one sample per tick, N.
@@ -300,6 +342,12 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
         pin_core: a.pin_core,
         paced_lockstep: a.paced,
         impairment: impairment(a)?,
+        secret: a.secret.resolve()?,
+        watchdog: client::session::WatchdogOptions {
+            trip_ms: a.watchdog_ms,
+            ramp_ms: a.watchdog_ramp_ms,
+            max_step_n: a.watchdog_max_step,
+        },
     };
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
@@ -309,6 +357,12 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
         "user {}: {} ticks, {}; deadline misses {}, lateness p50 {:.0} µs p99 {:.0} µs max {:.0} µs",
         r.user, r.ticks, r.end, r.missed, r.late_us[0], r.late_us[1], r.late_us[2]
     );
+    if r.watchdog_transitions > 0 {
+        eprintln!(
+            "user {}: force watchdog changed state {} times (session was degraded)",
+            r.user, r.watchdog_transitions
+        );
+    }
     if !r.complete {
         eprintln!("user {}: the session ended early: {}", r.user, r.end);
         return Ok(std::process::ExitCode::from(3));

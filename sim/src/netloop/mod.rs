@@ -22,6 +22,7 @@ pub mod server_step;
 pub mod state_matrix;
 pub mod thesis_printed;
 pub mod user;
+pub mod watchdog;
 
 pub use config::{Coupling, ForceProfile, LoopConfig, Ve, PHANTOM_MAX_FORCE_N};
 pub use offline::{simulate, LoopState, Trajectory};
