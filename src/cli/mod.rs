@@ -1,5 +1,6 @@
 //! Subcommand definitions and dispatch.
 
+pub mod bench;
 pub mod check;
 pub mod loop_args;
 pub mod net_cmds;
@@ -38,6 +39,8 @@ pub enum Cmd {
     Check(check::CheckArgs),
     /// The main job: server + two clients on localhost, record, check.
     Run(run::RunArgs),
+    /// Performance figures, each beside a baseline measured in the same run.
+    Bench(bench::BenchArgs),
 }
 
 /// Sets up `tracing` on stderr.
@@ -64,5 +67,6 @@ pub fn dispatch(cli: Cli) -> Result<std::process::ExitCode> {
         Cmd::Client(a) => net_cmds::client(&a),
         Cmd::Check(a) => check::run(&a),
         Cmd::Run(a) => run::run(&a),
+        Cmd::Bench(a) => bench::run(&a),
     }
 }

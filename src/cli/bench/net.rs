@@ -1,0 +1,336 @@
+//! Network figures on loopback. Baselines, in the same run, with std sockets: an
+//! echo thread answering two client sockets (the same two-datagrams-out,
+//! two-back pattern as one lockstep tick) and a direct one-way datagram between
+//! two sockets. Measured: a real `hapticnet server` process in lockstep mode,
+//! driven by two users speaking the wire protocol from this thread: the tick RTT
+//! (both uplinks out → both downlinks back), lockstep ticks/s for one session,
+//! and, paced at 1 kHz, the user → server → user latency of the completing uplink.
+
+use super::{Better, Ctx, Figure};
+use anyhow::{bail, Context, Result};
+use protocol::*;
+use std::io::{BufRead, BufReader};
+use std::net::{SocketAddr, UdpSocket};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Percentile (nearest rank) of sorted `v`.
+pub fn pct(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
+    v[i]
+}
+
+/// Sorts and returns (p50, p99, max).
+pub fn summary(v: &mut [f64]) -> (f64, f64, f64) {
+    v.sort_by(|a, b| a.total_cmp(b));
+    (pct(v, 0.5), pct(v, 0.99), *v.last().unwrap_or(&f64::NAN))
+}
+
+fn us(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e6
+}
+
+/// Absolute 1 kHz deadlines, spin-waited (the same for baseline and measured).
+struct Paced {
+    next: Instant,
+}
+
+impl Paced {
+    fn new() -> Paced {
+        Paced {
+            next: Instant::now() + Duration::from_millis(1),
+        }
+    }
+    fn wait(&mut self) {
+        let now = Instant::now();
+        if self.next > now + Duration::from_micros(200) {
+            std::thread::sleep(self.next - now - Duration::from_micros(200));
+        }
+        while Instant::now() < self.next {
+            std::hint::spin_loop();
+        }
+        self.next += Duration::from_millis(1);
+    }
+}
+
+fn client_socket(to: SocketAddr) -> Result<UdpSocket> {
+    let s = UdpSocket::bind("127.0.0.1:0")?;
+    s.connect(to)?;
+    s.set_read_timeout(Some(Duration::from_secs(2)))?;
+    Ok(s)
+}
+
+/// The echo baseline: (pair RTT samples back-to-back, pair RTT paced, one-way paced).
+fn baseline(n_b2b: usize, n_paced: usize) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let echo = UdpSocket::bind("127.0.0.1:0")?;
+    let addr = echo.local_addr()?;
+    echo.set_read_timeout(Some(Duration::from_millis(200)))?;
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop2 = stop.clone();
+    let th = std::thread::spawn(move || {
+        let mut b = [0u8; 2048];
+        while !stop2.load(std::sync::atomic::Ordering::Relaxed) {
+            if let Ok((n, from)) = echo.recv_from(&mut b) {
+                let _ = echo.send_to(&b[..n], from);
+            }
+        }
+    });
+    let a = client_socket(addr)?;
+    let b = client_socket(addr)?;
+    let up = [7u8; UPLINK_LEN];
+    let mut rx = [0u8; 2048];
+    let mut pair = |n: usize, paced: bool| -> Result<Vec<f64>> {
+        let mut v = Vec::with_capacity(n);
+        let mut p = Paced::new();
+        for _ in 0..n {
+            if paced {
+                p.wait();
+            }
+            let t0 = Instant::now();
+            a.send(&up)?;
+            b.send(&up)?;
+            a.recv(&mut rx)?;
+            b.recv(&mut rx)?;
+            v.push(us(t0.elapsed()));
+        }
+        Ok(v)
+    };
+    let r1 = pair(n_b2b, false);
+    let r2 = pair(n_paced, true);
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let _ = th.join();
+    // Direct one-way: a → c, both in this thread (c is blocked in recv when it lands).
+    let c = UdpSocket::bind("127.0.0.1:0")?;
+    c.set_read_timeout(Some(Duration::from_secs(2)))?;
+    let d = client_socket(c.local_addr()?)?;
+    let (tx_t, rx_t) = std::sync::mpsc::channel::<Instant>();
+    let recv_th = std::thread::spawn(move || -> Vec<f64> {
+        let mut b = [0u8; 2048];
+        let mut v = Vec::new();
+        while let Ok(t0) = rx_t.recv() {
+            if c.recv(&mut b).is_ok() {
+                v.push(us(t0.elapsed()));
+            }
+        }
+        v
+    });
+    let mut p = Paced::new();
+    for _ in 0..n_paced {
+        p.wait();
+        let t0 = Instant::now();
+        tx_t.send(t0).ok();
+        d.send(&up)?;
+    }
+    drop(tx_t);
+    let ow = recv_th.join().unwrap_or_default();
+    Ok((r1?, r2?, ow))
+}
+
+/// Kills the spawned server when dropped.
+struct ServerProc(Child, std::path::PathBuf);
+impl Drop for ServerProc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+        let _ = std::fs::remove_dir_all(&self.1);
+    }
+}
+
+/// Spawns `hapticnet server` in lockstep mode for `ticks` ticks of 1 ms.
+fn spawn_server(ticks: u64, mode: &str) -> Result<(ServerProc, SocketAddr)> {
+    let exe = std::env::current_exe().context("locate own binary")?;
+    let out =
+        std::env::temp_dir().join(format!("hapticnet-bench-srv-{}-{mode}", std::process::id()));
+    let mut child = Command::new(exe)
+        .arg("server")
+        .arg("--listen=127.0.0.1:0")
+        .arg(format!("--out={}", out.display()))
+        .arg("--peer-timeout-ms=5000")
+        .arg(format!("--mode={mode}"))
+        .arg("--period=0.001")
+        .arg(format!("--duration={}", ticks as f64 / 1000.0))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .context("spawn server")?;
+    let stdout = child.stdout.take().context("server stdout")?;
+    let guard = ServerProc(child, out);
+    let mut line = String::new();
+    BufReader::new(stdout).read_line(&mut line)?;
+    let addr = line
+        .trim()
+        .strip_prefix("listening ")
+        .with_context(|| format!("server said '{}'", line.trim()))?
+        .parse()?;
+    Ok((guard, addr))
+}
+
+/// One user of a session, speaking the wire protocol.
+pub struct User {
+    sock: UdpSocket,
+    sender: Sender,
+    session: u64,
+    hash: u64,
+    seq: u64,
+    tx: Vec<u8>,
+    rx: Vec<u8>,
+}
+
+impl User {
+    fn send(&mut self, tick: u64, m: Message) -> Result<()> {
+        let p = Packet::new(
+            Header {
+                sender: self.sender,
+                session_id: self.session,
+                tick,
+                seq: self.seq,
+                config_hash: self.hash,
+            },
+            m,
+        );
+        self.seq += 1;
+        let n = encode_into(&p, &mut self.tx)?;
+        self.sock.send(&self.tx[..n])?;
+        Ok(())
+    }
+
+    /// Receives until a packet of `kind` arrives; returns it.
+    fn recv_kind(&mut self, kind: MessageKind) -> Result<Packet> {
+        loop {
+            let n = self
+                .sock
+                .recv(&mut self.rx)
+                .context("no answer from server")?;
+            let p = decode(&self.rx[..n])?;
+            if p.kind() == kind {
+                return Ok(p);
+            }
+            if let Message::Reject(r) = &p.message {
+                bail!("server rejected: {:?} {}", r.reason, r.text);
+            }
+        }
+    }
+
+    /// Sends the uplink of `tick`.
+    pub fn uplink(&mut self, tick: u64) -> Result<()> {
+        self.send(
+            tick,
+            Message::Uplink(Uplink {
+                x: [1e-3, 0.0, 0.0],
+                y: [0.5, 0.0, 0.0],
+                flags: 0,
+            }),
+        )
+    }
+
+    /// Waits for the downlink of `tick` (skips older ones).
+    pub fn downlink(&mut self, tick: u64) -> Result<()> {
+        loop {
+            let p = self.recv_kind(MessageKind::Downlink)?;
+            if p.header.tick >= tick {
+                return Ok(());
+            }
+        }
+    }
+}
+
+/// Joins both users of session `session` at `server` and waits for Start.
+pub fn join_pair(server: SocketAddr, session: u64) -> Result<[User; 2]> {
+    let mk = |sender| -> Result<User> {
+        Ok(User {
+            sock: client_socket(server)?,
+            sender,
+            session,
+            hash: 0,
+            seq: 0,
+            tx: vec![0; MAX_PACKET_LEN],
+            rx: vec![0; 2048],
+        })
+    };
+    let mut users = [mk(Sender::User1)?, mk(Sender::User2)?];
+    for (u, slot) in users.iter_mut().zip([SlotRequest::One, SlotRequest::Two]) {
+        u.send(
+            0,
+            Message::Join(Join {
+                requested_slot: slot,
+                token: Vec::new(),
+                client_version: SoftwareVersion::new(0, 1, 0),
+            }),
+        )?;
+        let w = u.recv_kind(MessageKind::Welcome)?;
+        u.hash = w.header.config_hash;
+    }
+    for u in users.iter_mut() {
+        u.recv_kind(MessageKind::Start)?;
+    }
+    Ok(users)
+}
+
+/// Runs the group.
+pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
+    let n_b2b: usize = if ctx.quick { 20_000 } else { 200_000 };
+    let n_paced: usize = if ctx.quick { 2_000 } else { 10_000 };
+    let (mut base_b2b, mut base_paced, mut base_ow) = baseline(n_b2b, n_paced)?;
+
+    let total = (n_b2b + n_paced + 10) as u64;
+    let (_srv, addr) = spawn_server(total, "lockstep")?;
+    let [mut u1, mut u2] = join_pair(addr, 42)?;
+    let mut rtt = Vec::with_capacity(n_b2b);
+    let t_all = Instant::now();
+    for n in 0..n_b2b as u64 {
+        let t0 = Instant::now();
+        u1.uplink(n)?;
+        u2.uplink(n)?;
+        u1.downlink(n)?;
+        u2.downlink(n)?;
+        rtt.push(us(t0.elapsed()));
+    }
+    let b2b_s = t_all.elapsed().as_secs_f64();
+    let mut paced_rtt = Vec::with_capacity(n_paced);
+    let mut ow = Vec::with_capacity(2 * n_paced);
+    let mut p = Paced::new();
+    for n in n_b2b as u64..(n_b2b + n_paced) as u64 {
+        p.wait();
+        let t0 = Instant::now();
+        u1.uplink(n)?;
+        u2.uplink(n)?;
+        let t_sent = Instant::now();
+        u1.downlink(n)?;
+        ow.push(us(t_sent.elapsed()));
+        u2.downlink(n)?;
+        ow.push(us(t_sent.elapsed()));
+        paced_rtt.push(us(t0.elapsed()));
+    }
+    let base_rate = n_b2b as f64 / base_b2b.iter().sum::<f64>() * 1e6;
+    let rate = n_b2b as f64 / b2b_s;
+    let (bp50, bp99, bmax) = summary(&mut base_b2b);
+    let (p50, p99, max) = summary(&mut rtt);
+    let (bpp50, bpp99, _) = summary(&mut base_paced);
+    let (pp50, pp99, _) = summary(&mut paced_rtt);
+    let (bo50, bo99, bomax) = summary(&mut base_ow);
+    let (o50, o99, omax) = summary(&mut ow);
+    let pair = "std UDP echo, 2 sockets, back-to-back";
+    let paced = "std UDP echo, 2 sockets, paced 1 kHz";
+    let direct = "std UDP direct one-way, paced 1 kHz";
+    Ok(vec![
+        Figure::new("lockstep_tick_rtt_p50_us", p50, Some(bp50), "us", Better::Lower, pair)
+            .target("ratio <= 1.5", Some(p50 / bp50 <= 1.5))
+            .note(format!(
+                "{n_b2b} ticks; 2 uplinks out, 2 downlinks back per tick; max {max:.0} us (baseline {bmax:.0} us)"
+            )),
+        Figure::new("lockstep_tick_rtt_p99_us", p99, Some(bp99), "us", Better::Lower, pair),
+        Figure::new("lockstep_ticks_per_s", rate, Some(base_rate), "ticks/s", Better::Higher, pair)
+            .target(">= 20000 ticks/s", Some(rate >= 20_000.0)),
+        Figure::new("paced_tick_rtt_p50_us", pp50, Some(bpp50), "us", Better::Lower, paced),
+        Figure::new("paced_tick_rtt_p99_us", pp99, Some(bpp99), "us", Better::Lower, paced)
+            .note(format!("{n_paced} ticks at 1 kHz")),
+        Figure::new("paced_one_way_p50_us", o50, Some(bo50), "us", Better::Lower, direct).note(
+            "completing uplink sent -> downlink received at each user (user -> server -> user, two hops)",
+        ),
+        Figure::new("paced_one_way_p99_us", o99, Some(bo99), "us", Better::Lower, direct),
+        Figure::new("paced_one_way_max_us", omax, Some(bomax), "us", Better::Lower, direct),
+    ])
+}
