@@ -19,7 +19,7 @@ pub struct CouplingState {
 /// `O_i[n] = X_i[n] − X_j[n−d]` and
 /// `Y_i[n] = Y_i[n−1] + (be + T·Ke)·O_i[n] − be·O_i[n−1]` (4-39), per axis.
 /// Returns `(O_i[n], Y_i[n])`.
-#[inline]
+#[inline(always)]
 pub fn coupling_step(
     state: &mut CouplingState,
     coupling: &Coupling,
@@ -42,7 +42,7 @@ pub fn coupling_step(
 /// Step 6's input: the force held on the plant over the tick, `Ks·(R_i[n] − C_i[n])`
 /// per axis, clamped at `limit_n` if given. Returns the force (N) and flags
 /// ([`FLAG_CLAMPED`] if any axis was clamped). Inactive axes get 0.
-#[inline]
+#[inline(always)]
 pub fn plant_force(
     ks: f64,
     r: [f64; 3],
@@ -50,11 +50,11 @@ pub fn plant_force(
     axes: [bool; 3],
     limit_n: Option<f64>,
 ) -> ([f64; 3], u32) {
-    let mut f = [0.0; 3];
     let mut flags = 0;
-    for a in 0..3 {
+    // One axis at a time with constant indices, so the array stays in registers.
+    let mut axis = |a: usize| -> f64 {
         if !axes[a] {
-            continue;
+            return 0.0;
         }
         let mut v = ks * (r[a] - c[a]);
         if let Some(l) = limit_n {
@@ -66,8 +66,9 @@ pub fn plant_force(
                 flags |= FLAG_CLAMPED;
             }
         }
-        f[a] = v;
-    }
+        v
+    };
+    let f = [axis(0), axis(1), axis(2)];
     (f, flags)
 }
 

@@ -58,7 +58,7 @@ pub enum ForceProfile {
 
 impl ForceProfile {
     /// `R[n]` in N for tick `n` with period `period_s`.
-    #[inline]
+    #[inline(always)]
     pub fn value(&self, n: u64, period_s: f64) -> f64 {
         match self {
             ForceProfile::Step {

@@ -23,7 +23,7 @@ impl DelayLine {
     }
 
     /// Pushes `x[n]` and returns `x[n − d]` (for `d = 0`, `x[n]` itself).
-    #[inline]
+    #[inline(always)]
     pub fn push(&mut self, x: [f64; 3]) -> [f64; 3] {
         if self.buf.is_empty() {
             return x;

@@ -14,6 +14,7 @@ pub mod charpoly;
 pub mod client_step;
 pub mod config;
 pub mod delay;
+pub mod floor;
 pub mod offline;
 pub mod record;
 pub mod replay;

@@ -21,7 +21,7 @@ pub struct LoopState {
 }
 
 /// What one nominal tick produced.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TickOutput {
     /// User 1's row.
     pub user1: UserRow,
@@ -68,6 +68,16 @@ impl LoopState {
     /// Runs one tick (steps 1 to 6 for both users) and advances.
     #[inline]
     pub fn step(&mut self) -> TickOutput {
+        let mut out = TickOutput::default();
+        self.step_into(&mut out);
+        out
+    }
+
+    /// [`step`](Self::step) writing its rows into `out` in place (no intermediate
+    /// copies of the ~0.5 kB of rows: the fast form for long runs). Every field of
+    /// `out` is overwritten.
+    #[inline]
+    pub fn step_into(&mut self, out: &mut TickOutput) {
         let n = self.tick;
         let cfg = &self.cfg;
         let t = cfg.period_s;
@@ -83,45 +93,40 @@ impl LoopState {
         self.tick += 1;
         let t_s = n as f64 * t;
         let lag = |d: usize| n.checked_sub(d as u64);
-        TickOutput {
-            user1: UserRow {
-                tick: n,
-                t_s,
-                r: a1.r,
-                x: x1,
-                o: o1,
-                y: y1,
-                c: c1,
-                xj_tick: lag(cfg.delays[0]),
-                c_tick: Some(n),
-                late_us: 0.0,
-                flags: a1.flags,
-            },
-            user2: UserRow {
-                tick: n,
-                t_s,
-                r: a2.r,
-                x: x2,
-                o: o2,
-                y: y2,
-                c: c2,
-                xj_tick: lag(cfg.delays[1]),
-                c_tick: Some(n),
-                late_us: 0.0,
-                flags: a2.flags,
-            },
-            server: ServerRow {
-                tick: n,
-                t_s,
-                y1,
-                y2,
-                v,
-                c1,
-                y1_tick: Some(n),
-                y2_tick: Some(n),
-                flags: 0,
-            },
-        }
+        let u = &mut out.user1;
+        u.tick = n;
+        u.t_s = t_s;
+        u.r = a1.r;
+        u.x = x1;
+        u.o = o1;
+        u.y = y1;
+        u.c = c1;
+        u.xj_tick = lag(cfg.delays[0]);
+        u.c_tick = Some(n);
+        u.late_us = 0.0;
+        u.flags = a1.flags;
+        let u = &mut out.user2;
+        u.tick = n;
+        u.t_s = t_s;
+        u.r = a2.r;
+        u.x = x2;
+        u.o = o2;
+        u.y = y2;
+        u.c = c2;
+        u.xj_tick = lag(cfg.delays[1]);
+        u.c_tick = Some(n);
+        u.late_us = 0.0;
+        u.flags = a2.flags;
+        let sv = &mut out.server;
+        sv.tick = n;
+        sv.t_s = t_s;
+        sv.y1 = y1;
+        sv.y2 = y2;
+        sv.v = v;
+        sv.c1 = c1;
+        sv.y1_tick = Some(n);
+        sv.y2_tick = Some(n);
+        sv.flags = 0;
     }
 
     /// Flattens the loop state of axis `axis` (linear plants only) in the order:
@@ -186,9 +191,15 @@ impl LoopState {
 /// Runs `ticks` nominal ticks from rest and returns every row.
 pub fn simulate(cfg: &LoopConfig, ticks: u64) -> Result<Trajectory, ConfigError> {
     let mut s = LoopState::new(cfg)?;
-    let mut tr = Trajectory::default();
+    let cap = usize::try_from(ticks).unwrap_or(usize::MAX).min(1 << 24);
+    let mut tr = Trajectory {
+        user1: Vec::with_capacity(cap),
+        user2: Vec::with_capacity(cap),
+        server: Vec::with_capacity(cap),
+    };
+    let mut o = TickOutput::default();
     for _ in 0..ticks {
-        let o = s.step();
+        s.step_into(&mut o);
         tr.user1.push(o.user1);
         tr.user2.push(o.user2);
         tr.server.push(o.server);

@@ -16,7 +16,7 @@ pub struct VeState {
 /// `e[n] = Y_1[n] − Y_2[n]`, `V_1[n] = V_1[n−1] + T/2·(e[n] + e[n−1])` (4-41),
 /// `C_1[n] = k·V_1[n] + b·(V_1[n] − V_1[n−1])/T` (4-65; b = 0 gives the spring),
 /// `C_2[n] = −C_1[n]`. Returns `(C_1[n], C_2[n], V_1[n])`.
-#[inline]
+#[inline(always)]
 pub fn ve_step(
     state: &mut VeState,
     ve: &Ve,

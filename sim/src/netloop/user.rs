@@ -7,7 +7,7 @@ use super::config::{ConfigError, LoopConfig};
 use crate::plant::{build_device, AnyDevice, Device};
 
 /// `R_i[n]` on the active axes, N.
-#[inline]
+#[inline(always)]
 pub fn human_force(cfg: &LoopConfig, user: usize, n: u64) -> [f64; 3] {
     let r = cfg.profiles[user].value(n, cfg.period_s);
     let mut out = [0.0; 3];
@@ -49,13 +49,13 @@ impl UserSide {
     }
 
     /// Step 1: the velocity sample `X_i[n]`, m/s.
-    #[inline]
+    #[inline(always)]
     pub fn velocity(&self) -> [f64; 3] {
         self.device.velocity()
     }
 
     /// Steps 2-3 with the remote sample `X_j[n−d]`: returns `(O_i[n], Y_i[n])`.
-    #[inline]
+    #[inline(always)]
     pub fn couple(
         &mut self,
         cfg: &LoopConfig,
@@ -73,7 +73,7 @@ impl UserSide {
 
     /// Step 6 at tick `n` with the VE force `c` (N): `Ks·(R − C)`, clamped, held on the
     /// device for one tick.
-    #[inline]
+    #[inline(always)]
     pub fn actuate(&mut self, cfg: &LoopConfig, n: u64, c: [f64; 3]) -> Actuation {
         let r = human_force(cfg, self.user, n);
         let (force_n, flags) = plant_force(cfg.ks, r, c, cfg.axes, cfg.force_limit_n);

@@ -20,7 +20,7 @@ pub enum AnyDevice {
 }
 
 impl Device for AnyDevice {
-    #[inline]
+    #[inline(always)]
     fn velocity(&self) -> [f64; 3] {
         match self {
             AnyDevice::Linear(d) => d.velocity(),
@@ -28,7 +28,7 @@ impl Device for AnyDevice {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn step(&mut self, force_n: [f64; 3]) {
         match self {
             AnyDevice::Linear(d) => d.step(force_n),

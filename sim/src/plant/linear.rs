@@ -48,8 +48,32 @@ impl LinearPlant {
     }
 
     /// Output sample `y[n] = C x[n]` (m/s for a velocity plant).
+    ///
+    /// Orders 1 to 4 run a loop of fixed length (unrolled by the compiler); every
+    /// order performs the same operations in the same order, so results are
+    /// identical bit for bit.
     #[inline]
     pub fn output(&self) -> f64 {
+        match self.n {
+            1 => self.output_n::<1>(),
+            2 => self.output_n::<2>(),
+            3 => self.output_n::<3>(),
+            4 => self.output_n::<4>(),
+            _ => self.output_dyn(),
+        }
+    }
+
+    #[inline(always)]
+    fn output_n<const N: usize>(&self) -> f64 {
+        let (c, x) = (&self.c[..N], &self.x[..N]);
+        let mut y = 0.0;
+        for i in 0..N {
+            y += c[i] * x[i];
+        }
+        y
+    }
+
+    fn output_dyn(&self) -> f64 {
         let mut y = 0.0;
         for i in 0..self.n {
             y += self.c[i] * self.x[i];
@@ -57,9 +81,36 @@ impl LinearPlant {
         y
     }
 
-    /// Advances one tick with input `u` (N) held.
+    /// Advances one tick with input `u` (N) held (fixed-length loops for orders 1
+    /// to 4, see [`output`](Self::output)).
     #[inline]
     pub fn step(&mut self, u: f64) {
+        match self.n {
+            1 => self.step_n::<1>(u),
+            2 => self.step_n::<2>(u),
+            3 => self.step_n::<3>(u),
+            4 => self.step_n::<4>(u),
+            _ => self.step_dyn(u),
+        }
+    }
+
+    #[inline(always)]
+    fn step_n<const N: usize>(&mut self, u: f64) {
+        let mut next = [0.0; N];
+        {
+            let (phi, gamma, x) = (&self.phi[..N * N], &self.gamma[..N], &self.x[..N]);
+            for i in 0..N {
+                let mut acc = gamma[i] * u;
+                for j in 0..N {
+                    acc += phi[i * N + j] * x[j];
+                }
+                next[i] = acc;
+            }
+        }
+        self.x[..N].copy_from_slice(&next);
+    }
+
+    fn step_dyn(&mut self, u: f64) {
         let n = self.n;
         for i in 0..n {
             let row = &self.phi[i * n..(i + 1) * n];
@@ -107,21 +158,24 @@ impl LinearDevice {
 }
 
 impl Device for LinearDevice {
+    #[inline(always)]
     fn velocity(&self) -> [f64; 3] {
-        let mut v = [0.0; 3];
-        for (i, p) in self.axes.iter().enumerate() {
-            if let Some(p) = p {
-                v[i] = p.output();
-            }
-        }
-        v
+        // Constant indices (no loop), so the result stays in registers.
+        let out = |p: &Option<LinearPlant>| p.as_ref().map_or(0.0, |p| p.output());
+        [out(&self.axes[0]), out(&self.axes[1]), out(&self.axes[2])]
     }
 
+    #[inline(always)]
     fn step(&mut self, force_n: [f64; 3]) {
-        for (i, p) in self.axes.iter_mut().enumerate() {
-            if let Some(p) = p {
-                p.step(force_n[i]);
-            }
+        let [a, b, c] = &mut self.axes;
+        if let Some(p) = a {
+            p.step(force_n[0]);
+        }
+        if let Some(p) = b {
+            p.step(force_n[1]);
+        }
+        if let Some(p) = c {
+            p.step(force_n[2]);
         }
     }
 }

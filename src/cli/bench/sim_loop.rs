@@ -5,14 +5,12 @@
 
 use super::{Better, Ctx, Figure};
 use anyhow::{Context, Result};
-use sim::lti::{zoh_ss, Ss};
+use sim::netloop::floor::InlinedLoop;
+use sim::netloop::offline::TickOutput;
 use sim::netloop::{simulate, LoopConfig, LoopState};
-use sim::plant::{Axis, PlantSpec};
+use sim::plant::PlantSpec;
 use std::hint::black_box;
 use std::time::Instant;
-
-/// Largest plant order of the inlined baseline.
-const MAX_N: usize = 8;
 
 /// The default real-time session's loop: thesis-x, T = 1 ms, k = 10, Ke = 1,
 /// be = 17, d = 1, steps of ±1 N.
@@ -23,123 +21,23 @@ fn loop_config(plant: &str) -> Result<LoopConfig> {
     Ok(c)
 }
 
-/// The inlined loop: both plants as fixed arrays, d = 1, spring VE, step forces.
-struct Inlined {
-    n: usize,
-    phi: [[f64; MAX_N]; MAX_N],
-    gamma: [f64; MAX_N],
-    c: [f64; MAX_N],
-    x: [[f64; MAX_N]; 2],
-    prev_x: [f64; 2],
-    y_prev: [f64; 2],
-    o_prev: [f64; 2],
-    v_prev: f64,
-    e_prev: f64,
-    ke: f64,
-    be: f64,
-    k: f64,
-    b: f64,
-    t: f64,
-    ks: f64,
-    r: [f64; 2],
-}
-
-impl Inlined {
-    fn new(cfg: &LoopConfig) -> Result<Inlined> {
-        let tf = cfg.plants[0].velocity_tf_on(Axis::X);
-        let ss = Ss::from_tf(&tf).context("plant not strictly proper")?;
-        let z = zoh_ss(&ss, cfg.period_s);
-        let n = ss.order();
-        anyhow::ensure!(n <= MAX_N, "plant order {n} > {MAX_N}");
-        let mut phi = [[0.0; MAX_N]; MAX_N];
-        let mut gamma = [0.0; MAX_N];
-        let mut c = [0.0; MAX_N];
-        for i in 0..n {
-            for (j, p) in phi[i].iter_mut().enumerate().take(n) {
-                *p = z.phi[(i, j)];
-            }
-            gamma[i] = z.gamma[i];
-            c[i] = z.c[i];
-        }
-        Ok(Inlined {
-            n,
-            phi,
-            gamma,
-            c,
-            x: [[0.0; MAX_N]; 2],
-            prev_x: [0.0; 2],
-            y_prev: [0.0; 2],
-            o_prev: [0.0; 2],
-            v_prev: 0.0,
-            e_prev: 0.0,
-            ke: cfg.couplings[0].ke,
-            be: cfg.couplings[0].be,
-            k: cfg.ve.k,
-            b: cfg.ve.b,
-            t: cfg.period_s,
-            ks: cfg.ks,
-            r: [1.0, -1.0],
-        })
-    }
-
-    /// One tick; returns (X₁, C₁).
-    #[inline(always)]
-    fn step(&mut self) -> (f64, f64) {
-        let n = self.n;
-        let mut xs = [0.0; 2];
-        for (u, x) in xs.iter_mut().enumerate() {
-            let mut y = 0.0;
-            for i in 0..n {
-                y += self.c[i] * self.x[u][i];
-            }
-            *x = y;
-        }
-        let xj = self.prev_x;
-        self.prev_x = xs;
-        let g = self.be + self.t * self.ke;
-        let o1 = xs[0] - xj[1];
-        let o2 = xs[1] - xj[0];
-        let y1 = self.y_prev[0] + g * o1 - self.be * self.o_prev[0];
-        let y2 = self.y_prev[1] + g * o2 - self.be * self.o_prev[1];
-        self.y_prev = [y1, y2];
-        self.o_prev = [o1, o2];
-        let e = y1 - y2;
-        let v = self.v_prev + self.t / 2.0 * (e + self.e_prev);
-        let c1 = self.k * v + self.b * (v - self.v_prev) / self.t;
-        let c2 = -c1;
-        self.e_prev = e;
-        self.v_prev = v;
-        for (u, c) in [c1, c2].into_iter().enumerate() {
-            let f = self.ks * (self.r[u] - c);
-            let mut nx = [0.0; MAX_N];
-            for (i, out) in nx.iter_mut().enumerate().take(n) {
-                let mut acc = self.gamma[i] * f;
-                for j in 0..n {
-                    acc += self.phi[i][j] * self.x[u][j];
-                }
-                *out = acc;
-            }
-            self.x[u] = nx;
-        }
-        (xs[0], c1)
-    }
-}
-
 fn rate(ticks: u64, secs: f64) -> f64 {
     ticks as f64 / secs
 }
 
 fn time_step(cfg: &LoopConfig, ticks: u64) -> Result<f64> {
     let mut s = LoopState::new(cfg)?;
+    let mut o = TickOutput::default();
     let t0 = Instant::now();
     for _ in 0..ticks {
-        black_box(s.step());
+        s.step_into(&mut o);
+        black_box(&o);
     }
     Ok(rate(ticks, t0.elapsed().as_secs_f64()))
 }
 
 fn time_inlined(cfg: &LoopConfig, ticks: u64) -> Result<f64> {
-    let mut s = Inlined::new(cfg)?;
+    let mut s = InlinedLoop::new(cfg).context("no inlined baseline for this plant")?;
     let t0 = Instant::now();
     for _ in 0..ticks {
         black_box(s.step());
@@ -150,7 +48,7 @@ fn time_inlined(cfg: &LoopConfig, ticks: u64) -> Result<f64> {
 /// Does the inlined loop compute what `LoopState::step` computes, bit for bit?
 fn inlined_agrees(cfg: &LoopConfig, ticks: u64) -> Result<bool> {
     let mut a = LoopState::new(cfg)?;
-    let mut b = Inlined::new(cfg)?;
+    let mut b = InlinedLoop::new(cfg).context("no inlined baseline for this plant")?;
     for _ in 0..ticks {
         let o = a.step();
         let (x, c) = b.step();
@@ -200,7 +98,7 @@ pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
         )
         .target(">= 2e7 ticks/s on one core", Some(step >= 2e7))
         .note(format!(
-            "LoopState::step, thesis-x, T = 1 ms, {ticks} ticks, best of {repeats}; \
+            "LoopState::step_into (rows written in place, black_box per tick), thesis-x, T = 1 ms, {ticks} ticks, best of {repeats}; \
              inlined baseline bit-identical to step over 1e5 ticks: {agrees}"
         )),
         Figure::new(
