@@ -102,10 +102,14 @@ impl JuryMap {
 
 fn row(form: &AffineCharPoly, scale: &[f64], ke: &[f64], be: f64, out: &mut [Verdict]) {
     let mut buf = vec![0.0; form.len()];
+    let unit = scale.iter().all(|&s| s == 1.0);
     for (o, &k) in out.iter_mut().zip(ke) {
         form.eval_into(k, be, &mut buf);
-        for (c, s) in buf.iter_mut().zip(scale) {
-            *c *= s;
+        // Scaling by 1 (radius 1) is the identity; skipping it changes no bit.
+        if !unit {
+            for (c, s) in buf.iter_mut().zip(scale) {
+                *c *= s;
+            }
         }
         *o = jury_verdict(&buf);
     }

@@ -38,14 +38,44 @@ pub fn jury_verdict_with_tol(asc: &[f64], tol: f64) -> Verdict {
     if n > MAX_FAST_DEGREE {
         return super::jury::jury_with_tol(&crate::lti::Poly::new(asc.to_vec()), tol).verdict;
     }
+    let asc = &asc[..len];
+    // Fixed-size rows per degree: the loops below get constant bounds and the row
+    // buffer is no larger than needed. Same operations in the same order for every
+    // size, so the verdicts do not depend on which arm runs.
+    match n {
+        1 => verdict_core::<2>(asc, 1, tol),
+        2 => verdict_core::<3>(asc, 2, tol),
+        3 => verdict_core::<4>(asc, 3, tol),
+        4 => verdict_core::<5>(asc, 4, tol),
+        5 => verdict_core::<6>(asc, 5, tol),
+        6 => verdict_core::<7>(asc, 6, tol),
+        7 => verdict_core::<8>(asc, 7, tol),
+        8 => verdict_core::<9>(asc, 8, tol),
+        9..=15 => verdict_core::<16>(asc, n, tol),
+        _ => verdict_core::<{ MAX_FAST_DEGREE + 1 }>(asc, n, tol),
+    }
+}
+
+/// The test proper on `asc[..=n]` (`n < CAP`).
+///
+/// The current row `r_0 … r_m` is kept twice, forwards (`row[i] = r_i`) and
+/// reversed (`rev[i] = r_{m−i}`), so the reduction `r'_i = r_0 r_i − r_m r_{m−i}`
+/// reads only constant lanes and the rows stay in registers: `row'[i] = r_0 row[i]
+/// − r_m rev[i]` and `rev'[i] = r'_{m−1−i} = r_0 rev[i+1] − r_m row[i+1]`, the same
+/// products and difference as the forward formula, so the same bits. Lanes above
+/// `m` hold leftovers that are never read.
+#[inline(always)]
+fn verdict_core<const CAP: usize>(asc: &[f64], n: usize, tol: f64) -> Verdict {
     let sign = if asc[n] < 0.0 { -1.0 } else { 1.0 };
-    let mut row = [0.0f64; MAX_FAST_DEGREE + 1];
+    let mut row = [0.0f64; CAP];
+    let mut rev = [0.0f64; CAP];
     let mut norm = 0.0;
     let mut d1 = 0.0;
     let mut dm1 = 0.0;
     for i in 0..=n {
         let b = sign * asc[i];
         row[i] = b;
+        rev[n - i] = b;
         norm += b.abs();
         d1 += b;
         dm1 += if i % 2 == 0 { b } else { -b };
@@ -68,9 +98,9 @@ pub fn jury_verdict_with_tol(asc: &[f64], tol: f64) -> Verdict {
     let mut level = 0;
     loop {
         let (first, last) = if level == 0 {
-            (row[m].abs(), row[0].abs())
+            (rev[0].abs(), row[0].abs())
         } else {
-            (row[0].abs(), row[m].abs())
+            (row[0].abs(), rev[0].abs())
         };
         match tight(first, last, first.max(last), tol) {
             Some(true) => {}
@@ -80,19 +110,13 @@ pub fn jury_verdict_with_tol(asc: &[f64], tol: f64) -> Verdict {
         if m <= 2 {
             break;
         }
-        // r'_i = r_0 r_i − r_m r_{m−i}, in place: r'_i needs r_i and r_{m−i}; pairs
-        // (i, m−i) are updated together from their old values.
-        let (r0, rm) = (row[0], row[m]);
-        let mut i = 0;
-        let mut j = m;
-        while i <= j {
-            let (a, b) = (row[i], row[j]);
-            row[i] = r0 * a - rm * b;
-            if i != j {
-                row[j] = r0 * b - rm * a;
-            }
-            i += 1;
-            j -= 1;
+        let (r0, rm) = (row[0], rev[0]);
+        let (old, old_rev) = (row, rev);
+        for i in 0..CAP {
+            row[i] = r0 * old[i] - rm * old_rev[i];
+        }
+        for i in 0..CAP - 1 {
+            rev[i] = r0 * old_rev[i + 1] - rm * old[i + 1];
         }
         m -= 1;
         level += 1;
