@@ -14,13 +14,16 @@ use sim::netloop::record::{server_header, user_header, ServerRow, UserRow};
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::mpsc::{sync_channel, RecvTimeoutError, SyncSender, TrySendError};
+use std::sync::mpsc::{sync_channel, SyncSender, TryRecvError, TrySendError};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// Longest time between flushes, ms.
 pub const FLUSH_INTERVAL_MS: u64 = 100;
+/// How long the writer sleeps between drains of the channel, ms (10 rows at 1 kHz;
+/// the channel holds [`CHANNEL_ROWS`]).
+pub const POLL_INTERVAL_MS: u64 = 10;
 /// Rows buffered between the loop and the writer.
 pub const CHANNEL_ROWS: usize = 65_536;
 
@@ -178,16 +181,31 @@ impl<R: CsvRow> Recorder<R> {
                 // them out at most every FLUSH_INTERVAL_MS.
                 w.flush().map_err(io)?;
                 let mut rows = 0u64;
+                // Poll, never block on the channel: a writer blocked in `recv` is
+                // woken (a futex syscall and a context switch) by every row pushed,
+                // which at 1 kHz per session dominated the server's CPU. Sleeping
+                // between drains leaves no waiter to wake, so `push` stays a plain
+                // enqueue.
                 loop {
-                    match rx.recv_timeout(Duration::from_millis(FLUSH_INTERVAL_MS / 2)) {
-                        Ok(r) => {
-                            w.write_record(r.fields()).map_err(|e| io(e.into()))?;
-                            rows += 1;
+                    let mut disconnected = false;
+                    loop {
+                        match rx.try_recv() {
+                            Ok(r) => {
+                                w.write_record(r.fields()).map_err(|e| io(e.into()))?;
+                                rows += 1;
+                            }
+                            Err(TryRecvError::Empty) => break,
+                            Err(TryRecvError::Disconnected) => {
+                                disconnected = true;
+                                break;
+                            }
                         }
-                        Err(RecvTimeoutError::Timeout) => {}
-                        Err(RecvTimeoutError::Disconnected) => break,
                     }
                     w.flush().map_err(io)?;
+                    if disconnected {
+                        break;
+                    }
+                    std::thread::sleep(Duration::from_millis(POLL_INTERVAL_MS));
                 }
                 w.flush().map_err(io)?;
                 let mut inner = w.into_inner().map_err(|e| io(e.into_error()))?;
