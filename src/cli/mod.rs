@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod check;
+pub mod loadgen;
 pub mod loop_args;
 pub mod net_cmds;
 pub mod predict;
@@ -41,6 +42,8 @@ pub enum Cmd {
     Run(run::RunArgs),
     /// Performance figures, each beside a baseline measured in the same run.
     Bench(bench::BenchArgs),
+    /// Load generator: N real-time sessions against one server; late %, RTT, server CPU.
+    Loadgen(loadgen::LoadgenArgs),
 }
 
 /// Sets up `tracing` on stderr.
@@ -68,5 +71,6 @@ pub fn dispatch(cli: Cli) -> Result<std::process::ExitCode> {
         Cmd::Check(a) => check::run(&a),
         Cmd::Run(a) => run::run(&a),
         Cmd::Bench(a) => bench::run(&a),
+        Cmd::Loadgen(a) => loadgen::run(&a),
     }
 }
