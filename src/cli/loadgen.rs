@@ -1,13 +1,15 @@
 //! `hapticnet loadgen`: N real-time sessions at 1 kHz against one server, many
 //! simulated users on few threads.
 //!
-//! Each thread owns a share of the users (two UDP sockets per session, each bound
-//! to its own port because the server binds a slot to a source address), one
-//! `epoll` set and one 1 ms `timerfd` (absolute, nanosecond deadlines). On every
-//! timer expiry it sends each user's uplink for the tick; on readiness it drains a
-//! socket with one `recvmmsg` (batched receive). The RTT of a user's tick is the
-//! downlink's arrival minus that user's uplink send; a reply is *late* when it
-//! arrives more than one period after the uplink, or never. Server CPU comes from
+//! Every user has its own UDP socket (the server binds a slot to a source
+//! address). `--threads` sender threads each own whole sessions and a 1 ms
+//! `timerfd` (nanosecond deadlines): on every expiry they send each user's uplink
+//! and note its send instant in a shared lock-free slot. One receiver thread waits
+//! on all sockets with `epoll` and drains each ready socket with `recvmmsg`
+//! (batched receive), so replies are timestamped while the senders are still
+//! sending. The RTT of a user's tick is the downlink's arrival minus that user's
+//! uplink send; a reply is *late* when it arrives more than one period after the
+//! uplink, or never. Server CPU comes from
 //! `/proc/<pid>/stat` (utime + stime) over the measured window, divided by the
 //! datagrams the server handled (2 in + 2 out per session tick).
 
@@ -18,6 +20,7 @@ use std::io::{BufRead, BufReader};
 use std::net::{SocketAddr, UdpSocket};
 use std::os::fd::AsRawFd;
 use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 /// Arguments of `loadgen`.
@@ -29,7 +32,7 @@ pub struct LoadgenArgs {
     /// Measured seconds per session count (after 0.2 s of warm-up).
     #[arg(long, default_value_t = 3.0)]
     pub seconds: f64,
-    /// Load-generator threads.
+    /// Sender threads (one more thread receives every reply).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
     /// Print one JSON object instead of the table.
@@ -97,8 +100,6 @@ struct User {
     session: u64,
     hash: u64,
     seq: u64,
-    sent: [Option<Instant>; RING],
-    sent_tick: [u64; RING],
 }
 
 impl User {
@@ -162,8 +163,6 @@ fn join_all(server: SocketAddr, first_id: u64, n: usize) -> Result<Vec<User>> {
                 session: first_id + s,
                 hash: 0,
                 seq: 0,
-                sent: [None; RING],
-                sent_tick: [0; RING],
             };
             u.send(
                 0,
@@ -185,12 +184,38 @@ fn join_all(server: SocketAddr, first_id: u64, n: usize) -> Result<Vec<User>> {
     Ok(users)
 }
 
-/// What one thread measured.
+/// Send instants shared between a sender and the receiver: per user and ring slot,
+/// `(tick << 44) | ns since the run's origin`, 0 = nothing pending.
+struct Pending {
+    slots: Vec<AtomicU64>,
+}
+
+const NS_BITS: u32 = 44;
+
+impl Pending {
+    fn new(users: usize) -> Pending {
+        Pending {
+            slots: (0..users * RING).map(|_| AtomicU64::new(0)).collect(),
+        }
+    }
+    fn slot(&self, user: usize, tick: u64) -> &AtomicU64 {
+        &self.slots[user * RING + (tick as usize) % RING]
+    }
+}
+
+fn pack(tick: u64, ns: u64) -> u64 {
+    (tick << NS_BITS) | (ns & ((1 << NS_BITS) - 1)) | 1
+}
+
+fn unpack(v: u64) -> (u64, u64) {
+    (v >> NS_BITS, v & ((1 << NS_BITS) - 1))
+}
+
+/// Counters of the senders.
 #[derive(Default)]
-struct ThreadResult {
+struct SendResult {
     expected: u64,
-    rtt_us: Vec<f64>,
-    late: u64,
+    lost: u64,
     timer_overruns: u64,
     errors: u64,
 }
@@ -202,51 +227,103 @@ fn check(rc: libc::c_int, what: &str) -> Result<libc::c_int> {
     Ok(rc)
 }
 
-/// Runs `users` at 1 kHz for `warm + measure` ticks from tick 0; replies to the
-/// first `warm` ticks are not counted.
-fn drive(mut users: Vec<User>, warm: u64, measure: u64) -> Result<ThreadResult> {
-    let mut res = ThreadResult::default();
-    // SAFETY: plain syscalls on descriptors this function owns; every pointer passed
-    // points to a live, correctly sized local.
-    unsafe {
-        let ep = check(libc::epoll_create1(libc::EPOLL_CLOEXEC), "epoll_create1")?;
+/// Sends the uplinks of `users[range]` on a 1 ms `timerfd` grid for `total` ticks.
+fn send_loop(
+    users: &mut [User],
+    first: usize,
+    pending: &Pending,
+    origin: Instant,
+    warm: u64,
+    total: u64,
+) -> Result<SendResult> {
+    let mut res = SendResult::default();
+    let mut tx = vec![0u8; MAX_PACKET_LEN];
+    // SAFETY: timerfd syscalls on a descriptor this function creates and closes;
+    // the pointers point to live locals of the right type.
+    let tfd = unsafe {
         let tfd = check(
             libc::timerfd_create(libc::CLOCK_MONOTONIC, libc::TFD_CLOEXEC),
             "timerfd_create",
         )?;
+        let ms = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 1_000_000,
+        };
         let spec = libc::itimerspec {
-            it_interval: libc::timespec {
-                tv_sec: 0,
-                tv_nsec: 1_000_000,
-            },
-            it_value: libc::timespec {
-                tv_sec: 0,
-                tv_nsec: 1_000_000,
-            },
+            it_interval: ms,
+            it_value: ms,
         };
         check(
             libc::timerfd_settime(tfd, 0, &spec, std::ptr::null_mut()),
             "timerfd_settime",
         )?;
-        let mut ev = libc::epoll_event {
-            events: libc::EPOLLIN as u32,
-            u64: u64::MAX,
-        };
-        check(
-            libc::epoll_ctl(ep, libc::EPOLL_CTL_ADD, tfd, &mut ev),
-            "epoll_ctl",
-        )?;
-        for (i, u) in users.iter().enumerate() {
+        tfd
+    };
+    for tick in 0..total {
+        let mut exp = 0u64;
+        // SAFETY: reads 8 bytes into a u64 from the timerfd created above.
+        let r = unsafe { libc::read(tfd, (&mut exp as *mut u64).cast(), 8) };
+        if r == 8 && exp > 1 {
+            res.timer_overruns += exp - 1;
+        }
+        for (i, u) in users.iter_mut().enumerate() {
+            let up = Message::Uplink(Uplink {
+                x: [1e-3, 0.0, 0.0],
+                y: [0.5, 0.0, 0.0],
+                flags: 0,
+            });
+            let ns = origin.elapsed().as_nanos() as u64;
+            let old = pending
+                .slot(first + i, tick)
+                .swap(pack(tick, ns), Ordering::AcqRel);
+            if old != 0 && unpack(old).0 >= warm {
+                res.lost += 1;
+            }
+            if u.send(tick, up, &mut tx).is_err() {
+                res.errors += 1;
+            }
+            if tick >= warm {
+                res.expected += 1;
+            }
+        }
+    }
+    // SAFETY: closes the descriptor created above.
+    unsafe { libc::close(tfd) };
+    Ok(res)
+}
+
+/// What the receiver measured.
+#[derive(Default)]
+struct RecvResult {
+    rtt_us: Vec<f64>,
+    late: u64,
+    errors: u64,
+}
+
+/// Receives every user's downlinks (epoll + recvmmsg) until `stop` is set, then
+/// 50 ms more.
+fn recv_loop(
+    fds: &[libc::c_int],
+    pending: &Pending,
+    origin: Instant,
+    warm: u64,
+    stop: &AtomicBool,
+) -> Result<RecvResult> {
+    let mut res = RecvResult::default();
+    // SAFETY: epoll and recvmmsg on descriptors owned by the caller for the whole
+    // call; every pointer passed points to a live, correctly sized local buffer.
+    unsafe {
+        let ep = check(libc::epoll_create1(libc::EPOLL_CLOEXEC), "epoll_create1")?;
+        for (i, &fd) in fds.iter().enumerate() {
             let mut ev = libc::epoll_event {
                 events: libc::EPOLLIN as u32,
                 u64: i as u64,
             };
             check(
-                libc::epoll_ctl(ep, libc::EPOLL_CTL_ADD, u.sock.as_raw_fd(), &mut ev),
+                libc::epoll_ctl(ep, libc::EPOLL_CTL_ADD, fd, &mut ev),
                 "epoll_ctl",
             )?;
         }
-        let mut tx = vec![0u8; MAX_PACKET_LEN];
         let mut bufs = vec![[0u8; 256]; BATCH];
         let mut iov: Vec<libc::iovec> = bufs
             .iter_mut()
@@ -264,61 +341,32 @@ fn drive(mut users: Vec<User>, warm: u64, measure: u64) -> Result<ThreadResult> 
                 h
             })
             .collect();
-        let mut events = vec![libc::epoll_event { events: 0, u64: 0 }; 256];
-        let total = warm + measure;
-        let mut tick: u64 = 0;
-        let mut done_at: Option<Instant> = None;
-        let period = Duration::from_millis(1);
+        let mut events = vec![libc::epoll_event { events: 0, u64: 0 }; 512];
+        let mut stop_at: Option<Instant> = None;
         loop {
+            if stop_at.is_none() && stop.load(Ordering::Acquire) {
+                stop_at = Some(Instant::now());
+            }
+            if stop_at.is_some_and(|t| t.elapsed() > Duration::from_millis(50)) {
+                break;
+            }
             let n = libc::epoll_wait(ep, events.as_mut_ptr(), events.len() as i32, 5);
             if n < 0 {
                 let e = std::io::Error::last_os_error();
                 if e.kind() == std::io::ErrorKind::Interrupted {
                     continue;
                 }
+                libc::close(ep);
                 bail!("epoll_wait: {e}");
             }
             for e in &events[..n as usize] {
-                if e.u64 == u64::MAX {
-                    let mut exp = 0u64;
-                    libc::read(tfd, (&mut exp as *mut u64).cast(), 8);
-                    if exp > 1 {
-                        res.timer_overruns += exp - 1;
-                    }
-                    if tick < total {
-                        let now = Instant::now();
-                        for u in users.iter_mut() {
-                            let slot = (tick as usize) % RING;
-                            // A previous reply still pending in this slot is lost.
-                            if u.sent[slot].take().is_some() && u.sent_tick[slot] >= warm {
-                                res.late += 1;
-                            }
-                            let up = Message::Uplink(Uplink {
-                                x: [1e-3, 0.0, 0.0],
-                                y: [0.5, 0.0, 0.0],
-                                flags: 0,
-                            });
-                            if u.send(tick, up, &mut tx).is_err() {
-                                res.errors += 1;
-                            }
-                            u.sent[slot] = Some(now);
-                            u.sent_tick[slot] = tick;
-                            if tick >= warm {
-                                res.expected += 1;
-                            }
-                        }
-                        tick += 1;
-                    } else if done_at.is_none() {
-                        done_at = Some(Instant::now());
-                    }
-                    continue;
-                }
-                let Some(u) = users.get_mut(e.u64 as usize) else {
+                let user = e.u64 as usize;
+                let Some(&fd) = fds.get(user) else {
                     continue;
                 };
                 loop {
                     let got = libc::recvmmsg(
-                        u.sock.as_raw_fd(),
+                        fd,
                         hdrs.as_mut_ptr(),
                         BATCH as u32,
                         libc::MSG_DONTWAIT,
@@ -327,30 +375,30 @@ fn drive(mut users: Vec<User>, warm: u64, measure: u64) -> Result<ThreadResult> 
                     if got <= 0 {
                         break;
                     }
-                    let now = Instant::now();
-                    for h in &hdrs[..got as usize] {
-                        let len = h.msg_len as usize;
-                        let b = std::slice::from_raw_parts(
-                            h.msg_hdr.msg_iov.read().iov_base as *const u8,
-                            len,
-                        );
-                        let Ok((hd, kind)) = decode_header(b) else {
+                    let now_ns = origin.elapsed().as_nanos() as u64;
+                    for (h, b) in hdrs.iter().zip(&bufs).take(got as usize) {
+                        let len = (h.msg_len as usize).min(b.len());
+                        let Ok((hd, kind)) = decode_header(&b[..len]) else {
                             res.errors += 1;
                             continue;
                         };
                         if kind != MessageKind::Downlink {
                             continue;
                         }
-                        let slot = (hd.tick as usize) % RING;
-                        if u.sent_tick[slot] == hd.tick {
-                            if let Some(t0) = u.sent[slot].take() {
-                                if hd.tick >= warm {
-                                    let rtt = now - t0;
-                                    res.rtt_us.push(rtt.as_secs_f64() * 1e6);
-                                    if rtt > period {
-                                        res.late += 1;
-                                    }
-                                }
+                        let slot = pending.slot(user, hd.tick);
+                        let v = slot.load(Ordering::Acquire);
+                        let (t, sent_ns) = unpack(v);
+                        if v != 0
+                            && t == hd.tick
+                            && slot
+                                .compare_exchange(v, 0, Ordering::AcqRel, Ordering::Relaxed)
+                                .is_ok()
+                            && hd.tick >= warm
+                        {
+                            let rtt_ns = now_ns.saturating_sub(sent_ns);
+                            res.rtt_us.push(rtt_ns as f64 / 1e3);
+                            if rtt_ns > 1_000_000 {
+                                res.late += 1;
                             }
                         }
                     }
@@ -359,21 +407,9 @@ fn drive(mut users: Vec<User>, warm: u64, measure: u64) -> Result<ThreadResult> 
                     }
                 }
             }
-            if done_at.is_some_and(|t| t.elapsed() > Duration::from_millis(50)) {
-                break;
-            }
         }
-        for u in &users {
-            for s in 0..RING {
-                if u.sent[s].is_some() && u.sent_tick[s] >= warm {
-                    res.late += 1;
-                }
-            }
-        }
-        libc::close(tfd);
         libc::close(ep);
     }
-    drop(users.drain(..));
     Ok(res)
 }
 
@@ -392,56 +428,84 @@ struct Point {
 fn measure(n: usize, a: &LoadgenArgs) -> Result<Point> {
     let warm = 200u64;
     let ticks = (a.seconds * 1000.0).round() as u64;
-    let (srv, addr) = spawn_server(warm + ticks + 2000)?;
+    let total = warm + ticks;
+    let (srv, addr) = spawn_server(total + 2000)?;
     let pid = srv.0.id();
-    let users = join_all(addr, 1000, n)?;
-    let threads = a.threads.clamp(1, users.len().max(1));
-    let mut shares: Vec<Vec<User>> = (0..threads).map(|_| Vec::new()).collect();
-    for (i, u) in users.into_iter().enumerate() {
-        // Both users of a session on the same thread.
-        shares[(i / 2) % threads].push(u);
-    }
+    let mut users = join_all(addr, 1000, n)?;
+    let fds: Vec<libc::c_int> = users.iter().map(|u| u.sock.as_raw_fd()).collect();
+    let pending = Pending::new(users.len());
+    let stop = AtomicBool::new(false);
+    let origin = Instant::now();
+    let threads = a.threads.clamp(1, n.max(1));
+    // Whole sessions per sender thread.
+    let per = n.div_ceil(threads) * 2;
     let cpu0 = cpu_seconds(pid)?;
     let t0 = Instant::now();
-    let handles: Vec<_> = shares
-        .into_iter()
-        .map(|s| std::thread::spawn(move || drive(s, warm, ticks)))
-        .collect();
-    let mut all = ThreadResult::default();
-    for h in handles {
-        let r = h
+    let (sent, recvd) = std::thread::scope(|sc| -> Result<(SendResult, RecvResult)> {
+        let rx = sc.spawn(|| recv_loop(&fds, &pending, origin, warm, &stop));
+        let senders: Vec<_> = users
+            .chunks_mut(per.max(2))
+            .enumerate()
+            .map(|(k, chunk)| {
+                let pending = &pending;
+                sc.spawn(move || send_loop(chunk, k * per, pending, origin, warm, total))
+            })
+            .collect();
+        let mut sent = SendResult::default();
+        let mut first_err = None;
+        for h in senders {
+            match h.join() {
+                Ok(Ok(r)) => {
+                    sent.expected += r.expected;
+                    sent.lost += r.lost;
+                    sent.timer_overruns += r.timer_overruns;
+                    sent.errors += r.errors;
+                }
+                Ok(Err(e)) => first_err = first_err.or(Some(e)),
+                Err(_) => first_err = first_err.or(Some(anyhow::anyhow!("sender panicked"))),
+            }
+        }
+        stop.store(true, Ordering::Release);
+        let recvd = rx
             .join()
-            .map_err(|_| anyhow::anyhow!("load thread panicked"))??;
-        all.expected += r.expected;
-        all.late += r.late;
-        all.timer_overruns += r.timer_overruns;
-        all.errors += r.errors;
-        all.rtt_us.extend(r.rtt_us);
-    }
+            .map_err(|_| anyhow::anyhow!("receiver panicked"))??;
+        match first_err {
+            Some(e) => Err(e),
+            None => Ok((sent, recvd)),
+        }
+    })?;
     let wall = t0.elapsed().as_secs_f64();
     let cpu = cpu_seconds(pid)? - cpu0;
     drop(srv);
-    all.rtt_us.sort_by(|a, b| a.total_cmp(b));
+    // Uplinks never answered.
+    let unanswered = pending
+        .slots
+        .iter()
+        .map(|s| s.load(Ordering::Acquire))
+        .filter(|&v| v != 0 && unpack(v).0 >= warm)
+        .count() as u64;
+    let mut rtt = recvd.rtt_us;
+    rtt.sort_by(|a, b| a.total_cmp(b));
     let q = |f: f64| {
-        let v = &all.rtt_us;
-        if v.is_empty() {
+        if rtt.is_empty() {
             f64::NAN
         } else {
-            v[((f * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
+            rtt[((f * rtt.len() as f64).ceil() as usize).clamp(1, rtt.len()) - 1]
         }
     };
-    let (p50, p99, max) = (q(0.5), q(0.99), q(1.0));
+    let late = recvd.late + sent.lost + unanswered;
     // Datagrams the server handled: 2 uplinks + 2 downlinks per session tick.
-    let packets = 4.0 * n as f64 * (warm + ticks) as f64;
+    let packets = 4.0 * n as f64 * total as f64;
+    let _ = sent.errors + recvd.errors;
     Ok(Point {
         sessions: n,
-        late_pct: 100.0 * all.late as f64 / all.expected.max(1) as f64,
-        p50_us: p50,
-        p99_us: p99,
-        max_us: max,
+        late_pct: 100.0 * late as f64 / sent.expected.max(1) as f64,
+        p50_us: q(0.5),
+        p99_us: q(0.99),
+        max_us: q(1.0),
         server_cpu_pct: 100.0 * cpu / wall,
         server_ns_per_packet: cpu * 1e9 / packets,
-        overruns: all.timer_overruns,
+        overruns: sent.timer_overruns,
     })
 }
 

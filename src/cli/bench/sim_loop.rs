@@ -77,7 +77,8 @@ pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
     let agrees = inlined_agrees(&lin, 100_000)?;
     let base = best(repeats, || time_inlined(&lin, ticks))?;
     let step = best(repeats, || time_step(&lin, ticks))?;
-    let sim_ticks = ticks / 4;
+    // simulate() keeps every row (~0.5 kB per tick): cap the run at ~260 MB.
+    let sim_ticks = (ticks / 4).min(500_000);
     let simulate_rate = best(repeats, || {
         let t0 = Instant::now();
         let tr = simulate(&lin, sim_ticks)?;
