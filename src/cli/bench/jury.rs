@@ -158,7 +158,8 @@ pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
         )
         .target(
             "<= 50 ms and ratio <= 0.1 (>= 10x numpy)",
-            Some(serial_ms <= 50.0 && met_ratio(serial_ms, vec_ms, 0.1).unwrap_or(false)),
+            // Unknown (not "no") when the numpy baseline is unavailable.
+            met_ratio(serial_ms, vec_ms, 0.1).map(|r| r && serial_ms <= 50.0),
         )
         .note(py_note),
         Figure::new(
