@@ -40,7 +40,19 @@ fn counts(m: &JuryMap) -> [u64; 3] {
 
 fn run_python(ctx: &Ctx, form: &AffineCharPoly, ke: &[f64], be: &[f64]) -> Result<PyResult> {
     let dir = std::env::temp_dir().join(format!("hapticnet-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&dir)?;
+    let r = run_python_in(&dir, ctx, form, ke, be);
+    let _ = std::fs::remove_dir_all(&dir);
+    r
+}
+
+fn run_python_in(
+    dir: &std::path::Path,
+    ctx: &Ctx,
+    form: &AffineCharPoly,
+    ke: &[f64],
+    be: &[f64],
+) -> Result<PyResult> {
+    std::fs::create_dir_all(dir)?;
     let script = dir.join("jury_numpy.py");
     std::fs::write(&script, SCRIPT)?;
     let req = serde_json::json!({
@@ -62,7 +74,6 @@ fn run_python(ctx: &Ctx, form: &AffineCharPoly, ke: &[f64], be: &[f64]) -> Resul
         .context("python stdin")?
         .write_all(req.to_string().as_bytes())?;
     let out = child.wait_with_output()?;
-    let _ = std::fs::remove_dir_all(&dir);
     anyhow::ensure!(
         out.status.success(),
         "python baseline failed: {}",
@@ -108,7 +119,7 @@ pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
     let grid = thesis_grid();
     let points = grid.len() as f64;
     let form = AffineCharPoly::new(&t, Axis::X)?;
-    let repeats = if ctx.quick { 3 } else { 10 };
+    let repeats = if ctx.quick { 5 } else { 10 };
     let (serial_s, serial) = best_of(repeats, || jury_map_serial(&t, Axis::X, &grid, 1.0));
     let serial = serial?;
     let (par_s, par) = best_of(repeats, || jury_map(&t, Axis::X, &grid, 1.0, &|| {}));
