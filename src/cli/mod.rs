@@ -1,7 +1,9 @@
 //! Subcommand definitions and dispatch.
 
+pub mod bench;
 pub mod check;
 pub mod design;
+pub mod loadgen;
 pub mod loop_args;
 pub mod net_cmds;
 pub mod netem;
@@ -54,6 +56,10 @@ pub enum Cmd {
     Report(report::ReportArgs),
     /// UDP proxy impairing each direction with netem syntax (delay, loss, ...).
     Netem(netem::NetemArgs),
+    /// Performance figures, each beside a baseline measured in the same run.
+    Bench(bench::BenchArgs),
+    /// Load generator: N real-time sessions against one server; late %, RTT, server CPU.
+    Loadgen(loadgen::LoadgenArgs),
 }
 
 /// Sets up `tracing` on stderr.
@@ -85,5 +91,7 @@ pub fn dispatch(cli: Cli) -> Result<std::process::ExitCode> {
         Cmd::Sweep(a) => sweep::run(&a),
         Cmd::Report(a) => report::run(&a),
         Cmd::Netem(a) => netem::run(&a),
+        Cmd::Bench(a) => bench::run(&a),
+        Cmd::Loadgen(a) => loadgen::run(&a),
     }
 }
