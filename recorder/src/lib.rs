@@ -7,8 +7,10 @@
 //! and counts it; the count is reported at close.
 //!
 //! **Whole rows only.** Bytes reach the file only at row boundaries ([`RowBoundaryFile`]),
-//! so a process killed at any instant leaves a file whose every line is a complete
-//! row: readable without repair.
+//! one `write` per batch. The kernel may still cut a write short if the process is
+//! killed during it (or a reader may look while it is in progress), so a file can end
+//! in a torn line; [`read_rows`] drops such a torn last line and returns every
+//! complete row: a killed writer loses at most its last flush interval.
 
 use sim::netloop::record::{server_header, user_header, ServerRow, UserRow};
 use std::fs::File;
@@ -260,11 +262,21 @@ pub fn write_rows<R: CsvRow>(path: &Path, rows: &[R]) -> Result<(), RecordError>
 }
 
 /// Reads a recorded CSV back into rows.
+///
+/// A file whose last line has no newline was cut mid-write (the writer was killed
+/// while a write was in progress, or the file is read while one is): that torn last
+/// line is dropped, and every complete row before it is returned. Any other bad row
+/// is an error naming the file and row.
 pub fn read_rows<T>(
     path: &Path,
     parse: fn(&[&str]) -> Result<T, String>,
 ) -> Result<Vec<T>, String> {
-    let mut rd = csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    if !bytes.is_empty() && bytes.last() != Some(&b'\n') {
+        let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        bytes.truncate(keep);
+    }
+    let mut rd = csv::Reader::from_reader(bytes.as_slice());
     let mut out = Vec::new();
     for (i, rec) in rd.records().enumerate() {
         let rec = rec.map_err(|e| format!("{} row {}: {e}", path.display(), i + 2))?;
@@ -323,13 +335,37 @@ mod tests {
             assert!(Instant::now() < limit, "nothing written");
             std::thread::sleep(Duration::from_millis(10));
         }
-        let text = std::fs::read_to_string(&path).unwrap();
-        assert!(text.ends_with('\n'), "partial row on disk");
+        // Read while the writer may be mid-write: only complete rows come back, in
+        // order (a torn last line is dropped by the reader).
         let rows = read_rows(&path, UserRow::parse).unwrap();
         assert!(rows.iter().enumerate().all(|(i, r)| r.tick == i as u64));
         drop(sink);
         assert_eq!(rec.close().unwrap().rows, 3000);
         assert_eq!(read_rows(&path, UserRow::parse).unwrap().len(), 3000);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// A file cut in the middle of a row (a killed writer) reads as its complete
+    /// rows; a malformed complete row is still an error.
+    #[test]
+    fn torn_last_line_is_dropped_bad_rows_are_errors() {
+        let dir = std::env::temp_dir().join(format!("hapticnet-rec-torn-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("user1.csv");
+        let rows: Vec<UserRow> = (0..5u64)
+            .map(|n| UserRow {
+                tick: n,
+                ..Default::default()
+            })
+            .collect();
+        write_rows(&path, &rows).unwrap();
+        let mut text = std::fs::read_to_string(&path).unwrap();
+        text.push_str("5,0.005,1.0,0.3");
+        std::fs::write(&path, &text).unwrap();
+        assert_eq!(read_rows(&path, UserRow::parse).unwrap().len(), 5);
+        text.push_str("\n");
+        std::fs::write(&path, &text).unwrap();
+        assert!(read_rows(&path, UserRow::parse).unwrap_err().contains("row 7"));
         std::fs::remove_dir_all(&dir).ok();
     }
 

@@ -112,3 +112,24 @@ proptest! {
         }
     }
 }
+
+/// Regression (found by the property test at 6000 cases): nalgebra's unbalanced
+/// eigen solver returned NaN for this badly scaled loop; the balanced solver does not.
+#[test]
+fn state_matrix_eigenvalues_are_finite_for_a_badly_scaled_loop() {
+    let mut c = LoopConfig::symmetric(
+        PlantSpec::parse("thesis-x").unwrap(),
+        0.01,
+        1,
+        33.978376298475915,
+        2.095774988169314,
+        17.491906066191714,
+        0.0,
+        1.0,
+    );
+    c.delays = [1, 3];
+    let eig = state_eigenvalues(&c, 0).unwrap().unwrap();
+    assert!(eig.iter().all(|e| e.re.is_finite() && e.im.is_finite()), "{eig:?}");
+    let near_one = eig.iter().filter(|e| (*e - Complex::new(1.0, 0.0)).norm() < 1e-5).count();
+    assert_eq!(near_one, 2, "two structural modes at z = 1: {eig:?}");
+}

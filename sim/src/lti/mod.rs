@@ -2,6 +2,7 @@
 //! discretization and polynomial roots. No I/O, no clocks.
 
 pub mod c2d;
+pub mod eig;
 pub mod poly;
 pub mod ss;
 pub mod tf;

@@ -201,7 +201,7 @@ impl Poly {
         for i in 1..n {
             m[(i, i - 1)] = 1.0;
         }
-        out.extend(m.complex_eigenvalues().iter().copied());
+        out.extend(super::eig::eigenvalues(&m));
         out
     }
 

@@ -53,5 +53,5 @@ pub fn state_eigenvalues(
     cfg: &LoopConfig,
     axis: usize,
 ) -> Result<Option<Vec<Complex<f64>>>, ConfigError> {
-    Ok(state_matrix(cfg, axis)?.map(|a| a.complex_eigenvalues().iter().copied().collect()))
+    Ok(state_matrix(cfg, axis)?.map(|a| crate::lti::eig::eigenvalues(&a)))
 }

@@ -1,0 +1,100 @@
+//! Eigenvalues of a real square matrix, robustly: balance first (LAPACK `dgebal`'s
+//! diagonal scaling by powers of 2, which changes no eigenvalue and no bit of
+//! precision), then a Schur decomposition with a bounded iteration count.
+//!
+//! nalgebra's `complex_eigenvalues` neither balances nor reports non-convergence:
+//! on rare, badly scaled matrices (seen here: a loop state matrix with entries from
+//! 1e-6 to 1e3) it returned NaN. Balancing is what `numpy.linalg.eigvals` (LAPACK
+//! `dgeev`) does by default.
+
+use nalgebra::{Complex, DMatrix};
+
+/// Balances `m` in place: `D⁻¹ m D` with D diagonal (powers of 2) so that each
+/// row and its column have similar 1-norms.
+pub fn balance(m: &mut DMatrix<f64>) {
+    let n = m.nrows();
+    if n < 2 {
+        return;
+    }
+    for _sweep in 0..100 {
+        let mut converged = true;
+        for i in 0..n {
+            let (mut c, mut r) = (0.0f64, 0.0f64);
+            for j in 0..n {
+                if j != i {
+                    c += m[(j, i)].abs();
+                    r += m[(i, j)].abs();
+                }
+            }
+            if c == 0.0 || r == 0.0 || !c.is_finite() || !r.is_finite() {
+                continue;
+            }
+            let s = c + r;
+            let mut f = 1.0f64;
+            let (mut cc, rr) = (c, r);
+            while cc < rr / 2.0 {
+                f *= 2.0;
+                cc *= 4.0;
+            }
+            while cc > rr * 2.0 {
+                f /= 2.0;
+                cc /= 4.0;
+            }
+            if (c * f + r / f) < 0.95 * s {
+                converged = false;
+                for j in 0..n {
+                    m[(i, j)] /= f;
+                    m[(j, i)] *= f;
+                }
+            }
+        }
+        if converged {
+            break;
+        }
+    }
+}
+
+/// Eigenvalues of `m` (balanced, then Schur). Falls back to nalgebra's unbalanced
+/// solver if the Schur iteration does not converge; entries are NaN only if both fail.
+pub fn eigenvalues(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
+    let mut b = m.clone();
+    balance(&mut b);
+    if let Some(s) = b.try_schur(f64::EPSILON, 100_000) {
+        let e: Vec<Complex<f64>> = s.complex_eigenvalues().iter().copied().collect();
+        if e.iter().all(|z| z.re.is_finite() && z.im.is_finite()) {
+            return e;
+        }
+    }
+    m.complex_eigenvalues().iter().copied().collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn balancing_keeps_eigenvalues() {
+        // Q·diag(1, 2, 3)·Qᵀ with Q a rotation (dense, eigenvalues 1, 2, 3), then a
+        // diagonal similarity with scales 1e-6..1e6.
+        let (c, s) = (0.6f64, 0.8f64);
+        let q = DMatrix::from_row_slice(3, 3, &[c, -s, 0.0, s * c, c * c, -s, s * s, s * c, c]);
+        let a = &q * DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1.0, 2.0, 3.0]))
+            * q.transpose();
+        let d = [1e-6, 1.0, 1e6];
+        let mut m = a.clone();
+        for i in 0..3 {
+            for j in 0..3 {
+                m[(i, j)] = a[(i, j)] * d[j] / d[i];
+            }
+        }
+        let mut e: Vec<f64> = eigenvalues(&m).iter().map(|z| z.re).collect();
+        e.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        for (x, y) in e.iter().zip([1.0, 2.0, 3.0]) {
+            assert!((x - y).abs() < 1e-9, "{e:?}");
+        }
+        let mut b = m.clone();
+        balance(&mut b);
+        let size = |a: &DMatrix<f64>| a.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        assert!(size(&b) < 1e-3 * size(&m), "balancing undoes the scaling: {b}");
+    }
+}
