@@ -175,3 +175,37 @@ fn sweep_crosses_the_d2_boundary() {
         "be 12.6/13.4 at d 1, 2"
     );
 }
+
+/// Lockstep over lossy links (5 % each way, seeded): lost datagrams are sent again,
+/// the run completes, and it is still bit-identical to the loss-free run.
+#[test]
+fn lockstep_survives_loss_by_retransmission() {
+    let lossy = tmp("lossy");
+    let clean = tmp("clean");
+    let text = run_ok(
+        &[
+            "run",
+            "--preset",
+            "thesis",
+            "--duration",
+            "10",
+            "--netem-up",
+            "loss 5%",
+            "--netem-down",
+            "loss 5%",
+        ],
+        &lossy,
+    );
+    assert!(text.contains("replay: holds"), "{text}");
+    run_ok(&["run", "--preset", "thesis", "--duration", "10"], &clean);
+    let a = column(&lossy.join("user1.csv"), "C_x");
+    let b = column(&clean.join("user1.csv"), "C_x");
+    assert_eq!(a.len(), 1000);
+    assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+    let s: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(lossy.join("server").join("session-1").join("session.json"))
+            .unwrap(),
+    )
+    .unwrap();
+    assert!(s["downlinks_resent"].as_u64().unwrap() > 0, "{s}");
+}

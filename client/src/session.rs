@@ -426,6 +426,9 @@ const XJ_RING: usize = 64;
 /// Downlinks of VE ticks later than the local tick wait in a ring of this many slots.
 const FUTURE_SLOTS: usize = 64;
 
+/// A lockstep client waiting this long for its tick's force sends its uplink again.
+pub const RETRANSMIT: Duration = Duration::from_millis(10);
+
 /// A client that sent nothing for this long sends a Heartbeat.
 pub const HEARTBEAT_INTERVAL: Duration = Duration::from_millis(200);
 
@@ -582,6 +585,7 @@ fn run_loop(
     let mut watchdog = ForceWatchdog::new(p.watchdog);
     let mut clamped_run = 0u64;
     let mut served: Option<u64> = None;
+    let mut retransmits = 0u64;
     let playout = match cfg.jitter.map(|j| j.policy) {
         Some(JitterPolicy::Playout { delay_ticks }) if p.realtime => Some(delay_ticks as u64),
         _ => None,
@@ -648,15 +652,22 @@ fn run_loop(
             flags |= FLAG_XJ_HELD;
         }
         let (o, y) = me.couple(cfg, x, xj);
-        let _ = tx.try_send((n, Message::Uplink(Uplink { x, y, flags: 0 })));
-        // Wait for this tick's VE force.
+        let up = Uplink { x, y, flags: 0 };
+        let _ = tx.try_send((n, Message::Uplink(up)));
+        // Wait for this tick's VE force. In lockstep a lost datagram would stall the
+        // run: the uplink is sent again every RETRANSMIT until the force arrives
+        // (the server answers a repeat with the same downlink), up to data_timeout.
+        let give_up = Instant::now() + p.data_timeout;
         while inbox.c_tick != Some(n) {
             let wait = match budget_end {
                 Some(b) if p.realtime => match b.checked_duration_since(Instant::now()) {
                     Some(w) => w,
                     None => break,
                 },
-                _ => p.data_timeout,
+                _ => match give_up.checked_duration_since(Instant::now()) {
+                    Some(left) => left.min(RETRANSMIT),
+                    None => Duration::ZERO,
+                },
             };
             match rx.recv_timeout(wait) {
                 Ok(ev) => {
@@ -666,6 +677,10 @@ fn run_loop(
                     }
                 }
                 Err(RecvTimeoutError::Timeout) if p.realtime => break,
+                Err(RecvTimeoutError::Timeout) if Instant::now() < give_up => {
+                    retransmits += 1;
+                    let _ = tx.try_send((n, Message::Uplink(up)));
+                }
                 Err(RecvTimeoutError::Timeout) => {
                     let _ = tx.try_send((n, leave(LeaveReason::Timeout, "server silent")));
                     drop(tx);
@@ -731,6 +746,11 @@ fn run_loop(
         complete = true;
     }
     drop(tx);
+    if retransmits > 0 {
+        end.push_str(&format!(
+            " ({retransmits} lockstep uplinks sent again after a loss)"
+        ));
+    }
     Ok((n, end, complete, stats, watchdog.transitions()))
 }
 

@@ -363,9 +363,11 @@ mod tests {
         text.push_str("5,0.005,1.0,0.3");
         std::fs::write(&path, &text).unwrap();
         assert_eq!(read_rows(&path, UserRow::parse).unwrap().len(), 5);
-        text.push_str("\n");
+        text.push('\n');
         std::fs::write(&path, &text).unwrap();
-        assert!(read_rows(&path, UserRow::parse).unwrap_err().contains("row 7"));
+        assert!(read_rows(&path, UserRow::parse)
+            .unwrap_err()
+            .contains("row 7"));
         std::fs::remove_dir_all(&dir).ok();
     }
 

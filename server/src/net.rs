@@ -220,6 +220,7 @@ fn seal_outgoing(
 fn finish(l: Live, stats: &mut ServerStats, out: &std::path::Path) {
     let id = l.session.id();
     let ve_ticks = l.session.next_tick();
+    let resent = l.session.resent();
     let (reason, text) = l
         .session
         .ended()
@@ -251,6 +252,7 @@ fn finish(l: Live, stats: &mut ServerStats, out: &std::path::Path) {
         "end_reason": reason,
         "end_text": text,
         "ve_ticks": ve_ticks,
+        "downlinks_resent": resent,
         "rows_recorded": rows,
         "rows_dropped": dropped,
         "watchdog_transitions": l.session.watchdog_transitions(),

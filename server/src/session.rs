@@ -27,6 +27,9 @@ use sim::netloop::server_step::{ve_step, VeState};
 use sim::netloop::LoopConfig;
 use std::net::SocketAddr;
 
+/// Downlinks kept per user for retransmission, VE ticks.
+const RESEND_RING: usize = 64;
+
 /// Uplinks kept per user, ticks: more than the longest jitter history (cap 1000 ticks
 /// plus the delays).
 const RING: usize = 2048;
@@ -114,10 +117,15 @@ pub struct Session {
     ve: VeState,
     next_m: u64,
     hist: [History; 2],
+    /// The last [`RESEND_RING`] downlinks sent to each user, by VE tick, for
+    /// answering a retransmitted lockstep uplink.
+    sent: [Vec<Option<(u64, Downlink)>>; 2],
     seq: u64,
     ended: Option<Ended>,
     peer_timeout_ms: u64,
     done: [bool; 2],
+    /// Downlinks sent again for retransmitted lockstep uplinks.
+    resent: u64,
     /// Wall-clock start instant sent in Start (real time), µs since the Unix epoch.
     start_unix_us: Option<u64>,
     /// Watchdog: a user whose newest uplink is this many VE ticks old degrades the session.
@@ -144,6 +152,8 @@ impl Session {
             ve: VeState::default(),
             next_m: 0,
             hist: [History::new(), History::new()],
+            resent: 0,
+            sent: [vec![None; RESEND_RING], vec![None; RESEND_RING]],
             seq: 0,
             ended: None,
             peer_timeout_ms,
@@ -199,6 +209,11 @@ impl Session {
     /// Next VE tick to run.
     pub fn next_tick(&self) -> u64 {
         self.next_m
+    }
+
+    /// Downlinks sent again because a lockstep uplink was retransmitted.
+    pub fn resent(&self) -> u64 {
+        self.resent
     }
 
     fn header(&mut self, tick: u64) -> Header {
@@ -314,8 +329,19 @@ impl Session {
         if tick >= self.wire.duration_ticks {
             return;
         }
-        self.hist[i].put(tick, up.x, up.y);
         let realtime = self.wire.timing == TimingMode::Realtime;
+        // Lockstep retransmission: an uplink for a VE tick that already ran means its
+        // downlink was lost; send it again (the VE tick itself never runs twice).
+        if !realtime && tick < self.next_m {
+            if let Some((t, dl)) = self.sent[i][(tick % RESEND_RING as u64) as usize] {
+                if t == tick {
+                    self.resent += 1;
+                    self.send(out, i, tick, Message::Downlink(dl));
+                }
+            }
+            return;
+        }
+        self.hist[i].put(tick, up.x, up.y);
         loop {
             let m = self.next_m;
             if m >= self.wire.duration_ticks {
@@ -405,6 +431,7 @@ impl Session {
                 xj_tick: xj.map(|s| s.tick).unwrap_or(NO_TICK),
                 flags: 0,
             };
+            self.sent[i][(m % RESEND_RING as u64) as usize] = Some((m, dl));
             self.send(out, i, m, Message::Downlink(dl));
         }
     }

@@ -129,7 +129,13 @@ fn state_matrix_eigenvalues_are_finite_for_a_badly_scaled_loop() {
     );
     c.delays = [1, 3];
     let eig = state_eigenvalues(&c, 0).unwrap().unwrap();
-    assert!(eig.iter().all(|e| e.re.is_finite() && e.im.is_finite()), "{eig:?}");
-    let near_one = eig.iter().filter(|e| (*e - Complex::new(1.0, 0.0)).norm() < 1e-5).count();
+    assert!(
+        eig.iter().all(|e| e.re.is_finite() && e.im.is_finite()),
+        "{eig:?}"
+    );
+    let near_one = eig
+        .iter()
+        .filter(|e| (*e - Complex::new(1.0, 0.0)).norm() < 1e-5)
+        .count();
     assert_eq!(near_one, 2, "two structural modes at z = 1: {eig:?}");
 }

@@ -78,7 +78,8 @@ mod tests {
         // diagonal similarity with scales 1e-6..1e6.
         let (c, s) = (0.6f64, 0.8f64);
         let q = DMatrix::from_row_slice(3, 3, &[c, -s, 0.0, s * c, c * c, -s, s * s, s * c, c]);
-        let a = &q * DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1.0, 2.0, 3.0]))
+        let a = &q
+            * DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1.0, 2.0, 3.0]))
             * q.transpose();
         let d = [1e-6, 1.0, 1e6];
         let mut m = a.clone();
@@ -95,6 +96,9 @@ mod tests {
         let mut b = m.clone();
         balance(&mut b);
         let size = |a: &DMatrix<f64>| a.iter().map(|x| x.abs()).fold(0.0, f64::max);
-        assert!(size(&b) < 1e-3 * size(&m), "balancing undoes the scaling: {b}");
+        assert!(
+            size(&b) < 1e-3 * size(&m),
+            "balancing undoes the scaling: {b}"
+        );
     }
 }
