@@ -76,6 +76,18 @@ impl InlinedLoop {
         })
     }
 
+    /// The discrete plant and loop constants, for a baseline in another language:
+    /// `phi` (n × n, row-major), `gamma`, `c`, and Ke, be, k, b, T, Ks.
+    pub fn constants(&self) -> (Vec<Vec<f64>>, Vec<f64>, Vec<f64>, [f64; 6]) {
+        let n = self.n;
+        (
+            (0..n).map(|i| self.phi[i][..n].to_vec()).collect(),
+            self.gamma[..n].to_vec(),
+            self.c[..n].to_vec(),
+            [self.ke, self.be, self.k, self.b, self.t, self.ks],
+        )
+    }
+
     /// One tick; returns (X₁, C₁).
     #[inline(always)]
     pub fn step(&mut self) -> (f64, f64) {

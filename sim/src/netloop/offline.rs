@@ -46,6 +46,29 @@ pub struct Trajectory {
     pub server: Vec<ServerRow>,
 }
 
+/// The cross path under tick-domain jitter (kept out of line so the common,
+/// jitter-free tick stays tight): stores X₁, X₂ of tick `n` in the histories and
+/// returns the samples each user applies and their ticks.
+#[cold]
+#[inline(never)]
+fn jittered(
+    history: &mut [Vec<[f64; 3]>; 2],
+    j: &super::jitter::TickJitter,
+    delays: [usize; 2],
+    n: u64,
+    x1: [f64; 3],
+    x2: [f64; 3],
+) -> ([f64; 3], [f64; 3], Option<u64>, Option<u64>) {
+    let len = history[0].len() as u64;
+    history[0][(n % len) as usize] = x1;
+    history[1][(n % len) as usize] = x2;
+    // Direction 0 carries X₂ to user 1, direction 1 X₁ to user 2.
+    let (s1, _) = j.source_tick(0, delays[0], n);
+    let (s2, _) = j.source_tick(1, delays[1], n);
+    let pick = |h: &Vec<[f64; 3]>, s: Option<u64>| s.map_or([0.0; 3], |t| h[(t % len) as usize]);
+    (pick(&history[1], s1), pick(&history[0], s2), s1, s2)
+}
+
 impl LoopState {
     /// Fresh loop at tick 0 with all states zero.
     pub fn new(cfg: &LoopConfig) -> Result<LoopState, ConfigError> {
@@ -102,23 +125,7 @@ impl LoopState {
                 lag(cfg.delays[0]),
                 lag(cfg.delays[1]),
             ),
-            Some(j) => {
-                let len = self.history[0].len() as u64;
-                self.history[0][(n % len) as usize] = x1;
-                self.history[1][(n % len) as usize] = x2;
-                // Direction 0 carries X₂ to user 1, direction 1 X₁ to user 2.
-                let (s1, _) = j.source_tick(0, cfg.delays[0], n);
-                let (s2, _) = j.source_tick(1, cfg.delays[1], n);
-                let pick = |h: &Vec<[f64; 3]>, s: Option<u64>| {
-                    s.map_or([0.0; 3], |t| h[(t % len) as usize])
-                };
-                (
-                    pick(&self.history[1], s1),
-                    pick(&self.history[0], s2),
-                    s1,
-                    s2,
-                )
-            }
+            Some(j) => jittered(&mut self.history, j, cfg.delays, n, x1, x2),
         };
         let (o1, y1) = self.users[0].couple(cfg, x1, xj1);
         let (o2, y2) = self.users[1].couple(cfg, x2, xj2);

@@ -59,6 +59,65 @@ fn inlined_agrees(cfg: &LoopConfig, ticks: u64) -> Result<bool> {
     Ok(true)
 }
 
+/// The plain-Python baseline (`bench/python/loop_python.py`) of the inlined loop's
+/// arithmetic: its rate in ticks/s and whether its final X₁, C₁ equal Rust's bit for
+/// bit after the same number of ticks.
+fn python_rate(ctx: &Ctx, cfg: &LoopConfig, ticks: u64) -> Result<(f64, bool)> {
+    use std::io::Write;
+    use std::process::{Command, Stdio};
+    const SCRIPT: &str = include_str!("../../../bench/python/loop_python.py");
+    let b = InlinedLoop::new(cfg).context("no inlined baseline for this plant")?;
+    let (phi, gamma, c, [ke, be, k, bb, t, ks]) = b.constants();
+    let mut rust = InlinedLoop::new(cfg).context("inlined loop")?;
+    let mut last = (0.0, 0.0);
+    for _ in 0..ticks {
+        last = rust.step();
+    }
+    let dir = std::env::temp_dir().join(format!("hapticnet-bench-loop-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let script = dir.join("loop_python.py");
+    std::fs::write(&script, SCRIPT)?;
+    let req = serde_json::json!({
+        "phi": phi, "gamma": gamma, "c": c, "ke": ke, "be": be, "k": k, "b": bb, "t": t,
+        "ks": ks, "ticks": ticks, "repeats": if ctx.quick { 1 } else { 3 },
+    });
+    let mut child = Command::new(&ctx.python)
+        .arg(&script)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .with_context(|| format!("cannot start {}", ctx.python))?;
+    child
+        .stdin
+        .take()
+        .context("python stdin")?
+        .write_all(req.to_string().as_bytes())?;
+    let out = child.wait_with_output()?;
+    let _ = std::fs::remove_dir_all(&dir);
+    anyhow::ensure!(
+        out.status.success(),
+        "python loop baseline failed: {}",
+        String::from_utf8_lossy(&out.stderr).trim()
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).context("python output")?;
+    let secs = v["seconds"].as_f64().context("seconds")?;
+    let hex = |x: f64| -> String {
+        // Python's float.hex(): 0x1.<13 hex digits>p<exp> for normal numbers.
+        if x == 0.0 {
+            return if x.is_sign_negative() { "-0x0.0p+0".into() } else { "0x0.0p+0".into() };
+        }
+        let bits = x.to_bits();
+        let sign = if bits >> 63 == 1 { "-" } else { "" };
+        let exp = ((bits >> 52) & 0x7ff) as i64 - 1023;
+        let man = bits & ((1u64 << 52) - 1);
+        format!("{sign}0x1.{man:013x}p{exp:+}")
+    };
+    let same = v["x1"].as_str() == Some(hex(last.0).as_str())
+        && v["c1"].as_str() == Some(hex(last.1).as_str());
+    Ok((ticks as f64 / secs, same))
+}
+
 /// Best of `repeats` rates.
 fn best(repeats: usize, mut f: impl FnMut() -> Result<f64>) -> Result<f64> {
     let mut b = 0.0f64;
@@ -86,9 +145,26 @@ pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
         black_box(tr);
         Ok(r)
     })?;
+    let py_ticks = if ctx.quick { 50_000 } else { 200_000 };
+    let python = python_rate(ctx, &lin, py_ticks);
     let nl_ticks = if ctx.quick { 20_000 } else { 200_000 };
     let nl_rate = best(repeats, || time_step(&nl, nl_ticks))?;
+    let (py_rate, py_same, py_note) = match python {
+        Ok((r, same)) => (Some(r), same, String::new()),
+        Err(e) => (None, false, format!("; Python baseline unavailable: {e}")),
+    };
     Ok(vec![
+        Figure::new(
+            "offline_step_vs_python_ticks_per_s",
+            step,
+            py_rate,
+            "ticks/s",
+            Better::Higher,
+            "plain Python of the same per-tick arithmetic (bench/python/loop_python.py)",
+        )
+        .note(format!(
+            "Python ran {py_ticks} ticks; its final X1 and C1 equal Rust's bit for bit: {py_same}{py_note}"
+        )),
         Figure::new(
             "offline_step_ticks_per_s",
             step,
