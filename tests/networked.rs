@@ -48,6 +48,7 @@ fn lockstep_unstable_k30_d2_diverges_safely_and_agrees() {
             "2",
             "--duration",
             "20",
+            "--allow-unstable",
         ],
         &dir,
     );
@@ -60,6 +61,51 @@ fn lockstep_unstable_k30_d2_diverges_safely_and_agrees() {
     for v in column(&dir.join("user1.csv"), "X_x") {
         assert!(v.is_finite());
     }
+    let s =
+        std::fs::read_to_string(dir.join("server").join("session-1").join("session.json")).unwrap();
+    assert!(
+        s.contains("hosted with --allow-unstable"),
+        "recording must be marked: {s}"
+    );
+}
+
+/// The stability guard: without --allow-unstable the same config is refused before
+/// any process starts, with the prediction in the message; a server refuses it too.
+#[test]
+fn unstable_config_is_refused_without_allow_unstable() {
+    let dir = tmp("guard");
+    let args = [
+        "--preset", "thesis", "--k", "30", "--ke", "1", "--be", "14.8", "--delay", "2",
+    ];
+    let out = Command::new(bin())
+        .arg("run")
+        .args(args)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("refusing the session config: predicted unstable at d = 2"),
+        "{err}"
+    );
+    assert!(!dir.join("user1.csv").exists(), "nothing may run");
+    let out = Command::new(bin())
+        .args([
+            "server",
+            "--listen",
+            "127.0.0.1:0",
+            "--mode",
+            "lockstep",
+            "--period",
+            "0.01",
+        ])
+        .args(["--k", "30", "--ke", "1", "--be", "14.8", "--delay", "2"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--allow-unstable"));
 }
 
 #[test]

@@ -31,6 +31,9 @@ pub struct ServerOptions {
     /// Watchdog: a real-time session whose user is silent this long is degraded and
     /// the other user's downlinks are withheld (ms).
     pub watchdog_ms: f64,
+    /// The stability guard's note on the config (prediction, and whether it was
+    /// hosted with `--allow-unstable`), recorded in every `session.json`.
+    pub stability: String,
 }
 
 /// Counters the server reports at exit.
@@ -159,12 +162,12 @@ pub async fn serve(
                 srv.recently_ended.pop_front();
             }
             srv.recently_ended.push_back(l.session.id());
-            finish(l, &mut srv.stats, &srv.opts.out);
+            finish(l, &mut srv.stats, &srv.opts.out, &srv.opts.stability);
         }
     }
     for (_, mut l) in srv.sessions.drain() {
         l.session.shutdown(&mut srv.out);
-        finish(l, &mut srv.stats, &srv.opts.out);
+        finish(l, &mut srv.stats, &srv.opts.out, &srv.opts.stability);
     }
     send_all(&socket, &mut srv.out, &mut tx, &srv.gate, &srv.sessions).await;
     Ok(srv.stats)
@@ -217,7 +220,7 @@ fn seal_outgoing(
 
 /// Closes a session's recording and writes `session-<id>/session.json`: how and
 /// when it ended (reason, text, VE ticks run, rows recorded and dropped).
-fn finish(l: Live, stats: &mut ServerStats, out: &std::path::Path) {
+fn finish(l: Live, stats: &mut ServerStats, out: &std::path::Path, stability: &str) {
     let id = l.session.id();
     let ve_ticks = l.session.next_tick();
     let resent = l.session.resent();
@@ -253,6 +256,7 @@ fn finish(l: Live, stats: &mut ServerStats, out: &std::path::Path) {
         "end_text": text,
         "ve_ticks": ve_ticks,
         "downlinks_resent": resent,
+        "stability": stability,
         "rows_recorded": rows,
         "rows_dropped": dropped,
         "watchdog_transitions": l.session.watchdog_transitions(),

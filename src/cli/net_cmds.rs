@@ -159,11 +159,49 @@ pub struct ServerArgs {
     /// Watchdog: a real-time session whose user is silent this long is degraded, ms.
     #[arg(long, default_value_t = sim::netloop::watchdog::DEFAULT_TRIP_MS)]
     pub watchdog_ms: f64,
+    /// Host a session config that `predict` calls unstable or marginal (an
+    /// experiment); its recordings are marked.
+    #[arg(long)]
+    pub allow_unstable: bool,
+}
+
+/// The stability guard: the prediction for the session config at its effective
+/// delay; an error unless it is stable or `allow` is set. Returns the note recorded
+/// in each session's `session.json`.
+pub fn stability_guard(s: &SessionArgs, allow: bool) -> Result<String> {
+    let cfg = s.loop_config()?;
+    let mut pcfg = cfg.clone();
+    if let Some(j) = cfg.jitter {
+        pcfg.delays = cfg.delays.map(|d| j.prediction_delay(d));
+        pcfg.jitter = None;
+    }
+    let p = sim::predict::predict(&pcfg, sim::plant::Axis::X)?;
+    let what = format!(
+        "predicted {} at d = {} (rho = {:.8}{})",
+        p.verdict,
+        pcfg.delays[0],
+        p.max_root_modulus,
+        p.jury
+            .reason
+            .as_deref()
+            .map_or(String::new(), |r| format!("; Jury: {r}"))
+    );
+    if p.verdict == sim::stability::Verdict::Stable {
+        return Ok(what);
+    }
+    anyhow::ensure!(
+        allow,
+        "refusing the session config: {what}. A person would hold a device driven by an \
+         unstable loop; pass --allow-unstable to run it as an experiment (the recording is marked)"
+    );
+    tracing::warn!("hosting an UNSTABLE session config (--allow-unstable): {what}");
+    Ok(format!("{what}; hosted with --allow-unstable"))
 }
 
 /// Runs `server` until SIGINT/SIGTERM.
 pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
     let wire = a.session.wire()?;
+    let stability = stability_guard(&a.session, a.allow_unstable)?;
     let secret = a.secret.resolve()?;
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
@@ -183,6 +221,7 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
             max_sessions: 1024,
             secret,
             watchdog_ms: a.watchdog_ms,
+            stability,
         };
         let stats = server::serve(sock, opts, shutdown_signal()).await?;
         eprintln!(

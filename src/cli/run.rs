@@ -65,6 +65,10 @@ pub struct RunArgs {
     /// User 2's downlink impairment, if different from --netem-down.
     #[arg(long)]
     pub netem_down2: Option<String>,
+    /// Host a config that `predict` calls unstable or marginal (an experiment; the
+    /// server refuses it otherwise).
+    #[arg(long)]
+    pub allow_unstable: bool,
     /// Base seed of the impairment (user u gets seed + u).
     #[arg(long, default_value_t = 1)]
     pub netem_seed: u64,
@@ -209,6 +213,10 @@ impl Progress {
 pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     let s = session_args(a)?;
     s.wire()?; // validate before spawning anything
+    if a.server.is_none() {
+        // Refuse before anything is spawned: the spawned server would refuse too.
+        super::net_cmds::stability_guard(&s, a.allow_unstable)?;
+    }
     let dir = a.out.clone().unwrap_or_else(|| {
         let t = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -241,6 +249,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
                 .args(["--listen", "127.0.0.1:0", "--out"])
                 .arg(dir.join("server"))
                 .args(s.to_flags())
+                .args(a.allow_unstable.then_some("--allow-unstable"))
                 .stdout(Stdio::piped())
                 .stderr(Stdio::inherit())
                 .spawn()

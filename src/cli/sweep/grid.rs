@@ -133,7 +133,9 @@ pub struct RunSpec {
 impl RunSpec {
     /// The `hapticnet run` flags of this run (without `--out`).
     pub fn flags(&self) -> Vec<String> {
+        // Sweeps cross the boundary on purpose: every run may be unstable.
         let mut f = vec![
+            "--allow-unstable".to_string(),
             format!("--mode={}", self.mode),
             format!("--period={}", self.period),
             format!("--plant={}", self.plant),
