@@ -50,6 +50,11 @@ pub struct ClientOptions {
     pub secret: Option<protocol::auth::Secret>,
     /// Force watchdog settings.
     pub watchdog: WatchdogOptions,
+    /// Safety stop above this device speed on any axis, m/s.
+    pub velocity_limit_m_s: f64,
+    /// Safety stop when the passivity observer's energy falls below minus this, J
+    /// (None: observe and record only).
+    pub po_threshold_j: Option<f64>,
 }
 
 /// Force watchdog settings (see `sim::netloop::watchdog`), converted to ticks at the
@@ -298,6 +303,8 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
         pin_core: opts.pin_core,
         origin: start_at,
         watchdog,
+        velocity_limit_m_s: opts.velocity_limit_m_s,
+        po_threshold_j: opts.po_threshold_j,
     };
     let handle = std::thread::Builder::new()
         .name(format!("haptic-loop-{user}"))
@@ -417,6 +424,10 @@ struct LoopParams {
     origin: Instant,
     /// Force watchdog settings, ticks.
     watchdog: WatchdogConfig,
+    /// Safety stop above this device speed on any axis, m/s.
+    velocity_limit_m_s: f64,
+    /// Safety stop when the passivity observer falls below minus this, J.
+    po_threshold_j: Option<f64>,
 }
 
 /// Received remote velocities kept for the playout buffer, ticks (the largest
@@ -732,8 +743,31 @@ fn run_loop(
             c_tick: inbox.c_tick,
             late_us,
             flags,
+            po_energy_j: act.po_energy_j,
         });
         n += 1;
+        // Further safety layers: a velocity limit and the passivity observer.
+        let fast = x.iter().any(|v| v.abs() > p.velocity_limit_m_s);
+        let active = p.po_threshold_j.is_some_and(|th| act.po_energy_j < -th);
+        if (fast || active) && !safety {
+            end = if fast {
+                format!(
+                    "safety stop at tick {}: device velocity above the {} m/s limit",
+                    n - 1,
+                    p.velocity_limit_m_s
+                )
+            } else {
+                format!(
+                    "safety stop at tick {}: passivity observer at {:.4} J, below -{} J (the loop is generating energy)",
+                    n - 1,
+                    act.po_energy_j,
+                    p.po_threshold_j.unwrap_or(0.0)
+                )
+            };
+            let _ = tx.try_send((n, leave(LeaveReason::SafetyStop, end.clone())));
+            complete = true;
+            break;
+        }
         if safety {
             end = format!("safety stop at tick {}: force clamped at the device limit for {SAFETY_CLAMP_TICKS} ticks", n - 1);
             let _ = tx.try_send((n, leave(LeaveReason::SafetyStop, end.clone())));

@@ -304,6 +304,14 @@ pub struct ClientArgs {
     /// Seed of the impairment.
     #[arg(long, default_value_t = 1)]
     pub netem_seed: u64,
+    /// Safety stop when the device moves faster than this on any axis, m/s.
+    #[arg(long, default_value_t = 2.0)]
+    pub velocity_limit: f64,
+    /// Safety stop when the passivity observer's energy falls below minus this, J
+    /// (`inf`: observe and record only). Measured here: stable runs stay above
+    /// -0.07 J; the unstable thesis pick at d = 2 passes -1 J at tick 115.
+    #[arg(long, default_value_t = 1.0)]
+    pub po_threshold: f64,
     #[command(flatten)]
     pub secret: super::secret::SecretArgs,
     /// Force watchdog: trip after this long without VE data, ms.
@@ -369,6 +377,14 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
         a.join_timeout.is_finite() && a.join_timeout > 0.0,
         "--join-timeout must be > 0"
     );
+    anyhow::ensure!(
+        a.velocity_limit.is_finite() && a.velocity_limit > 0.0,
+        "--velocity-limit must be > 0 m/s"
+    );
+    anyhow::ensure!(
+        !a.po_threshold.is_nan() && a.po_threshold >= 0.0,
+        "--po-threshold must be >= 0 J (inf: record only)"
+    );
     let opts = client::ClientOptions {
         server: a.server,
         slot,
@@ -381,6 +397,8 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
         pin_core: a.pin_core,
         paced_lockstep: a.paced,
         impairment: impairment(a)?,
+        velocity_limit_m_s: a.velocity_limit,
+        po_threshold_j: a.po_threshold.is_finite().then_some(a.po_threshold),
         secret: a.secret.resolve()?,
         watchdog: client::session::WatchdogOptions {
             trip_ms: a.watchdog_ms,

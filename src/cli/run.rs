@@ -69,6 +69,10 @@ pub struct RunArgs {
     /// server refuses it otherwise).
     #[arg(long)]
     pub allow_unstable: bool,
+    /// Clients stop safely when their passivity observer falls below minus this, J
+    /// (default: the client's, 1 J; `inf`: record only).
+    #[arg(long)]
+    pub po_threshold: Option<f64>,
     /// Base seed of the impairment (user u gets seed + u).
     #[arg(long, default_value_t = 1)]
     pub netem_seed: u64,
@@ -314,6 +318,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
                 .arg(&dir)
                 .args(netem_flags[u as usize - 1].iter())
                 .arg(format!("--netem-seed={}", a.netem_seed + u as u64))
+                .args(a.po_threshold.map(|t| format!("--po-threshold={t}")))
                 .stdin(Stdio::null())
                 .spawn()
                 .with_context(|| format!("spawn client {u}"))?,

@@ -103,6 +103,9 @@ pub fn check_replay_with_watchdog(
                     acc.cmp(rv, mv, || format!("{name} tick {n} {col}_{}", sfx[a]));
                 }
             }
+            acc.cmp(r.po_energy_j, m.po_energy_j, || {
+                format!("{name} tick {n} po_energy_j")
+            });
         }
     }
     for n in 0..ticks {

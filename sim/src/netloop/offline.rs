@@ -146,6 +146,7 @@ impl LoopState {
         u.c_tick = Some(n);
         u.late_us = 0.0;
         u.flags = a1.flags;
+        u.po_energy_j = a1.po_energy_j;
         let u = &mut out.user2;
         u.tick = n;
         u.t_s = t_s;
@@ -158,6 +159,7 @@ impl LoopState {
         u.c_tick = Some(n);
         u.late_us = 0.0;
         u.flags = a2.flags;
+        u.po_energy_j = a2.po_energy_j;
         let sv = &mut out.server;
         sv.tick = n;
         sv.t_s = t_s;

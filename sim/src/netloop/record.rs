@@ -49,6 +49,10 @@ pub struct UserRow {
     pub late_us: f64,
     /// Flag bits (`FLAG_*`).
     pub flags: u32,
+    /// Passivity observer (Hannaford–Ryu, thesis (1-8)): energy delivered by this
+    /// user's device into the rest of the loop up to and including this tick,
+    /// `T·Σ C·X`, J. Negative means the rest of the loop has produced energy.
+    pub po_energy_j: f64,
 }
 
 /// The server's view of one VE tick.
@@ -92,7 +96,7 @@ fn header(axis_columns: &[&str], tail: &[&str]) -> Vec<String> {
 
 /// Column names of `user1.csv` / `user2.csv`.
 pub fn user_header() -> Vec<String> {
-    header(&USER_AXIS_COLUMNS, &["late_us", "flags"])
+    header(&USER_AXIS_COLUMNS, &["late_us", "flags", "po_energy_j"])
 }
 
 /// Column names of `server.csv`.
@@ -155,7 +159,7 @@ impl<'a> In<'a> {
     }
 }
 
-const USER_COLUMNS: usize = 2 + 3 * USER_AXIS_COLUMNS.len() + 2;
+const USER_COLUMNS: usize = 2 + 3 * USER_AXIS_COLUMNS.len() + 3;
 const SERVER_COLUMNS: usize = 2 + 3 * SERVER_AXIS_COLUMNS.len() + 1;
 
 impl UserRow {
@@ -173,6 +177,7 @@ impl UserRow {
         }
         o.f(self.late_us);
         o.u(self.flags as u64);
+        o.f(self.po_energy_j);
         o.0
     }
 
@@ -197,6 +202,7 @@ impl UserRow {
         }
         r.late_us = i.f()?;
         r.flags = u32::try_from(i.u()?).map_err(|_| "flags out of range".to_string())?;
+        r.po_energy_j = i.f()?;
         Ok(r)
     }
 }
@@ -259,6 +265,7 @@ mod tests {
             c_tick: None,
             late_us: 12.5,
             flags: 3,
+            po_energy_j: -0.0645,
         };
         let fields = row.fields();
         let refs: Vec<&str> = fields.iter().map(|s| s.as_str()).collect();

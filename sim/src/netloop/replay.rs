@@ -203,6 +203,7 @@ pub fn replay_with_watchdog(
                 c_tick: us.c_tick,
                 late_us: 0.0,
                 flags: act.flags,
+                po_energy_j: act.po_energy_j,
             };
             if i == 0 {
                 tr.user1.push(row);

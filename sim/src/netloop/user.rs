@@ -25,6 +25,8 @@ pub struct UserSide {
     user: usize,
     device: AnyDevice,
     coupling: CouplingState,
+    /// Passivity-observer energy, J (see [`Actuation::po_energy_j`]).
+    po_energy_j: f64,
 }
 
 /// What step 6 did at one tick.
@@ -36,6 +38,12 @@ pub struct Actuation {
     pub force_n: [f64; 3],
     /// Flag bits ([`super::record::FLAG_CLAMPED`]).
     pub flags: u32,
+    /// Passivity observer after this tick (Hannaford–Ryu, thesis (1-8)):
+    /// `E[n] = E[n−1] + T·Σ_axes C[n]·X[n]`, J, the energy the device delivered into
+    /// the rest of the loop (coupling, network, shared VE and the other user). The
+    /// rest is passive while `E ≥ 0` from rest; a growing negative `E` means it
+    /// generates energy, the signature of the instability.
+    pub po_energy_j: f64,
 }
 
 impl UserSide {
@@ -45,6 +53,7 @@ impl UserSide {
             user,
             device: build_device(&cfg.plants[user], cfg.period_s, cfg.axes)?,
             coupling: CouplingState::default(),
+            po_energy_j: 0.0,
         })
     }
 
@@ -76,9 +85,17 @@ impl UserSide {
     #[inline(always)]
     pub fn actuate(&mut self, cfg: &LoopConfig, n: u64, c: [f64; 3]) -> Actuation {
         let r = human_force(cfg, self.user, n);
+        let x = self.velocity();
+        let p = c[0] * x[0] + c[1] * x[1] + c[2] * x[2];
+        self.po_energy_j += cfg.period_s * p;
         let (force_n, flags) = plant_force(cfg.ks, r, c, cfg.axes, cfg.force_limit_n);
         self.device.step(force_n);
-        Actuation { r, force_n, flags }
+        Actuation {
+            r,
+            force_n,
+            flags,
+            po_energy_j: self.po_energy_j,
+        }
     }
 
     /// The device (for probing its state).
