@@ -3,11 +3,13 @@
 //! [`session`] joins a server and runs the loop: a tokio task moves datagrams, a
 //! dedicated thread ([`pacer`]) runs steps 1-3 and 6 of `sim::netloop` per tick and
 //! talks to the network task through bounded channels. [`auth_link`] authenticates
-//! the datagrams when a session secret is set.
+//! the datagrams when a session secret is set; [`quic`] carries them over QUIC
+//! (TLS 1.3, pinned server certificate) instead of raw UDP.
 
 pub mod auth_link;
 pub mod impair;
 pub mod pacer;
+pub mod quic;
 pub mod session;
 
-pub use session::{run_client, ClientError, ClientOptions, ClientReport};
+pub use session::{run_client, ClientError, ClientOptions, ClientReport, Transport};

@@ -50,6 +50,65 @@ pub struct ClientOptions {
     pub secret: Option<protocol::auth::Secret>,
     /// Force watchdog settings.
     pub watchdog: WatchdogOptions,
+    /// Raw UDP or QUIC datagrams.
+    pub transport: Transport,
+}
+
+/// How the datagrams travel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Transport {
+    /// Raw UDP (the default).
+    #[default]
+    Udp,
+    /// QUIC DATAGRAM frames over one TLS 1.3 connection; the server's certificate
+    /// must have this SHA-256 (the pin).
+    Quic {
+        /// SHA-256 of the server's end-entity certificate (DER).
+        server_cert_sha256: [u8; 32],
+    },
+}
+
+/// The socket the session talks through: a connected UDP socket or a QUIC
+/// connection. Both carry the same datagrams.
+enum Link {
+    Udp(UdpSocket),
+    Quic(quinn::Connection),
+}
+
+/// A receive that failed: try again, or the link is gone for good.
+enum RecvError {
+    Transient,
+    Closed(String),
+}
+
+impl Link {
+    /// Sends one datagram, best effort.
+    async fn send(&self, d: &[u8]) {
+        match self {
+            // ECONNREFUSED from a previous send shows up here on a connected socket.
+            Link::Udp(s) => {
+                let _ = s.send(d).await;
+            }
+            Link::Quic(c) => {
+                let _ = c.send_datagram(bytes::Bytes::copy_from_slice(d));
+            }
+        }
+    }
+
+    /// Receives one datagram into `buf` (cancel safe).
+    async fn recv(&self, buf: &mut [u8]) -> Result<usize, RecvError> {
+        match self {
+            Link::Udp(s) => s.recv(buf).await.map_err(|_| RecvError::Transient),
+            Link::Quic(c) => match c.read_datagram().await {
+                Ok(d) if d.len() <= buf.len() => {
+                    buf[..d.len()].copy_from_slice(&d);
+                    Ok(d.len())
+                }
+                Ok(_) => Err(RecvError::Transient),
+                Err(e) => Err(RecvError::Closed(e.to_string())),
+            },
+        }
+    }
 }
 
 /// Force watchdog settings (see `sim::netloop::watchdog`), converted to ticks at the
@@ -96,6 +155,10 @@ pub enum ClientError {
     /// Recording failed.
     #[error(transparent)]
     Record(#[from] recorder::RecordError),
+    /// The QUIC link could not be set up (e.g. the server's certificate does not
+    /// match the pin) or was lost.
+    #[error(transparent)]
+    Quic(#[from] crate::quic::QuicError),
 }
 
 /// What a finished client reports.
@@ -142,7 +205,6 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
     } else {
         "[::]:0".parse().expect("literal")
     };
-    let sock = UdpSocket::bind(bind).await?;
     let (proxy, target) = match &opts.impairment {
         Some(imp) => {
             let (p, a) = crate::impair::Running::start(imp, opts.server).await;
@@ -150,8 +212,26 @@ pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError
         }
         None => (None, opts.server),
     };
-    sock.connect(target).await?;
-    let out = run_session(&opts, sock).await;
+    let out = match opts.transport {
+        Transport::Udp => {
+            let sock = UdpSocket::bind(bind).await?;
+            sock.connect(target).await?;
+            run_session(&opts, Link::Udp(sock)).await
+        }
+        Transport::Quic { server_cert_sha256 } => {
+            match crate::quic::connect(target, server_cert_sha256, opts.join_timeout).await {
+                Ok(q) => {
+                    tracing::info!("QUIC link to {target} up (server certificate matches the pin)");
+                    let out = run_session(&opts, Link::Quic(q.conn.clone())).await;
+                    // The closing Leave is a datagram: give it time to leave before
+                    // the connection closes.
+                    q.close(Duration::from_millis(200)).await;
+                    out
+                }
+                Err(e) => Err(e.into()),
+            }
+        }
+    };
     if let Some(p) = proxy {
         if let Some(stats) = p.stop().await {
             let text = stats.to_string();
@@ -173,7 +253,7 @@ fn slot_name(s: SlotRequest) -> &'static str {
     }
 }
 
-async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientReport, ClientError> {
+async fn run_session(opts: &ClientOptions, sock: Link) -> Result<ClientReport, ClientError> {
     let mut buf = vec![0u8; 4096];
     let mut tx = vec![0u8; protocol::MAX_PACKET_LEN + 2 * protocol::auth::TAG_LEN];
     let mut link = match &opts.secret {
@@ -228,14 +308,16 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
         if (welcome.is_none() || start.is_none())
             && now.duration_since(last_join) >= Duration::from_millis(200)
         {
-            // ECONNREFUSED from a previous send shows up here on a connected socket.
-            let _ = sock.send(&tx[..n]).await;
+            sock.send(&tx[..n]).await;
             last_join = now;
         }
         let wait = Duration::from_millis(50).min(deadline - now);
         match tokio::time::timeout(wait, sock.recv(&mut buf)).await {
             Err(_) => continue,
-            Ok(Err(_)) => continue, // e.g. ECONNREFUSED: nobody listens yet
+            Ok(Err(RecvError::Transient)) => continue, // e.g. ECONNREFUSED: nobody listens yet
+            Ok(Err(RecvError::Closed(e))) => {
+                return Err(crate::quic::QuicError::Connect(e).into());
+            }
             Ok(Ok(len)) => match receive(&mut link, &buf[..len]) {
                 Ok(p) => match p.message {
                     Message::Welcome(w) => {
@@ -317,7 +399,7 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
                 last_tick = tick;
                 let p = Packet::new(header(slot, sid, tick, seq, hash), msg);
                 if let Some(len) = encode_sealed(&link, &p, &mut tx) {
-                    let _ = sock.send(&tx[..len]).await;
+                    sock.send(&tx[..len]).await;
                     last_sent = Instant::now();
                 }
             }
@@ -326,13 +408,21 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
                     seq += 1;
                     let p = Packet::new(header(slot, sid, last_tick, seq, hash), Message::Heartbeat);
                     if let Some(len) = encode_sealed(&link, &p, &mut tx) {
-                        let _ = sock.send(&tx[..len]).await;
+                        sock.send(&tx[..len]).await;
                         last_sent = Instant::now();
                     }
                 }
             }
             r = sock.recv(&mut buf) => {
-                let Ok(len) = r else { continue };
+                let len = match r {
+                    Ok(len) => len,
+                    Err(RecvError::Transient) => continue,
+                    // The QUIC connection is gone: the loop sees the network task end.
+                    Err(RecvError::Closed(e)) => {
+                        tracing::warn!("QUIC connection lost: {e}");
+                        break;
+                    }
+                };
                 let Ok(p) = receive(&mut link, &buf[..len]) else { continue };
                 if p.header.session_id != sid || p.header.sender != protocol::Sender::Server {
                     continue;
@@ -346,6 +436,8 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
             }
         }
     }
+    // A lost link ends the loop too (it sees the channel close).
+    drop(down_tx);
     let out = handle
         .join()
         .map_err(|_| ClientError::Config("loop thread panicked".into()))?;

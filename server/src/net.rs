@@ -96,9 +96,38 @@ const TRAILER_MAX: usize = protocol::auth::NONCE_LEN + protocol::auth::TAG_LEN;
 /// How many ended session ids the server remembers (bounded).
 const RECENTLY_ENDED: usize = 64;
 
+/// What the server loop needs from a transport: addressed datagrams in and out. Raw
+/// UDP is one; QUIC DATAGRAM frames, one connection per peer, are the other
+/// ([`crate::quic`]), so the sans-IO [`Session`] and the authentication gate serve
+/// both unchanged.
+pub(crate) trait Datagrams {
+    /// The next datagram and its peer (cancel safe: used in `select!`).
+    async fn recv_dgram(&mut self, buf: &mut [u8]) -> std::io::Result<(usize, SocketAddr)>;
+    /// Sends one datagram to `to` (best effort, like UDP).
+    async fn send_dgram(&self, bytes: &[u8], to: SocketAddr) -> std::io::Result<()>;
+}
+
+impl Datagrams for UdpSocket {
+    async fn recv_dgram(&mut self, buf: &mut [u8]) -> std::io::Result<(usize, SocketAddr)> {
+        self.recv_from(buf).await
+    }
+    async fn send_dgram(&self, bytes: &[u8], to: SocketAddr) -> std::io::Result<()> {
+        self.send_to(bytes, to).await.map(|_| ())
+    }
+}
+
 /// Serves on `socket` until `shutdown` resolves; flushes every recording.
 pub async fn serve(
-    socket: UdpSocket,
+    mut socket: UdpSocket,
+    opts: ServerOptions,
+    shutdown: impl Future<Output = ()>,
+) -> std::io::Result<ServerStats> {
+    serve_on(&mut socket, opts, shutdown).await
+}
+
+/// The server loop over any [`Datagrams`] transport.
+pub(crate) async fn serve_on<D: Datagrams>(
+    socket: &mut D,
     opts: ServerOptions,
     shutdown: impl Future<Output = ()>,
 ) -> std::io::Result<ServerStats> {
@@ -139,14 +168,14 @@ pub async fn serve(
                     l.session.on_timer(now, &mut srv.out);
                 }
             }
-            r = socket.recv_from(&mut buf) => match r {
+            r = socket.recv_dgram(&mut buf) => match r {
                 Ok((n, from)) => srv.datagram(&buf[..n], from, now_ms()),
                 Err(e) => tracing::warn!("recv: {e}"),
             },
         }
-        send_all(&socket, &mut srv.out, &mut tx, &srv.gate, &srv.sessions).await;
+        send_all(&*socket, &mut srv.out, &mut tx, &srv.gate, &srv.sessions).await;
         for (to, bytes) in srv.raw.drain(..) {
-            let _ = socket.send_to(&bytes, to).await;
+            let _ = socket.send_dgram(&bytes, to).await;
         }
         // Retire ended sessions: close their recordings.
         let ended: Vec<Live> = srv
@@ -166,12 +195,12 @@ pub async fn serve(
         l.session.shutdown(&mut srv.out);
         finish(l, &mut srv.stats, &srv.opts.out);
     }
-    send_all(&socket, &mut srv.out, &mut tx, &srv.gate, &srv.sessions).await;
+    send_all(&*socket, &mut srv.out, &mut tx, &srv.gate, &srv.sessions).await;
     Ok(srv.stats)
 }
 
-async fn send_all(
-    socket: &UdpSocket,
+async fn send_all<D: Datagrams>(
+    socket: &D,
     out: &mut Vec<Outgoing>,
     tx: &mut [u8],
     gate: &Option<Gate>,
@@ -184,7 +213,7 @@ async fn send_all(
                     tracing::warn!("no keys to seal a packet to {}; not sent", o.to);
                     continue;
                 };
-                if let Err(e) = socket.send_to(&tx[..len], o.to).await {
+                if let Err(e) = socket.send_dgram(&tx[..len], o.to).await {
                     tracing::warn!("send to {}: {e}", o.to);
                 }
             }

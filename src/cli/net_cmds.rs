@@ -140,10 +140,30 @@ impl SessionArgs {
     }
 }
 
+/// How the datagrams travel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum TransportArg {
+    /// Raw UDP datagrams.
+    #[default]
+    Udp,
+    /// QUIC DATAGRAM frames over TLS 1.3 (the server's certificate pinned by the clients).
+    Quic,
+}
+
+impl TransportArg {
+    /// The flag value.
+    pub fn name(self) -> &'static str {
+        match self {
+            TransportArg::Udp => "udp",
+            TransportArg::Quic => "quic",
+        }
+    }
+}
+
 /// Arguments of `server`.
 #[derive(Debug, Args)]
 pub struct ServerArgs {
-    /// UDP address to listen on (port 0 picks a free port).
+    /// UDP address to listen on (port 0 picks a free port; QUIC runs over UDP too).
     #[arg(long, default_value = "127.0.0.1:7700")]
     pub listen: SocketAddr,
     /// Recording directory (`<out>/session-<id>/server.csv`).
@@ -159,6 +179,15 @@ pub struct ServerArgs {
     /// Watchdog: a real-time session whose user is silent this long is degraded, ms.
     #[arg(long, default_value_t = sim::netloop::watchdog::DEFAULT_TRIP_MS)]
     pub watchdog_ms: f64,
+    /// udp, or quic (TLS 1.3; prints `cert-sha256 <hex>` for the clients to pin).
+    #[arg(long, value_enum, default_value_t = TransportArg::Udp)]
+    pub transport: TransportArg,
+    /// QUIC: PEM certificate chain to present (default: a fresh self-signed one).
+    #[arg(long, requires = "key")]
+    pub cert: Option<PathBuf>,
+    /// QUIC: PEM private key of --cert.
+    #[arg(long, requires = "cert")]
+    pub key: Option<PathBuf>,
 }
 
 /// Runs `server` until SIGINT/SIGTERM.
@@ -168,14 +197,11 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()?;
+    anyhow::ensure!(
+        a.transport == TransportArg::Quic || a.cert.is_none(),
+        "--cert/--key need --transport quic"
+    );
     rt.block_on(async {
-        let sock = tokio::net::UdpSocket::bind(a.listen)
-            .await
-            .with_context(|| format!("cannot bind {} (port taken?)", a.listen))?;
-        grow_receive_buffer(&sock, RECEIVE_BUFFER_BYTES);
-        println!("listening {}", sock.local_addr()?);
-        use std::io::Write;
-        std::io::stdout().flush()?;
         let opts = server::ServerOptions {
             config: wire,
             out: a.out.clone(),
@@ -184,7 +210,30 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
             secret,
             watchdog_ms: a.watchdog_ms,
         };
-        let stats = server::serve(sock, opts, shutdown_signal()).await?;
+        use std::io::Write;
+        let stats = match a.transport {
+            TransportArg::Udp => {
+                let sock = tokio::net::UdpSocket::bind(a.listen)
+                    .await
+                    .with_context(|| format!("cannot bind {} (port taken?)", a.listen))?;
+                grow_receive_buffer(&sock, RECEIVE_BUFFER_BYTES);
+                println!("listening {}", sock.local_addr()?);
+                std::io::stdout().flush()?;
+                server::serve(sock, opts, shutdown_signal()).await?
+            }
+            TransportArg::Quic => {
+                let cert = match (&a.cert, &a.key) {
+                    (Some(c), Some(k)) => server::ServerCert::load(c, k)?,
+                    _ => server::ServerCert::self_signed()?,
+                };
+                let ep = server::quic::endpoint(a.listen, &cert)
+                    .with_context(|| format!("cannot listen on {} (port taken?)", a.listen))?;
+                println!("listening {}", ep.local_addr()?);
+                println!("cert-sha256 {}", cert.sha256_hex());
+                std::io::stdout().flush()?;
+                server::serve_quic(ep, opts, shutdown_signal()).await?
+            }
+        };
         eprintln!(
             "server: {} datagrams, rejected {:?}, {} after their session ended, {} rebinds, sessions {:?}",
             stats.received, stats.rejected, stats.after_end, stats.rebinds, stats.sessions_ended
@@ -276,6 +325,37 @@ pub struct ClientArgs {
     /// Force watchdog: largest force change per tick, N.
     #[arg(long, default_value_t = sim::netloop::watchdog::DEFAULT_MAX_STEP_N)]
     pub watchdog_max_step: f64,
+    /// udp, or quic (needs --server-cert-sha256 or --server-cert).
+    #[arg(long, value_enum, default_value_t = TransportArg::Udp)]
+    pub transport: TransportArg,
+    /// QUIC: the server certificate's SHA-256 (hex, as the server prints it).
+    #[arg(long, conflicts_with = "server_cert")]
+    pub server_cert_sha256: Option<String>,
+    /// QUIC: pin the first certificate of this PEM file.
+    #[arg(long)]
+    pub server_cert: Option<PathBuf>,
+}
+
+/// The transport the client flags ask for.
+fn transport(a: &ClientArgs) -> Result<client::Transport> {
+    let pin = match (&a.server_cert_sha256, &a.server_cert) {
+        (Some(h), _) => Some(client::quic::parse_sha256(h)?),
+        (None, Some(p)) => Some(client::quic::sha256_of_pem(p)?),
+        (None, None) => None,
+    };
+    match (a.transport, pin) {
+        (TransportArg::Udp, None) => Ok(client::Transport::Udp),
+        (TransportArg::Udp, Some(_)) => {
+            anyhow::bail!("--server-cert-sha256/--server-cert need --transport quic")
+        }
+        (TransportArg::Quic, Some(server_cert_sha256)) => {
+            Ok(client::Transport::Quic { server_cert_sha256 })
+        }
+        (TransportArg::Quic, None) => anyhow::bail!(
+            "--transport quic needs the server's certificate pinned: --server-cert-sha256 HEX \
+             (the server prints `cert-sha256 <hex>`) or --server-cert FILE"
+        ),
+    }
 }
 
 /// Reads a force-profile CSV: first column, one sample per tick, N.
@@ -348,6 +428,7 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
             ramp_ms: a.watchdog_ramp_ms,
             max_step_n: a.watchdog_max_step,
         },
+        transport: transport(a)?,
     };
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()

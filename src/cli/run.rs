@@ -68,6 +68,13 @@ pub struct RunArgs {
     /// Base seed of the impairment (user u gets seed + u).
     #[arg(long, default_value_t = 1)]
     pub netem_seed: u64,
+    /// udp, or quic: QUIC datagrams over TLS 1.3, the clients pinning the certificate
+    /// the spawned server prints.
+    #[arg(long, value_enum, default_value_t = super::net_cmds::TransportArg::Udp)]
+    pub transport: super::net_cmds::TransportArg,
+    /// With --server and --transport quic: that server's certificate SHA-256.
+    #[arg(long)]
+    pub server_cert_sha256: Option<String>,
 }
 
 struct Kill(Option<Child>);
@@ -230,6 +237,12 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             c.env(super::secret::SECRET_ENV, s);
         }
     };
+    let quic = a.transport == super::net_cmds::TransportArg::Quic;
+    let mut pin = a.server_cert_sha256.clone();
+    anyhow::ensure!(
+        !quic || a.server.is_none() || pin.is_some(),
+        "--server with --transport quic needs --server-cert-sha256"
+    );
     let mut server = Kill(None);
     let addr = match a.server {
         Some(addr) => addr,
@@ -240,6 +253,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
                 .arg("server")
                 .args(["--listen", "127.0.0.1:0", "--out"])
                 .arg(dir.join("server"))
+                .arg(format!("--transport={}", a.transport.name()))
                 .args(s.to_flags())
                 .stdout(Stdio::piped())
                 .stderr(Stdio::inherit())
@@ -248,10 +262,14 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             let out = child.stdout.take().context("server stdout")?;
             server.0 = Some(child);
             let (tx, rx) = std::sync::mpsc::channel();
+            let lines = if quic { 2 } else { 1 };
             std::thread::spawn(move || {
-                let mut line = String::new();
-                let _ = BufReader::new(out).read_line(&mut line);
-                let _ = tx.send(line);
+                let mut r = BufReader::new(out);
+                for _ in 0..lines {
+                    let mut line = String::new();
+                    let _ = r.read_line(&mut line);
+                    let _ = tx.send(line);
+                }
             });
             let line = rx
                 .recv_timeout(Duration::from_secs(10))
@@ -260,15 +278,30 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
                 .trim()
                 .strip_prefix("listening ")
                 .with_context(|| format!("unexpected server output '{}'", line.trim()))?;
+            if quic {
+                let line = rx
+                    .recv_timeout(Duration::from_secs(10))
+                    .context("server printed no certificate fingerprint within 10 s")?;
+                let hex = line
+                    .trim()
+                    .strip_prefix("cert-sha256 ")
+                    .with_context(|| format!("unexpected server output '{}'", line.trim()))?;
+                pin = Some(hex.to_string());
+            }
             addr.parse().context("server address")?
         }
     };
     println!(
-        "server at {addr}; running {} s in {} mode, recording to {}",
+        "server at {addr} ({}); running {} s in {} mode, recording to {}",
+        a.transport.name(),
         s.duration,
         s.mode,
         dir.display()
     );
+    let mut transport_flags = vec![format!("--transport={}", a.transport.name())];
+    if let (true, Some(p)) = (quic, &pin) {
+        transport_flags.push(format!("--server-cert-sha256={p}"));
+    }
     // Per client and direction: --netem-up/--netem-down for both, --netem-up2 /
     // --netem-down2 override them for user 2.
     let mut netem_flags: [Vec<String>; 2] = [Vec::new(), Vec::new()];
@@ -305,6 +338,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
                 .arg(&dir)
                 .args(netem_flags[u as usize - 1].iter())
                 .arg(format!("--netem-seed={}", a.netem_seed + u as u64))
+                .args(transport_flags.iter())
                 .stdin(Stdio::null())
                 .spawn()
                 .with_context(|| format!("spawn client {u}"))?,
