@@ -5,6 +5,9 @@
 //! driven by two users speaking the wire protocol from this thread: the tick RTT
 //! (both uplinks out → both downlinks back), lockstep ticks/s for one session,
 //! and, paced at 1 kHz, the user → server → user latency of the completing uplink.
+//! Then the same lockstep tick RTT with the server on `--transport quic`, the two
+//! users each on its own QUIC connection (datagrams over TLS 1.3), against the raw
+//! UDP tick RTT of the same run.
 
 use super::{Better, Ctx, Figure};
 use anyhow::{bail, Context, Result};
@@ -141,11 +144,24 @@ impl Drop for ServerProc {
 
 /// Spawns `hapticnet server` in lockstep mode for `ticks` ticks of 1 ms.
 fn spawn_server(ticks: u64, mode: &str) -> Result<(ServerProc, SocketAddr)> {
+    let (p, a, _) = spawn_server_on(ticks, mode, "udp")?;
+    Ok((p, a))
+}
+
+/// [`spawn_server`] on `transport`; with quic also the certificate fingerprint.
+fn spawn_server_on(
+    ticks: u64,
+    mode: &str,
+    transport: &str,
+) -> Result<(ServerProc, SocketAddr, Option<String>)> {
     let exe = std::env::current_exe().context("locate own binary")?;
-    let out =
-        std::env::temp_dir().join(format!("hapticnet-bench-srv-{}-{mode}", std::process::id()));
+    let out = std::env::temp_dir().join(format!(
+        "hapticnet-bench-srv-{}-{mode}-{transport}",
+        std::process::id()
+    ));
     let mut child = Command::new(exe)
         .arg("server")
+        .arg(format!("--transport={transport}"))
         .arg("--listen=127.0.0.1:0")
         .arg(format!("--out={}", out.display()))
         .arg("--peer-timeout-ms=5000")
@@ -158,14 +174,146 @@ fn spawn_server(ticks: u64, mode: &str) -> Result<(ServerProc, SocketAddr)> {
         .context("spawn server")?;
     let stdout = child.stdout.take().context("server stdout")?;
     let guard = ServerProc(child, out);
+    let mut r = BufReader::new(stdout);
     let mut line = String::new();
-    BufReader::new(stdout).read_line(&mut line)?;
+    r.read_line(&mut line)?;
     let addr = line
         .trim()
         .strip_prefix("listening ")
         .with_context(|| format!("server said '{}'", line.trim()))?
         .parse()?;
-    Ok((guard, addr))
+    let mut pin = None;
+    if transport == "quic" {
+        let mut line = String::new();
+        r.read_line(&mut line)?;
+        let hex = line
+            .trim()
+            .strip_prefix("cert-sha256 ")
+            .with_context(|| format!("server said '{}'", line.trim()))?;
+        pin = Some(hex.to_string());
+    }
+    Ok((guard, addr, pin))
+}
+
+/// One user on its own QUIC connection, speaking the wire protocol.
+struct QuicUser {
+    link: client::quic::QuicLink,
+    sender: Sender,
+    session: u64,
+    hash: u64,
+    seq: u64,
+    tx: Vec<u8>,
+}
+
+impl QuicUser {
+    fn send(&mut self, tick: u64, m: Message) -> Result<()> {
+        let p = Packet::new(
+            Header {
+                sender: self.sender,
+                session_id: self.session,
+                tick,
+                seq: self.seq,
+                config_hash: self.hash,
+            },
+            m,
+        );
+        self.seq += 1;
+        let n = encode_into(&p, &mut self.tx)?;
+        self.link
+            .conn
+            .send_datagram(bytes::Bytes::copy_from_slice(&self.tx[..n]))?;
+        Ok(())
+    }
+
+    async fn recv_kind(&mut self, kind: MessageKind) -> Result<Packet> {
+        loop {
+            let d = tokio::time::timeout(Duration::from_secs(2), self.link.conn.read_datagram())
+                .await
+                .context("no answer from server")??;
+            let p = decode(&d)?;
+            if p.kind() == kind {
+                return Ok(p);
+            }
+            if let Message::Reject(r) = &p.message {
+                bail!("server rejected: {:?} {}", r.reason, r.text);
+            }
+        }
+    }
+
+    fn uplink(&mut self, tick: u64) -> Result<()> {
+        self.send(
+            tick,
+            Message::Uplink(Uplink {
+                x: [1e-3, 0.0, 0.0],
+                y: [0.5, 0.0, 0.0],
+                flags: 0,
+            }),
+        )
+    }
+
+    async fn downlink(&mut self, tick: u64) -> Result<()> {
+        loop {
+            let p = self.recv_kind(MessageKind::Downlink).await?;
+            if p.header.tick >= tick {
+                return Ok(());
+            }
+        }
+    }
+}
+
+/// Lockstep tick RTT samples (µs), back to back, with the server on QUIC: both
+/// users' uplinks out, both downlinks back, each user on its own connection.
+fn quic_rtt(n: usize) -> Result<Vec<f64>> {
+    let (_srv, addr, pin) = spawn_server_on(n as u64 + 10, "lockstep", "quic")?;
+    let pin = client::quic::parse_sha256(&pin.context("no fingerprint")?)?;
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
+    rt.block_on(async move {
+        let mut users = Vec::new();
+        for (sender, slot) in [
+            (Sender::User1, SlotRequest::One),
+            (Sender::User2, SlotRequest::Two),
+        ] {
+            let link = client::quic::connect(addr, pin, Duration::from_secs(5)).await?;
+            let mut u = QuicUser {
+                link,
+                sender,
+                session: 42,
+                hash: 0,
+                seq: 0,
+                tx: vec![0; MAX_PACKET_LEN],
+            };
+            u.send(
+                0,
+                Message::Join(Join {
+                    requested_slot: slot,
+                    token: Vec::new(),
+                    client_version: SoftwareVersion::new(0, 1, 0),
+                }),
+            )?;
+            let w = u.recv_kind(MessageKind::Welcome).await?;
+            u.hash = w.header.config_hash;
+            users.push(u);
+        }
+        let [mut u1, mut u2]: [QuicUser; 2] =
+            users.try_into().map_err(|_| anyhow::anyhow!("two users"))?;
+        u1.recv_kind(MessageKind::Start).await?;
+        u2.recv_kind(MessageKind::Start).await?;
+        let mut v = Vec::with_capacity(n);
+        for t in 0..n as u64 {
+            let t0 = Instant::now();
+            u1.uplink(t)?;
+            u2.uplink(t)?;
+            u1.downlink(t).await?;
+            u2.downlink(t).await?;
+            v.push(us(t0.elapsed()));
+        }
+        for u in [u1, u2] {
+            u.link.close(Duration::ZERO).await;
+        }
+        Ok(v)
+    })
 }
 
 /// One user of a session, speaking the wire protocol.
@@ -312,6 +460,11 @@ pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
     let (pp50, pp99, _) = summary(&mut paced_rtt);
     let (bo50, bo99, bomax) = summary(&mut base_ow);
     let (o50, o99, omax) = summary(&mut ow);
+    drop(_srv);
+    let n_quic = n_b2b / 4;
+    let mut qrtt = quic_rtt(n_quic)?;
+    let (q50, q99, qmax) = summary(&mut qrtt);
+    let udp_server = "the same lockstep server on raw UDP, this run";
     let pair = "std UDP echo, 2 sockets, back-to-back";
     let paced = "std UDP echo, 2 sockets, paced 1 kHz";
     let direct = "std UDP direct one-way, paced 1 kHz";
@@ -332,5 +485,10 @@ pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
         ),
         Figure::new("paced_one_way_p99_us", o99, Some(bo99), "us", Better::Lower, direct),
         Figure::new("paced_one_way_max_us", omax, Some(bomax), "us", Better::Lower, direct),
+        Figure::new("quic_lockstep_tick_rtt_p50_us", q50, Some(p50), "us", Better::Lower, udp_server)
+            .note(format!(
+                "{n_quic} ticks; --transport quic: QUIC DATAGRAM frames over TLS 1.3, one connection per user (users on tokio, the UDP users on std sockets); max {qmax:.0} us"
+            )),
+        Figure::new("quic_lockstep_tick_rtt_p99_us", q99, Some(p99), "us", Better::Lower, udp_server),
     ])
 }
