@@ -27,6 +27,12 @@ pub const ALPN: &[u8] = b"hapticnet/0";
 /// Most QUIC connections at once (handshakes included); more are refused.
 pub const MAX_CONNECTIONS: usize = 256;
 
+/// Every hapticnet datagram, authentication trailer included, fits in one QUIC
+/// DATAGRAM frame at QUIC's minimum path MTU (1200-byte packets leave ~1150 bytes of
+/// payload after header, AEAD tag and frame header).
+const _: () =
+    assert!(protocol::MAX_PACKET_LEN + protocol::auth::NONCE_LEN + protocol::auth::TAG_LEN <= 1100);
+
 /// Datagrams queued between the connection tasks and the server loop; a full queue
 /// drops (like a full UDP receive buffer).
 const QUEUE: usize = 4096;
