@@ -39,6 +39,14 @@ fn lockstep_thesis_over_quic_equals_udp_bit_for_bit() {
     }
 }
 
+#[test]
+fn realtime_run_over_quic_replays() {
+    let q = tmp("quic-realtime");
+    let text = run_ok(&["run", "--duration", "1", "--transport", "quic"], &q);
+    assert!(text.contains("replay: holds"), "{text}");
+    assert_eq!(column(&q.join("user1.csv"), "C_x").len(), 1000);
+}
+
 /// Kills the server when dropped.
 struct Child(std::process::Child);
 impl Drop for Child {

@@ -234,3 +234,30 @@ async fn accept_loop(
         });
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn self_signed_fingerprint_is_the_sha256_of_its_der() {
+        let c = ServerCert::self_signed().unwrap();
+        let want: [u8; 32] = Sha256::digest(c.chain[0].as_ref()).into();
+        assert_eq!(c.sha256(), want);
+        assert_eq!(c.sha256_hex().len(), 64);
+        // A fresh key and certificate every time.
+        assert_ne!(ServerCert::self_signed().unwrap().sha256(), c.sha256());
+    }
+
+    #[test]
+    fn bad_pem_files_are_errors_not_panics() {
+        let dir = std::env::temp_dir().join(format!("hnet-quic-pem-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let junk = dir.join("junk.pem");
+        std::fs::write(&junk, "not a certificate").unwrap();
+        let missing = dir.join("missing.pem");
+        assert!(ServerCert::load(&missing, &missing).is_err());
+        assert!(ServerCert::load(&junk, &junk).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
