@@ -133,9 +133,13 @@ pub struct RunSpec {
 impl RunSpec {
     /// The `hapticnet run` flags of this run (without `--out`).
     pub fn flags(&self) -> Vec<String> {
-        // Sweeps cross the boundary on purpose: every run may be unstable.
+        // Sweeps cross the boundary on purpose: every run may be unstable, and the
+        // passivity observer records without stopping (a stop at -1 J would cut a
+        // slowly diverging run short of a decision; the 8.5 N clamp and the
+        // clamped-run stop still apply).
         let mut f = vec![
             "--allow-unstable".to_string(),
+            "--po-threshold=inf".to_string(),
             format!("--mode={}", self.mode),
             format!("--period={}", self.period),
             format!("--plant={}", self.plant),
