@@ -224,15 +224,15 @@ async fn run_session(opts: &ClientOptions, sock: UdpSocket) -> Result<ClientRepo
         }
         // Join again until both Welcome and Start are in: the server answers a repeated
         // Join with Welcome (and Start, once both users are in), so a lost Welcome or
-        // Start costs one retry.
-        if (welcome.is_none() || start.is_none())
-            && now.duration_since(last_join) >= Duration::from_millis(200)
-        {
+        // Start costs one retry. Retries go at the lockstep retransmission cadence: once
+        // both users are in, the server's peer timeout counts from the last Join it
+        // heard, and at 200 ms a burst of only 5 lost Joins ended the session at tick 0.
+        if (welcome.is_none() || start.is_none()) && now.duration_since(last_join) >= RETRANSMIT {
             // ECONNREFUSED from a previous send shows up here on a connected socket.
             let _ = sock.send(&tx[..n]).await;
             last_join = now;
         }
-        let wait = Duration::from_millis(50).min(deadline - now);
+        let wait = RETRANSMIT.min(deadline - now);
         match tokio::time::timeout(wait, sock.recv(&mut buf)).await {
             Err(_) => continue,
             Ok(Err(_)) => continue, // e.g. ECONNREFUSED: nobody listens yet

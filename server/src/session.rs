@@ -357,7 +357,10 @@ impl Session {
             self.run_ve_tick(m, out, rows);
             self.next_m += 1;
         }
-        if self.next_m >= self.wire.duration_ticks && self.ended.is_none() {
+        // In lockstep the session outlives its last VE tick: a user whose last
+        // downlink was lost sends its uplink again and must get the stored downlink,
+        // so the session ends when both users have left (Done), or by the peer timeout.
+        if realtime && self.next_m >= self.wire.duration_ticks && self.ended.is_none() {
             self.ended = Some(Ended {
                 reason: LeaveReason::Done,
                 text: format!("all {} ticks done", self.wire.duration_ticks),

@@ -105,7 +105,11 @@ fn python_rate(ctx: &Ctx, cfg: &LoopConfig, ticks: u64) -> Result<(f64, bool)> {
     let hex = |x: f64| -> String {
         // Python's float.hex(): 0x1.<13 hex digits>p<exp> for normal numbers.
         if x == 0.0 {
-            return if x.is_sign_negative() { "-0x0.0p+0".into() } else { "0x0.0p+0".into() };
+            return if x.is_sign_negative() {
+                "-0x0.0p+0".into()
+            } else {
+                "0x0.0p+0".into()
+            };
         }
         let bits = x.to_bits();
         let sign = if bits >> 63 == 1 { "-" } else { "" };
