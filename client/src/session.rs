@@ -687,6 +687,9 @@ fn run_loop(
     let mut inbox = Inbox::new();
     let mut watchdog = ForceWatchdog::new(p.watchdog);
     let mut clamped_run = 0u64;
+    // The delay this user runs at (the playout delay behind a buffer): a sample of
+    // another age is flagged as held.
+    let nominal = cfg.effective_delays()[i];
     let mut served: Option<u64> = None;
     let mut retransmits = 0u64;
     let playout = match cfg.jitter.map(|j| j.policy) {
@@ -736,9 +739,6 @@ fn run_loop(
             break;
         }
         let x = me.velocity();
-        let nominal = cfg
-            .jitter
-            .map_or(cfg.delays[i], |j| j.prediction_delay(cfg.delays[i]));
         // Real time with a playout policy: the client's buffer picks X_j[n − D]. In
         // lockstep the server's relay already models arrival and buffer.
         let (xj, used_xj_tick) = match playout {

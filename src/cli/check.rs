@@ -138,12 +138,10 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
     let replay = sim::check::check_replay_with_watchdog(&cfg, wd, &u1, &u2, &sv, tolerance)?;
     // With a playout buffer the loop runs at the playout delay D (exactly, when
     // d + Jmax <= D); with hold-last under jitter the nominal d is only a heuristic.
-    let mut pcfg = cfg.clone();
+    let pcfg = cfg.prediction_config();
     let jitter_note = match cfg.jitter {
         None => String::new(),
         Some(j) => {
-            pcfg.delays = cfg.delays.map(|d| j.prediction_delay(d));
-            pcfg.jitter = None;
             match j.policy {
                 sim::netloop::jitter::JitterPolicy::HoldLast => format!(
                     " (tick jitter up to {} ticks with hold-last: the prediction for the nominal d = {} is a heuristic)",

@@ -198,12 +198,7 @@ pub struct ServerArgs {
 /// delay; an error unless it is stable or `allow` is set. Returns the note recorded
 /// in each session's `session.json`.
 pub fn stability_guard(s: &SessionArgs, allow: bool) -> Result<String> {
-    let cfg = s.loop_config()?;
-    let mut pcfg = cfg.clone();
-    if let Some(j) = cfg.jitter {
-        pcfg.delays = cfg.delays.map(|d| j.prediction_delay(d));
-        pcfg.jitter = None;
-    }
+    let pcfg = s.loop_config()?.prediction_config();
     let p = sim::predict::predict(&pcfg, sim::plant::Axis::X)?;
     let what = format!(
         "predicted {} at d = {} (rho = {:.8}{})",

@@ -256,6 +256,24 @@ impl LoopConfig {
         Ok(())
     }
 
+    /// The delays the loop effectively runs at, ticks: the playout delay D behind a
+    /// playout buffer, else the nominal `delays` (see [`super::jitter`]).
+    pub fn effective_delays(&self) -> [usize; 2] {
+        match &self.jitter {
+            Some(j) => self.delays.map(|d| j.prediction_delay(d)),
+            None => self.delays,
+        }
+    }
+
+    /// The jitter-free loop the prediction is made for: this one at its
+    /// [`effective_delays`](Self::effective_delays).
+    pub fn prediction_config(&self) -> LoopConfig {
+        let mut c = self.clone();
+        c.delays = self.effective_delays();
+        c.jitter = None;
+        c
+    }
+
     /// True when both users have the same plant, coupling and delay (the thesis case).
     pub fn is_symmetric(&self) -> bool {
         self.plants[0] == self.plants[1]

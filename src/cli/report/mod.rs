@@ -146,11 +146,7 @@ fn run_report(dir: &Path) -> Result<String> {
         recorder::read_rows(&dir.join("user1.csv"), UserRow::parse).map_err(anyhow::Error::msg)?;
     let u2 =
         recorder::read_rows(&dir.join("user2.csv"), UserRow::parse).map_err(anyhow::Error::msg)?;
-    let mut pcfg = cfg.clone();
-    if let Some(j) = cfg.jitter {
-        pcfg.delays = cfg.delays.map(|d| j.prediction_delay(d));
-        pcfg.jitter = None;
-    }
+    let pcfg = cfg.prediction_config();
     let p = sim::predict::predict(&pcfg, Axis::X)?;
     let mut page = Page::new(&format!("hapticnet run report: {}", dir.display()));
     page.section("Check verdict");
