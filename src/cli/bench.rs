@@ -245,3 +245,49 @@ pub fn best_of<T>(repeats: usize, mut f: impl FnMut() -> T) -> (f64, T) {
     }
     (best, last.expect("at least one repeat"))
 }
+
+/// Runs a compiled-in Python baseline script (`name`, source `script`) with `ctx`'s
+/// interpreter, the JSON `request` on stdin, and returns its JSON answer (an
+/// `error` key in it is an error).
+pub fn run_python(
+    ctx: &Ctx,
+    name: &str,
+    script: &str,
+    request: &serde_json::Value,
+) -> Result<serde_json::Value> {
+    use anyhow::Context;
+    use std::process::{Command, Stdio};
+    let dir = std::env::temp_dir().join(format!("hapticnet-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let path = dir.join(name);
+    std::fs::write(&path, script)?;
+    let run = || -> Result<serde_json::Value> {
+        let mut child = Command::new(&ctx.python)
+            .arg(&path)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .with_context(|| format!("cannot start {}", ctx.python))?;
+        child
+            .stdin
+            .take()
+            .context("python stdin")?
+            .write_all(request.to_string().as_bytes())?;
+        let out = child.wait_with_output()?;
+        anyhow::ensure!(
+            out.status.success(),
+            "python baseline {name} failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+        let v: serde_json::Value =
+            serde_json::from_slice(&out.stdout).context("python baseline output")?;
+        if let Some(e) = v.get("error") {
+            bail!("python baseline {name}: {e}");
+        }
+        Ok(v)
+    };
+    let r = run();
+    let _ = std::fs::remove_dir_all(&dir);
+    r
+}

@@ -9,8 +9,6 @@ use sim::netloop::LoopConfig;
 use sim::plant::{Axis, PlantSpec};
 use sim::region::{jury_map, jury_map_serial, thesis_grid, AffineCharPoly, JuryMap};
 use sim::stability::Verdict;
-use std::io::Write;
-use std::process::{Command, Stdio};
 
 /// The numpy baseline script, compiled in so the bench always runs the copy that
 /// matches this binary (source: `bench/python/jury_numpy.py`).
@@ -39,51 +37,13 @@ fn counts(m: &JuryMap) -> [u64; 3] {
 }
 
 fn run_python(ctx: &Ctx, form: &AffineCharPoly, ke: &[f64], be: &[f64]) -> Result<PyResult> {
-    let dir = std::env::temp_dir().join(format!("hapticnet-bench-{}", std::process::id()));
-    let r = run_python_in(&dir, ctx, form, ke, be);
-    let _ = std::fs::remove_dir_all(&dir);
-    r
-}
-
-fn run_python_in(
-    dir: &std::path::Path,
-    ctx: &Ctx,
-    form: &AffineCharPoly,
-    ke: &[f64],
-    be: &[f64],
-) -> Result<PyResult> {
-    std::fs::create_dir_all(dir)?;
-    let script = dir.join("jury_numpy.py");
-    std::fs::write(&script, SCRIPT)?;
     let req = serde_json::json!({
         "a": form.a, "b": form.b_ke, "c": form.c_be, "ke": ke, "be": be,
         "tol": sim::stability::JURY_REL_TOL,
         "repeats": if ctx.quick { 2 } else { 5 },
         "roots_points": if ctx.quick { 1000 } else { 5000 },
     });
-    let mut child = Command::new(&ctx.python)
-        .arg(&script)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .with_context(|| format!("cannot start {}", ctx.python))?;
-    child
-        .stdin
-        .take()
-        .context("python stdin")?
-        .write_all(req.to_string().as_bytes())?;
-    let out = child.wait_with_output()?;
-    anyhow::ensure!(
-        out.status.success(),
-        "python baseline failed: {}",
-        String::from_utf8_lossy(&out.stderr).trim()
-    );
-    let v: serde_json::Value =
-        serde_json::from_slice(&out.stdout).context("python baseline output")?;
-    if let Some(e) = v.get("error") {
-        anyhow::bail!("python baseline: {e}");
-    }
+    let v = super::run_python(ctx, "jury_numpy.py", SCRIPT, &req)?;
     let f = |k: &str| v.get(k).and_then(|x| x.as_f64()).context(k.to_string());
     let c = |k: &str| {
         v.get("counts")

@@ -63,8 +63,6 @@ fn inlined_agrees(cfg: &LoopConfig, ticks: u64) -> Result<bool> {
 /// arithmetic: its rate in ticks/s and whether its final X₁, C₁ equal Rust's bit for
 /// bit after the same number of ticks.
 fn python_rate(ctx: &Ctx, cfg: &LoopConfig, ticks: u64) -> Result<(f64, bool)> {
-    use std::io::Write;
-    use std::process::{Command, Stdio};
     const SCRIPT: &str = include_str!("../../../bench/python/loop_python.py");
     let b = InlinedLoop::new(cfg).context("no inlined baseline for this plant")?;
     let (phi, gamma, c, [ke, be, k, bb, t, ks]) = b.constants();
@@ -73,34 +71,11 @@ fn python_rate(ctx: &Ctx, cfg: &LoopConfig, ticks: u64) -> Result<(f64, bool)> {
     for _ in 0..ticks {
         last = rust.step();
     }
-    let dir = std::env::temp_dir().join(format!("hapticnet-bench-loop-{}", std::process::id()));
-    std::fs::create_dir_all(&dir)?;
-    let script = dir.join("loop_python.py");
-    std::fs::write(&script, SCRIPT)?;
     let req = serde_json::json!({
         "phi": phi, "gamma": gamma, "c": c, "ke": ke, "be": be, "k": k, "b": bb, "t": t,
         "ks": ks, "ticks": ticks, "repeats": if ctx.quick { 1 } else { 3 },
     });
-    let mut child = Command::new(&ctx.python)
-        .arg(&script)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .with_context(|| format!("cannot start {}", ctx.python))?;
-    child
-        .stdin
-        .take()
-        .context("python stdin")?
-        .write_all(req.to_string().as_bytes())?;
-    let out = child.wait_with_output()?;
-    let _ = std::fs::remove_dir_all(&dir);
-    anyhow::ensure!(
-        out.status.success(),
-        "python loop baseline failed: {}",
-        String::from_utf8_lossy(&out.stderr).trim()
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).context("python output")?;
+    let v = super::run_python(ctx, "loop_python.py", SCRIPT, &req)?;
     let secs = v["seconds"].as_f64().context("seconds")?;
     let hex = |x: f64| -> String {
         // Python's float.hex(): 0x1.<13 hex digits>p<exp> for normal numbers.
