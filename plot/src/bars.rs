@@ -30,8 +30,14 @@ impl BarChart {
     pub fn svg_string(&self) -> Result<String, PlotError> {
         crate::svg_doc(self)
     }
+}
 
-    fn checked(&self) -> Result<(), PlotError> {
+impl crate::Chart for BarChart {
+    fn size(&self) -> (u32, u32) {
+        (DEFAULT_SIZE.0, DEFAULT_SIZE.1 * 2 / 3)
+    }
+
+    fn check(&self) -> Result<(), PlotError> {
         if self.bars.is_empty() {
             return Err(PlotError::Invalid("bar chart has no bars".into()));
         }
@@ -41,7 +47,7 @@ impl BarChart {
         Ok(())
     }
 
-    fn draw_on<DB: DrawingBackend>(
+    fn draw<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
         path: &Path,
@@ -119,24 +125,6 @@ impl BarChart {
                 .map_err(&e)?;
         }
         Ok(())
-    }
-}
-
-impl crate::Chart for BarChart {
-    fn size(&self) -> (u32, u32) {
-        (DEFAULT_SIZE.0, DEFAULT_SIZE.1 * 2 / 3)
-    }
-
-    fn check(&self) -> Result<(), PlotError> {
-        self.checked()
-    }
-
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        path: &Path,
-    ) -> Result<(), PlotError> {
-        self.draw_on(root, path)
     }
 }
 

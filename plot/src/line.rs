@@ -92,13 +92,6 @@ fn range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 }
 
 impl LineChart {
-    fn checked(&self) -> Result<(), PlotError> {
-        if self.panels.is_empty() || self.panels.iter().all(|p| p.series.is_empty()) {
-            return Err(PlotError::Invalid("line chart has no series".into()));
-        }
-        Ok(())
-    }
-
     /// Writes the chart to `path` (`.png` or `.svg`).
     pub fn write(&self, path: &Path) -> Result<(), PlotError> {
         crate::write_file(self, path)
@@ -108,8 +101,22 @@ impl LineChart {
     pub fn svg_string(&self) -> Result<String, PlotError> {
         crate::svg_doc(self)
     }
+}
 
-    fn draw_on<DB: DrawingBackend>(
+impl crate::Chart for LineChart {
+    fn size(&self) -> (u32, u32) {
+        let h = (DEFAULT_SIZE.1 / 2).max(300) * self.panels.len() as u32 + 60;
+        (DEFAULT_SIZE.0, h)
+    }
+
+    fn check(&self) -> Result<(), PlotError> {
+        if self.panels.is_empty() || self.panels.iter().all(|p| p.series.is_empty()) {
+            return Err(PlotError::Invalid("line chart has no series".into()));
+        }
+        Ok(())
+    }
+
+    fn draw<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
         path: &Path,
@@ -168,25 +175,6 @@ impl LineChart {
                 .map_err(&e)?;
         }
         Ok(())
-    }
-}
-
-impl crate::Chart for LineChart {
-    fn size(&self) -> (u32, u32) {
-        let h = (DEFAULT_SIZE.1 / 2).max(300) * self.panels.len() as u32 + 60;
-        (DEFAULT_SIZE.0, h)
-    }
-
-    fn check(&self) -> Result<(), PlotError> {
-        self.checked()
-    }
-
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        path: &Path,
-    ) -> Result<(), PlotError> {
-        self.draw_on(root, path)
     }
 }
 

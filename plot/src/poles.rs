@@ -26,8 +26,14 @@ impl PoleMap {
     pub fn svg_string(&self) -> Result<String, PlotError> {
         crate::svg_doc(self)
     }
+}
 
-    fn checked(&self) -> Result<(), PlotError> {
+impl crate::Chart for PoleMap {
+    fn size(&self) -> (u32, u32) {
+        SIZE
+    }
+
+    fn check(&self) -> Result<(), PlotError> {
         if self
             .poles
             .iter()
@@ -38,7 +44,7 @@ impl PoleMap {
         Ok(())
     }
 
-    fn draw_on<DB: DrawingBackend>(
+    fn draw<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
         path: &Path,
@@ -95,24 +101,6 @@ impl PoleMap {
             .draw()
             .map_err(&e)?;
         Ok(())
-    }
-}
-
-impl crate::Chart for PoleMap {
-    fn size(&self) -> (u32, u32) {
-        SIZE
-    }
-
-    fn check(&self) -> Result<(), PlotError> {
-        self.checked()
-    }
-
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        path: &Path,
-    ) -> Result<(), PlotError> {
-        self.draw_on(root, path)
     }
 }
 

@@ -101,8 +101,14 @@ impl RegionMap {
     pub fn svg_string(&self) -> Result<String, PlotError> {
         crate::svg_doc(self)
     }
+}
 
-    fn checked(&self) -> Result<(), PlotError> {
+impl crate::Chart for RegionMap {
+    fn size(&self) -> (u32, u32) {
+        DEFAULT_SIZE
+    }
+
+    fn check(&self) -> Result<(), PlotError> {
         let inc = |v: &[f64]| v.windows(2).all(|w| w[0] < w[1]) && v.iter().all(|x| x.is_finite());
         if self.xs.is_empty() || self.ys.is_empty() {
             return Err(PlotError::Invalid("region map has an empty axis".into()));
@@ -132,7 +138,7 @@ impl RegionMap {
         Ok(())
     }
 
-    fn draw_on<DB: DrawingBackend>(
+    fn draw<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
         path: &Path,
@@ -214,24 +220,6 @@ impl RegionMap {
             .draw()
             .map_err(&e)?;
         Ok(())
-    }
-}
-
-impl crate::Chart for RegionMap {
-    fn size(&self) -> (u32, u32) {
-        DEFAULT_SIZE
-    }
-
-    fn check(&self) -> Result<(), PlotError> {
-        self.checked()
-    }
-
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-        path: &Path,
-    ) -> Result<(), PlotError> {
-        self.draw_on(root, path)
     }
 }
 
