@@ -10,13 +10,15 @@
 //! server stays up, its resident memory stays below a generous bound, and the server
 //! counts the rejections by reason. No timing assertions. The RNG seed is printed
 //! (set `HNET_FLOOD_SEED` to repeat a run).
+mod common;
+use common::{bin, listening_addr, Proc};
 
 use protocol::auth::{seal, Secret, TAG_LEN};
 use protocol::{
     encode_into, Header, Join, Leave, LeaveReason, Message, Packet, Sender, SlotRequest,
     SoftwareVersion, Uplink,
 };
-use std::io::{BufRead, BufReader, Read};
+use std::io::Read;
 use std::net::{SocketAddr, UdpSocket};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -25,18 +27,6 @@ use std::time::Duration;
 
 const SECRET: &str = "flood-test-secret";
 const HOSTILE: usize = 100_000;
-
-fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_hapticnet")
-}
-
-struct Proc(std::process::Child);
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
 
 /// xorshift64*: a tiny deterministic RNG (no dependency).
 struct Rng(u64);
@@ -161,16 +151,7 @@ fn hostile_flood_does_not_disturb_a_lockstep_session() {
             .unwrap(),
     );
     let spid = server.0.id();
-    let mut line = String::new();
-    BufReader::new(server.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let server_addr: SocketAddr = line
-        .trim()
-        .strip_prefix("listening ")
-        .unwrap()
-        .parse()
-        .unwrap();
+    let server_addr: SocketAddr = listening_addr(&mut server.0);
     let relay = relay(server_addr);
     let relay_addr = relay.sock.local_addr().unwrap().to_string();
     let client = |u: &str, to: &str| {

@@ -2,7 +2,7 @@
 //! No timing assertions: lockstep runs are compared tick by tick.
 
 mod common;
-use common::{bin, column, run_ok, tmp};
+use common::{bin, column, listening_addr, run_ok, tmp, wait_exit, Proc};
 use std::process::Command;
 
 #[test]
@@ -202,34 +202,11 @@ fn realtime_two_seconds_completes_and_replay_holds() {
     assert!(late.iter().all(|l| l.is_finite() && *l >= 0.0));
 }
 
-/// A child process killed (SIGKILL) on drop.
-struct Proc(std::process::Child);
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Waits for `child` to exit by itself, at most `secs` (a hang guard, not a timing
-/// assertion: the expected exit is well under a second after the cause).
-fn wait_exit(child: &mut std::process::Child, secs: u64) -> Option<std::process::ExitStatus> {
-    let limit = std::time::Instant::now() + std::time::Duration::from_secs(secs);
-    while std::time::Instant::now() < limit {
-        if let Some(st) = child.try_wait().unwrap() {
-            return Some(st);
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    None
-}
-
 /// Issue #4 test 5: a client killed with SIGKILL mid-run. The server notices the
 /// silence, ends the session and records why; the surviving client is told and
 /// exits by itself with the "ended early" code; the recordings are readable.
 #[test]
 fn client_killed_mid_run_server_ends_session_and_records_it() {
-    use std::io::{BufRead, BufReader};
     use std::process::Stdio;
     let dir = tmp("killed");
     let session = [
@@ -259,11 +236,7 @@ fn client_killed_mid_run_server_ends_session_and_records_it() {
             .spawn()
             .unwrap(),
     );
-    let mut line = String::new();
-    BufReader::new(server.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let addr = line.trim().strip_prefix("listening ").unwrap().to_string();
+    let addr = listening_addr(&mut server.0).to_string();
     let client = |u: &str| {
         Proc(
             Command::new(bin())

@@ -3,25 +3,15 @@
 //! accepts the new address only because the packets carry valid tags and fresh
 //! sequence numbers, rebinds the slot, and the lockstep session completes and replays
 //! exactly. No timing assertions.
+mod common;
+use common::{bin, listening_addr, Proc};
 
-use std::io::{BufRead, BufReader, Read};
+use std::io::Read;
 use std::net::{SocketAddr, UdpSocket};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
-
-fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_hapticnet")
-}
-
-struct Proc(std::process::Child);
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
 
 struct Nat {
     front: UdpSocket,
@@ -65,16 +55,7 @@ fn slot_rebinds_to_a_new_source_address_with_valid_tags() {
             .spawn()
             .unwrap(),
     );
-    let mut line = String::new();
-    BufReader::new(server.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let server_addr: SocketAddr = line
-        .trim()
-        .strip_prefix("listening ")
-        .unwrap()
-        .parse()
-        .unwrap();
+    let server_addr: SocketAddr = listening_addr(&mut server.0);
     let front = UdpSocket::bind("127.0.0.1:0").unwrap();
     front
         .set_read_timeout(Some(Duration::from_millis(50)))

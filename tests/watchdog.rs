@@ -4,33 +4,13 @@
 //! resumes when user 2 is back, the rows are flagged, and the recording still
 //! replays exactly. No timing assertions: the stop is the cause, its length is far
 //! from any threshold.
+mod common;
+use common::{bin, column, listening_addr, Proc};
 
-use std::io::{BufRead, BufReader};
-use std::path::Path;
 use std::process::{Command, Stdio};
 
-const FLAG_WATCHDOG: u64 = 1 << 6;
-
-fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_hapticnet")
-}
-
-struct Proc(std::process::Child);
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn column(path: &Path, name: &str) -> Vec<f64> {
-    let mut r = csv::Reader::from_path(path).unwrap();
-    let h = r.headers().unwrap().clone();
-    let i = h.iter().position(|c| c == name).unwrap();
-    r.records()
-        .map(|x| x.unwrap()[i].parse().unwrap())
-        .collect()
-}
+/// The degraded-row flag, from the model that writes it.
+const FLAG_WATCHDOG: u64 = sim::netloop::record::FLAG_WATCHDOG as u64;
 
 #[test]
 fn stalled_peer_trips_the_watchdog_and_the_run_still_replays() {
@@ -54,11 +34,7 @@ fn stalled_peer_trips_the_watchdog_and_the_run_still_replays() {
             .spawn()
             .unwrap(),
     );
-    let mut line = String::new();
-    BufReader::new(server.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let addr = line.trim().strip_prefix("listening ").unwrap().to_string();
+    let addr = listening_addr(&mut server.0).to_string();
     let client = |u: &str| {
         Proc(
             Command::new(bin())

@@ -43,3 +43,41 @@ pub fn column(path: &Path, name: &str) -> Vec<f64> {
         .map(|x| x.unwrap()[i].parse().unwrap())
         .collect()
 }
+
+/// A child process killed (SIGKILL) and reaped on drop, so no test leaves one behind.
+pub struct Proc(pub std::process::Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Waits for `child` to exit by itself, at most `secs` (a hang guard, not a timing
+/// assertion).
+pub fn wait_exit(child: &mut std::process::Child, secs: u64) -> Option<std::process::ExitStatus> {
+    let limit = std::time::Instant::now() + std::time::Duration::from_secs(secs);
+    while std::time::Instant::now() < limit {
+        if let Some(st) = child.try_wait().unwrap() {
+            return Some(st);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    None
+}
+
+/// The address a spawned `hapticnet server` (stdout piped) prints on its first line,
+/// `listening ADDR`. Takes the child's stdout.
+pub fn listening_addr(server: &mut std::process::Child) -> std::net::SocketAddr {
+    use std::io::{BufRead, BufReader};
+    let mut line = String::new();
+    BufReader::new(server.stdout.take().expect("server stdout piped"))
+        .read_line(&mut line)
+        .unwrap();
+    line.trim()
+        .strip_prefix("listening ")
+        .unwrap_or_else(|| panic!("unexpected server output '{}'", line.trim()))
+        .parse()
+        .unwrap()
+}
