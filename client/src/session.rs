@@ -193,16 +193,6 @@ enum NetEvent {
     Leave(LeaveReason, String),
 }
 
-fn header(slot: protocol::Slot, sid: u64, tick: u64, seq: u64, hash: u64) -> Header {
-    Header {
-        sender: slot.sender(),
-        session_id: sid,
-        tick,
-        seq,
-        config_hash: hash,
-    }
-}
-
 /// Joins `opts.server`, runs the session to its end, and records it.
 pub async fn run_client(opts: ClientOptions) -> Result<ClientReport, ClientError> {
     let bind: SocketAddr = if opts.server.is_ipv4() {
@@ -394,7 +384,13 @@ async fn run_session(opts: &ClientOptions, sock: Link) -> Result<ClientReport, C
     // Network side: datagrams both ways until the loop ends. A Heartbeat goes out
     // whenever nothing was sent for HEARTBEAT_INTERVAL (e.g. a lockstep client waiting
     // for its peer), so the server's silence timeout only fires for a peer that is gone.
-    let mut seq = 1u64;
+    // The Join went out as seq 0; the session's packets are numbered from 2.
+    let mut outbox = protocol::Outbox {
+        sender: slot.sender(),
+        session_id: sid,
+        config_hash: hash,
+        next_seq: 2,
+    };
     let mut last_tick = 0u64;
     let mut last_sent = Instant::now();
     let mut beat = tokio::time::interval(HEARTBEAT_INTERVAL);
@@ -402,9 +398,8 @@ async fn run_session(opts: &ClientOptions, sock: Link) -> Result<ClientReport, C
         tokio::select! {
             m = up_rx.recv() => {
                 let Some((tick, msg)) = m else { break };
-                seq += 1;
                 last_tick = tick;
-                let p = Packet::new(header(slot, sid, tick, seq, hash), msg);
+                let p = outbox.packet(tick, msg);
                 if let Some(len) = encode_sealed(&link, &p, &mut tx) {
                     sock.send(&tx[..len]).await;
                     last_sent = Instant::now();
@@ -412,8 +407,7 @@ async fn run_session(opts: &ClientOptions, sock: Link) -> Result<ClientReport, C
             }
             _ = beat.tick() => {
                 if last_sent.elapsed() >= HEARTBEAT_INTERVAL {
-                    seq += 1;
-                    let p = Packet::new(header(slot, sid, last_tick, seq, hash), Message::Heartbeat);
+                    let p = outbox.packet(last_tick, Message::Heartbeat);
                     if let Some(len) = encode_sealed(&link, &p, &mut tx) {
                         sock.send(&tx[..len]).await;
                         last_sent = Instant::now();

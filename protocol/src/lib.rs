@@ -47,6 +47,7 @@ pub mod convert;
 mod error;
 mod hash;
 mod message;
+mod outbox;
 mod seq;
 mod validate;
 
@@ -58,6 +59,7 @@ pub use message::{
     MessageKind, Packet, ProfileKind, Reject, RejectReason, Sender, SessionConfig, Slot,
     SlotRequest, SoftwareVersion, Start, TimingMode, Uplink, Welcome,
 };
+pub use outbox::Outbox;
 pub use seq::{SeqStatus, SeqTracker};
 pub use validate::{sender_allowed, validate, Expect, Refusal};
 

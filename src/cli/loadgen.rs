@@ -96,25 +96,13 @@ fn cpu_seconds(pid: u32) -> Result<f64> {
 /// One simulated user.
 struct User {
     sock: UdpSocket,
-    sender: Sender,
-    session: u64,
-    hash: u64,
-    seq: u64,
+    /// Header fields and sequence numbers of this user's packets.
+    out: Outbox,
 }
 
 impl User {
     fn send(&mut self, tick: u64, m: Message, tx: &mut [u8]) -> std::io::Result<()> {
-        let p = Packet::new(
-            Header {
-                sender: self.sender,
-                session_id: self.session,
-                tick,
-                seq: self.seq,
-                config_hash: self.hash,
-            },
-            m,
-        );
-        self.seq += 1;
+        let p = self.out.packet(tick, m);
         let n = encode_into(&p, tx).map_err(|e| std::io::Error::other(e.to_string()))?;
         self.sock.send(&tx[..n]).map(|_| ())
     }
@@ -159,10 +147,12 @@ fn join_all(server: SocketAddr, first_id: u64, n: usize) -> Result<Vec<User>> {
             sock.set_nonblocking(true)?;
             let mut u = User {
                 sock,
-                sender,
-                session: first_id + s,
-                hash: 0,
-                seq: 0,
+                out: Outbox {
+                    sender,
+                    session_id: first_id + s,
+                    config_hash: 0,
+                    next_seq: 0,
+                },
             };
             u.send(
                 0,
@@ -174,7 +164,7 @@ fn join_all(server: SocketAddr, first_id: u64, n: usize) -> Result<Vec<User>> {
                 &mut tx,
             )?;
             let w = recv_kind(&u.sock, MessageKind::Welcome, &mut rx)?;
-            u.hash = w.header.config_hash;
+            u.out.config_hash = w.header.config_hash;
             users.push(u);
         }
     }

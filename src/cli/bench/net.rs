@@ -198,26 +198,14 @@ fn spawn_server_on(
 /// One user on its own QUIC connection, speaking the wire protocol.
 struct QuicUser {
     link: client::quic::QuicLink,
-    sender: Sender,
-    session: u64,
-    hash: u64,
-    seq: u64,
+    /// Header fields and sequence numbers of this user's packets.
+    out: Outbox,
     tx: Vec<u8>,
 }
 
 impl QuicUser {
     fn send(&mut self, tick: u64, m: Message) -> Result<()> {
-        let p = Packet::new(
-            Header {
-                sender: self.sender,
-                session_id: self.session,
-                tick,
-                seq: self.seq,
-                config_hash: self.hash,
-            },
-            m,
-        );
-        self.seq += 1;
+        let p = self.out.packet(tick, m);
         let n = encode_into(&p, &mut self.tx)?;
         self.link
             .conn
@@ -278,10 +266,12 @@ fn quic_rtt(n: usize) -> Result<Vec<f64>> {
             let link = client::quic::connect(addr, pin, Duration::from_secs(5)).await?;
             let mut u = QuicUser {
                 link,
-                sender,
-                session: 42,
-                hash: 0,
-                seq: 0,
+                out: Outbox {
+                    sender,
+                    session_id: 42,
+                    config_hash: 0,
+                    next_seq: 0,
+                },
                 tx: vec![0; MAX_PACKET_LEN],
             };
             u.send(
@@ -293,7 +283,7 @@ fn quic_rtt(n: usize) -> Result<Vec<f64>> {
                 }),
             )?;
             let w = u.recv_kind(MessageKind::Welcome).await?;
-            u.hash = w.header.config_hash;
+            u.out.config_hash = w.header.config_hash;
             users.push(u);
         }
         let [mut u1, mut u2]: [QuicUser; 2] =
@@ -319,27 +309,15 @@ fn quic_rtt(n: usize) -> Result<Vec<f64>> {
 /// One user of a session, speaking the wire protocol.
 pub struct User {
     sock: UdpSocket,
-    sender: Sender,
-    session: u64,
-    hash: u64,
-    seq: u64,
+    /// Header fields and sequence numbers of this user's packets.
+    out: Outbox,
     tx: Vec<u8>,
     rx: Vec<u8>,
 }
 
 impl User {
     fn send(&mut self, tick: u64, m: Message) -> Result<()> {
-        let p = Packet::new(
-            Header {
-                sender: self.sender,
-                session_id: self.session,
-                tick,
-                seq: self.seq,
-                config_hash: self.hash,
-            },
-            m,
-        );
-        self.seq += 1;
+        let p = self.out.packet(tick, m);
         let n = encode_into(&p, &mut self.tx)?;
         self.sock.send(&self.tx[..n])?;
         Ok(())
@@ -390,10 +368,12 @@ pub fn join_pair(server: SocketAddr, session: u64) -> Result<[User; 2]> {
     let mk = |sender| -> Result<User> {
         Ok(User {
             sock: client_socket(server)?,
-            sender,
-            session,
-            hash: 0,
-            seq: 0,
+            out: Outbox {
+                sender,
+                session_id: session,
+                config_hash: 0,
+                next_seq: 0,
+            },
             tx: vec![0; MAX_PACKET_LEN],
             rx: vec![0; 2048],
         })
@@ -409,7 +389,7 @@ pub fn join_pair(server: SocketAddr, session: u64) -> Result<[User; 2]> {
             }),
         )?;
         let w = u.recv_kind(MessageKind::Welcome)?;
-        u.hash = w.header.config_hash;
+        u.out.config_hash = w.header.config_hash;
     }
     for u in users.iter_mut() {
         u.recv_kind(MessageKind::Start)?;
