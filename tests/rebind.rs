@@ -2,7 +2,12 @@
 //! to a new upstream socket (a NAT giving the flow a new public port). The server
 //! accepts the new address only because the packets carry valid tags and fresh
 //! sequence numbers, rebinds the slot, and the lockstep session completes and replays
-//! exactly. No timing assertions.
+//! exactly.
+//!
+//! The opposite case: a copier sees every packet of user 1 and sends a copy from its
+//! own address that reaches the server *before* the original (RFC 9000 §9.3.3,
+//! off-path packet forwarding). The slot must not move: the session completes with
+//! 0 rebinds. No timing assertions.
 mod common;
 use common::{bin, listening_addr, Proc};
 
@@ -41,9 +46,32 @@ fn upstream_socket(server: SocketAddr) -> Arc<UdpSocket> {
     Arc::new(s)
 }
 
+/// What the relay in front of user 1 does.
+#[derive(Clone, Copy, PartialEq)]
+enum Relay {
+    /// After 600 packets, switch to a new upstream socket for good.
+    Nat,
+    /// After 600 packets, send a copy of each packet from another socket first.
+    Copier,
+}
+
 #[test]
 fn slot_rebinds_to_a_new_source_address_with_valid_tags() {
-    let dir = std::env::temp_dir().join(format!("hapticnet-rebind-{}", std::process::id()));
+    let line = run_through(Relay::Nat, "nat");
+    assert!(line.contains(" 1 rebinds"), "{line}");
+}
+
+#[test]
+fn a_copy_that_overtakes_the_original_does_not_move_the_slot() {
+    let line = run_through(Relay::Copier, "copier");
+    assert!(line.contains(" 0 rebinds"), "{line}");
+    assert!(line.contains("\"auth: replayed\""), "{line}");
+}
+
+/// Runs a lockstep session with user 1 behind `relay`; checks that both clients
+/// finish and the replay holds; returns the server's stats line.
+fn run_through(relay: Relay, tag: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("hapticnet-rebind-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let mut server = Proc(
         Command::new(bin())
@@ -68,6 +96,7 @@ fn slot_rebinds_to_a_new_source_address_with_valid_tags() {
     });
     downstream(nat.clone(), nat.up.lock().unwrap().clone());
     let n2 = nat.clone();
+    let copier = upstream_socket(server_addr);
     let forwarder = std::thread::spawn(move || {
         let mut buf = [0u8; 2048];
         let mut forwarded = 0u64;
@@ -77,7 +106,12 @@ fn slot_rebinds_to_a_new_source_address_with_valid_tags() {
             };
             *n2.client.lock().unwrap() = Some(from);
             forwarded += 1;
-            if forwarded == 600 {
+            if relay == Relay::Copier && forwarded > 600 {
+                // The copy leaves first, from the copier's own address; it does not
+                // forward what the server sends it.
+                let _ = copier.send(&buf[..n]);
+            }
+            if relay == Relay::Nat && forwarded == 600 {
                 // The NAT's mapping changes: a new public port from now on.
                 let fresh = upstream_socket(server_addr);
                 downstream(n2.clone(), fresh.clone());
@@ -126,7 +160,6 @@ fn slot_rebinds_to_a_new_source_address_with_valid_tags() {
         .unwrap();
     let line = stats.lines().find(|l| l.starts_with("server: ")).unwrap();
     println!("{line}");
-    assert!(line.contains(" 1 rebinds"), "{line}");
     std::fs::copy(
         dir.join("server/session-1/server.csv"),
         dir.join("server.csv"),
@@ -135,4 +168,5 @@ fn slot_rebinds_to_a_new_source_address_with_valid_tags() {
     let out = Command::new(bin()).arg("check").arg(&dir).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("replay: holds"), "{text}");
+    line.to_string()
 }

@@ -101,7 +101,8 @@ pub fn run(data: &[u8]) {
                 let mut tag = [0u8; TAG_LEN];
                 tag[0] = b;
                 let seq = u64::from(u16::from_le_bytes([b, c]));
-                let r = auth[slot.index()].admit(op, &tag, seq, c & 1 == 0);
+                let from = std::net::SocketAddr::from(([127, 0, 0, 1], u16::from(c >> 1)));
+                let r = auth[slot.index()].admit(op, &tag, seq, from, c & 1 == 0);
                 assert!(r.is_err(), "a forged tag was admitted");
             }
             _ => s.heard(slot, now),

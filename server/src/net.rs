@@ -433,8 +433,8 @@ impl Server {
                 return;
             };
             let bound = l.session.peer(slot) == Some(from);
-            match a.admit(covered, tag, pkt.header.seq, bound) {
-                Ok(Admit::Bound) => {}
+            match a.admit(covered, tag, pkt.header.seq, from, bound) {
+                Ok(Admit::Bound) | Ok(Admit::Candidate) => {}
                 Ok(Admit::Rebind) => {
                     tracing::info!("session {sid}: user {} rebound to {from}", slot.code());
                     l.session.rebind(slot, from);
