@@ -87,6 +87,9 @@ struct Server {
     /// Unauthenticated Rejects still allowed until the next timer tick (no reflection
     /// flood from spoofed Joins).
     plain_reject_budget: u32,
+    /// The session the last datagram was for: the only one it can have ended, so
+    /// only it is checked after a datagram (all of them after a timer tick).
+    touched: Option<u64>,
 }
 
 /// Unauthenticated Rejects allowed per 50 ms timer tick.
@@ -156,12 +159,14 @@ pub(crate) async fn serve_on<D: Datagrams>(
         gate,
         raw: Vec::new(),
         plain_reject_budget: PLAIN_REJECTS_PER_TICK,
+        touched: None,
     };
     let mut buf = vec![0u8; 2048];
     let mut tx = vec![0u8; protocol::MAX_PACKET_LEN + TRAILER_MAX];
     let mut timer = tokio::time::interval(Duration::from_millis(50));
     tokio::pin!(shutdown);
     loop {
+        let mut sweep_all = false;
         tokio::select! {
             _ = &mut shutdown => break,
             _ = timer.tick() => {
@@ -170,6 +175,7 @@ pub(crate) async fn serve_on<D: Datagrams>(
                 for l in srv.sessions.values_mut() {
                     l.session.on_timer(now, &mut srv.out);
                 }
+                sweep_all = true;
             }
             r = socket.recv_dgram(&mut buf) => match r {
                 Ok((n, from)) => srv.datagram(&buf[..n], from, now_ms()),
@@ -180,12 +186,26 @@ pub(crate) async fn serve_on<D: Datagrams>(
         for (to, bytes) in srv.raw.drain(..) {
             let _ = socket.send_dgram(&bytes, to).await;
         }
-        // Retire ended sessions: close their recordings.
-        let ended: Vec<Live> = srv
-            .sessions
-            .extract_if(|_, l| l.session.ended().is_some())
-            .map(|(_, l)| l)
-            .collect();
+        // Retire ended sessions: close their recordings. A datagram can only have
+        // ended its own session, so the per-datagram cost does not grow with the
+        // number of sessions.
+        let touched = srv.touched.take();
+        let ended: Vec<Live> = if sweep_all {
+            srv.sessions
+                .extract_if(|_, l| l.session.ended().is_some())
+                .map(|(_, l)| l)
+                .collect()
+        } else {
+            touched
+                .filter(|sid| {
+                    srv.sessions
+                        .get(sid)
+                        .is_some_and(|l| l.session.ended().is_some())
+                })
+                .and_then(|sid| srv.sessions.remove(&sid))
+                .into_iter()
+                .collect()
+        };
         for l in ended {
             if srv.recently_ended.len() == RECENTLY_ENDED {
                 srv.recently_ended.pop_front();
@@ -397,6 +417,7 @@ impl Server {
         } else {
             pkt.header.session_id
         };
+        self.touched = Some(sid);
         if let Message::Join(j) = &pkt.message {
             let mut nonce_c = None;
             if let (Some(gate), Some((covered, tag))) = (&self.gate, auth) {
