@@ -52,7 +52,7 @@ impl LinearPlant {
     /// Orders 1 to 4 run a loop of fixed length (unrolled by the compiler); every
     /// order performs the same operations in the same order, so results are
     /// identical bit for bit.
-    #[inline]
+    #[inline(always)]
     pub fn output(&self) -> f64 {
         match self.n {
             1 => self.output_n::<1>(),
@@ -83,7 +83,7 @@ impl LinearPlant {
 
     /// Advances one tick with input `u` (N) held (fixed-length loops for orders 1
     /// to 4, see [`output`](Self::output)).
-    #[inline]
+    #[inline(always)]
     pub fn step(&mut self, u: f64) {
         match self.n {
             1 => self.step_n::<1>(u),
@@ -160,8 +160,16 @@ impl LinearDevice {
 impl Device for LinearDevice {
     #[inline(always)]
     fn velocity(&self) -> [f64; 3] {
-        // Constant indices (no loop), so the result stays in registers.
-        let out = |p: &Option<LinearPlant>| p.as_ref().map_or(0.0, |p| p.output());
+        // Constant indices (no loop), so the result stays in registers; a `match`
+        // rather than a `map_or` closure, which the compiler left as a call (11 % of
+        // the offline loop's time under perf).
+        #[inline(always)]
+        fn out(p: &Option<LinearPlant>) -> f64 {
+            match p {
+                Some(p) => p.output(),
+                None => 0.0,
+            }
+        }
         [out(&self.axes[0]), out(&self.axes[1]), out(&self.axes[2])]
     }
 
