@@ -42,7 +42,7 @@
 //!         let mut pacer = Pacer::new(PacerConfig {
 //!             realtime_priority: Some(80),
 //!             pin_core: Some(1),
-//!             ..PacerConfig::default() // 1 ms period, 200 µs spin margin
+//!             ..PacerConfig::default() // 1 ms period, 300 µs spin margin
 //!         });
 //!         let mut stats = LatenessStats::for_period(pacer.config().period);
 //!         for _ in 0..10_000 {
@@ -81,7 +81,7 @@ pub struct PacerConfig {
     /// Time between deadlines (1 ms for the 1 kHz loop). Must be non-zero.
     pub period: Duration,
     /// How long before each deadline the pacer stops sleeping and starts
-    /// busy-spinning (default 200 µs). Larger values cost CPU but absorb
+    /// busy-spinning (default 300 µs). Larger values cost CPU but absorb
     /// more sleep wake-up jitter; `>= period` means pure spinning.
     pub spin_margin: Duration,
     /// `SCHED_FIFO` priority to request for the loop thread (1–99 on Linux;
@@ -98,10 +98,14 @@ pub struct PacerConfig {
 }
 
 impl PacerConfig {
-    /// Default spin margin: 200 µs.
-    pub const DEFAULT_SPIN_MARGIN: Duration = Duration::from_micros(200);
+    /// Default spin margin: 300 µs. Measured on this VM (`hapticnet bench --quick
+    /// --only rt`, idle machine, 3 runs each): with 200 µs the sleep overshot the
+    /// margin on ~1 % of ticks (lateness p99 6 µs against the busy spin's 1 µs); with
+    /// 300 µs p99 was 1-2 µs, with 350 and 500 µs no better. The cost is the spin:
+    /// ~30 % of one core per client at 1 kHz.
+    pub const DEFAULT_SPIN_MARGIN: Duration = Duration::from_micros(300);
 
-    /// Default configuration with the given `period` (200 µs spin margin, no
+    /// Default configuration with the given `period` (300 µs spin margin, no
     /// RT priority, no pinning).
     pub fn with_period(period: Duration) -> Self {
         Self {
@@ -112,7 +116,7 @@ impl PacerConfig {
 }
 
 impl Default for PacerConfig {
-    /// 1 ms period (1 kHz), 200 µs spin margin, no RT priority, no pinning.
+    /// 1 ms period (1 kHz), 300 µs spin margin, no RT priority, no pinning.
     fn default() -> Self {
         Self {
             period: Duration::from_millis(1),

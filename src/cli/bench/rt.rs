@@ -118,7 +118,7 @@ pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
     let mut out = figs("pacer", &plain, &base, what);
     if let Some(f) = out.first_mut() {
         f.note = Some(format!(
-            "{secs} s at 1 kHz each; default pacer (sleep-then-spin, 200 us margin): {applied_plain}"
+            "{secs} s at 1 kHz each; default pacer (sleep-then-spin, 300 us margin): {applied_plain}"
         ));
     }
     let mut r = figs("pacer_fifo_pinned", &rt, &base, what);
