@@ -111,6 +111,76 @@ fn realtime_through_netem_delay_3ms() {
         "{text}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    assert_ran_3_to_5_ticks_late_without_watchdog(&dir);
+    let log = std::fs::read_to_string(dir.join("netem-user1.log")).unwrap();
+    assert!(log.lines().count() > 100, "every impaired packet is logged");
+}
+
+/// The same experiment through the standalone proxy: server, `hapticnet netem
+/// --up "delay 3ms"` in front of it, and `hapticnet run --server PROXY --server-out
+/// SERVER_OUT`, all real processes on 127.0.0.1:0.
+#[test]
+fn realtime_through_the_netem_proxy_delay_3ms() {
+    use std::process::{Command, Stdio};
+    let dir = tmp("proxy3ms");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut server = common::Proc(
+        Command::new(common::bin())
+            .args(["server", "--listen", "127.0.0.1:0", "--mode", "realtime"])
+            .args(["--duration", "2", "--out"])
+            .arg(dir.join("server"))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let server_addr = common::listening_addr(&mut server.0);
+    // The proxy's stdout goes to a file (it prints statistics at exit).
+    let proxy_out = dir.join("proxy.out");
+    let _proxy = common::Proc(
+        Command::new(common::bin())
+            .args(["netem", "--listen", "127.0.0.1:0", "--forward"])
+            .arg(server_addr.to_string())
+            .args(["--up", "delay 3ms"])
+            .stdout(std::fs::File::create(&proxy_out).unwrap())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let limit = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    let proxy_addr = loop {
+        let text = std::fs::read_to_string(&proxy_out).unwrap_or_default();
+        if let Some(a) = text.lines().find_map(|l| l.strip_prefix("listening ")) {
+            break a.trim().to_string();
+        }
+        assert!(
+            std::time::Instant::now() < limit,
+            "the proxy never listened"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let run = dir.join("run");
+    let out = Command::new(common::bin())
+        .args(["run", "--server", &proxy_addr, "--server-out"])
+        .arg(dir.join("server"))
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        text.contains("replay: holds"),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_ran_3_to_5_ticks_late_without_watchdog(&run);
+}
+
+/// At 1 kHz with 3 ms added to the uplinks, the remote velocity is 3-5 ticks old
+/// (nominal 1 + 3), and the force watchdog never trips: a steady delay is not an
+/// outage (a new VE force arrives every tick). It once did trip, at tick 49, and held
+/// the force at zero for the rest of the run.
+fn assert_ran_3_to_5_ticks_late_without_watchdog(dir: &std::path::Path) {
     let ticks = column(&dir.join("user1.csv"), "tick");
     let src = column(&dir.join("user1.csv"), "xj_tick_x");
     let mut ages: Vec<u64> = ticks
@@ -125,8 +195,13 @@ fn realtime_through_netem_delay_3ms() {
         (3..=5).contains(&median),
         "median remote-velocity age {median} ticks"
     );
-    let log = std::fs::read_to_string(dir.join("netem-user1.log")).unwrap();
-    assert!(log.lines().count() > 100, "every impaired packet is logged");
+    for u in ["user1.csv", "user2.csv"] {
+        let tripped = column(&dir.join(u), "flags")
+            .iter()
+            .filter(|&&f| (f as u32) & sim::netloop::record::FLAG_WATCHDOG != 0)
+            .count();
+        assert_eq!(tripped, 0, "{u}: watchdog flagged {tripped} ticks");
+    }
 }
 
 /// A small sweep over real sockets crossing the d = 2 boundary (be ≈ 12.98 at

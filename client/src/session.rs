@@ -797,9 +797,10 @@ fn run_loop(
             flags |= FLAG_C_HELD;
         }
         let c = inbox.c;
-        // The force limiter: after `trip_ticks` without fresh VE data the applied force
-        // ramps to zero (bit-exact pass-through otherwise); the replay runs the same.
-        let lim = watchdog.apply(inbox.c_tick == Some(n), c);
+        // The force limiter: after `trip_ticks` without a newer VE force the applied
+        // force ramps to zero (bit-exact pass-through otherwise); the replay runs the
+        // same.
+        let lim = watchdog.apply_tick(inbox.c_tick, c);
         if lim.degraded {
             flags |= FLAG_WATCHDOG;
         }

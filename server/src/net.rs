@@ -68,6 +68,23 @@ struct Live {
     sink: recorder::RowSink<ServerRow>,
     /// Keys and replay windows of the two slots (authenticated mode).
     auth: [Option<SlotAuth>; 2],
+    /// This session's recording directory ([`session_dir`]).
+    dir: std::path::PathBuf,
+}
+
+/// A fresh recording directory for session `sid` under `out`: `session-<sid>`, or,
+/// when an earlier session with the same id already recorded there (the server runs
+/// on and a client reuses the id), `session-<sid>.2`, `.3`, … — a recording is never
+/// overwritten.
+pub fn session_dir(out: &std::path::Path, sid: u64) -> std::path::PathBuf {
+    let first = out.join(format!("session-{sid}"));
+    if !first.exists() {
+        return first;
+    }
+    (2u64..)
+        .map(|k| out.join(format!("session-{sid}.{k}")))
+        .find(|p| !p.exists())
+        .unwrap_or(first)
 }
 
 /// The server's state between datagrams.
@@ -211,12 +228,12 @@ pub(crate) async fn serve_on<D: Datagrams>(
                 srv.recently_ended.pop_front();
             }
             srv.recently_ended.push_back(l.session.id());
-            finish(l, &mut srv.stats, &srv.opts.out, &srv.opts.stability);
+            finish(l, &mut srv.stats, &srv.opts.stability);
         }
     }
     for (_, mut l) in srv.sessions.drain() {
         l.session.shutdown(&mut srv.out);
-        finish(l, &mut srv.stats, &srv.opts.out, &srv.opts.stability);
+        finish(l, &mut srv.stats, &srv.opts.stability);
     }
     send_all(&*socket, &mut srv.out, &mut tx, &srv.gate, &srv.sessions).await;
     Ok(srv.stats)
@@ -269,7 +286,7 @@ fn seal_outgoing(
 
 /// Closes a session's recording and writes `session-<id>/session.json`: how and
 /// when it ended (reason, text, VE ticks run, rows recorded and dropped).
-fn finish(l: Live, stats: &mut ServerStats, out: &std::path::Path, stability: &str) {
+fn finish(l: Live, stats: &mut ServerStats, stability: &str) {
     let id = l.session.id();
     let ve_ticks = l.session.next_tick();
     let resent = l.session.resent();
@@ -310,7 +327,7 @@ fn finish(l: Live, stats: &mut ServerStats, out: &std::path::Path, stability: &s
         "rows_dropped": dropped,
         "watchdog_transitions": l.session.watchdog_transitions(),
     });
-    let path = out.join(format!("session-{id}")).join("session.json");
+    let path = l.dir.join("session.json");
     if let Err(e) = std::fs::write(&path, format!("{summary:#}\n")) {
         tracing::error!("write {}: {e}", path.display());
     }
@@ -514,11 +531,8 @@ impl Server {
                 self.refuse_bound(from, sid, RejectReason::SessionFull, text, nonce_c);
                 return;
             }
-            let path = self
-                .opts
-                .out
-                .join(format!("session-{sid}"))
-                .join("server.csv");
+            let dir = session_dir(&self.opts.out, sid);
+            let path = dir.join("server.csv");
             let rec = match Recorder::<ServerRow>::create(&path) {
                 Ok(r) => r,
                 Err(e) => {
@@ -553,6 +567,7 @@ impl Server {
                     rec,
                     sink,
                     auth: [None, None],
+                    dir,
                 },
             );
             tracing::info!("session {sid} created");
@@ -602,5 +617,25 @@ fn reject_name(r: RejectReason) -> &'static str {
         RejectReason::Unauthorized => "reject: unauthorized",
         RejectReason::UnknownSession => "reject: unknown session",
         RejectReason::Malformed => "reject: malformed",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::session_dir;
+
+    #[test]
+    fn a_reused_session_id_never_overwrites_a_recording() {
+        let out = std::env::temp_dir().join(format!("hapticnet-sdir-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let a = session_dir(&out, 7);
+        assert_eq!(a, out.join("session-7"));
+        std::fs::create_dir_all(&a).unwrap();
+        let b = session_dir(&out, 7);
+        assert_eq!(b, out.join("session-7.2"));
+        std::fs::create_dir_all(&b).unwrap();
+        assert_eq!(session_dir(&out, 7), out.join("session-7.3"));
+        assert_eq!(session_dir(&out, 8), out.join("session-8"));
+        let _ = std::fs::remove_dir_all(&out);
     }
 }

@@ -25,9 +25,14 @@ pub struct RunArgs {
     /// Run directory (default runs/<timestamp>).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Use this running server instead of spawning one.
+    /// Use this running server instead of spawning one (its config applies).
     #[arg(long)]
     pub server: Option<SocketAddr>,
+    /// With --server: that server's --out directory. The run uses a session id of its
+    /// own and copies the server's recording of it from there, so the run is checked;
+    /// without it the clients record and `check` is left to the operator.
+    #[arg(long, requires = "server")]
+    pub server_out: Option<PathBuf>,
     /// VE spring k, N/m.
     #[arg(long)]
     pub k: Option<f64>,
@@ -304,13 +309,32 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             addr.parse().context("server address")?
         }
     };
-    println!(
-        "server at {addr} ({}); running {} s in {} mode, recording to {}",
-        a.transport.name(),
-        s.duration,
-        s.mode,
-        dir.display()
-    );
+    // Our own server: session 1. A running server may host other sessions and keep
+    // earlier recordings: a session id of this run's own (never 0 = default).
+    let sid: u64 = match a.server {
+        None => 1,
+        Some(_) => {
+            let t = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos() as u64);
+            ((t ^ (u64::from(std::process::id()) << 32)) & 0x0000_ffff_ffff_ffff) | 1
+        }
+    };
+    if a.server.is_some() {
+        println!(
+            "server at {addr} ({}); session {sid} with the server's config, recording to {}",
+            a.transport.name(),
+            dir.display()
+        );
+    } else {
+        println!(
+            "server at {addr} ({}); running {} s in {} mode, recording to {}",
+            a.transport.name(),
+            s.duration,
+            s.mode,
+            dir.display()
+        );
+    }
     let mut transport_flags = vec![format!("--transport={}", a.transport.name())];
     if let (true, Some(p)) = (quic, &pin) {
         transport_flags.push(format!("--server-cert-sha256={p}"));
@@ -346,6 +370,8 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
                     &addr.to_string(),
                     "--user",
                     &u.to_string(),
+                    "--session",
+                    &sid.to_string(),
                     "--out",
                 ])
                 .arg(&dir)
@@ -398,6 +424,22 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     if !failed.is_empty() {
         bail!("run failed: {}", failed.join("; "));
     }
+    if a.server.is_some() {
+        match &a.server_out {
+            Some(sout) => copy_server_recording(sout, sid, &dir)?,
+            None => {
+                println!(
+                    "not checked: the server's recording of session {sid} is in its --out \
+                     directory (session-{sid}/server.csv); copy it to {} and run \
+                     `hapticnet check {}`, or pass --server-out next time",
+                    dir.join("server.csv").display(),
+                    dir.display()
+                );
+                println!("recorded in {}", dir.display());
+                return Ok(std::process::ExitCode::SUCCESS);
+            }
+        }
+    }
     let outcome = super::check::check_dir(&dir, 1e-12)?;
     std::fs::write(
         dir.join("check.json"),
@@ -413,4 +455,29 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     } else {
         std::process::ExitCode::from(1)
     })
+}
+
+/// Waits (at most 10 s) for a running server to close its recording of session `sid`
+/// under `server_out` (its `session.json` is written last) and copies `server.csv`
+/// into the run directory.
+fn copy_server_recording(
+    server_out: &std::path::Path,
+    sid: u64,
+    dir: &std::path::Path,
+) -> Result<()> {
+    let sdir = server_out.join(format!("session-{sid}"));
+    let limit = Instant::now() + Duration::from_secs(10);
+    while !sdir.join("session.json").exists() {
+        anyhow::ensure!(
+            Instant::now() < limit,
+            "the server's recording of session {sid} did not appear in {} within 10 s \
+             (is --server-out that server's --out directory?)",
+            sdir.display()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let src = sdir.join("server.csv");
+    std::fs::copy(&src, dir.join("server.csv"))
+        .with_context(|| format!("copy {}", src.display()))?;
+    Ok(())
 }

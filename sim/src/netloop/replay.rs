@@ -123,8 +123,8 @@ pub fn replay(cfg: &LoopConfig, sched: &Schedule) -> Result<Trajectory, ReplayEr
 
 /// [`replay`] of a run whose clients limited the force with a
 /// [`ForceWatchdog`](super::watchdog::ForceWatchdog) of settings `wd`: the same state
-/// machine runs on the recorded schedule (fresh = the VE force of the tick itself
-/// was used), so a run in which it acted still replays exactly.
+/// machine runs on the recorded schedule (fresh = the recorded `c_tick` moved
+/// forward), so a run in which it acted still replays exactly.
 pub fn replay_with_watchdog(
     cfg: &LoopConfig,
     sched: &Schedule,
@@ -187,7 +187,7 @@ pub fn replay_with_watchdog(
                 }
             }
             let force = match wds.as_mut() {
-                Some(w) => w[i].apply(us.c_tick == Some(n), c).force,
+                Some(w) => w[i].apply_tick(us.c_tick, c).force,
                 None => c,
             };
             let act = users[i].actuate(cfg, n, force);

@@ -3,6 +3,14 @@
 //! per tick on any axis; when fresh data returns, the force slews back to the
 //! commanded one at `max_step_n` per tick and then passes through unchanged.
 //!
+//! **Fresh** means that a VE force *newer than the last one applied* arrived
+//! ([`ForceWatchdog::apply_tick`]): the tick `c_tick` whose `C` is applied moved
+//! forward. It does not mean "the force of this very tick": under a steady network
+//! delay of a few ticks every force is a few ticks old yet a new one arrives every
+//! tick, and that is a delay experiment, not an outage. (The first version used
+//! `c_tick == n`; a real-time run with `--netem-up "delay 3ms"` then tripped at tick
+//! 49 and held the force at zero for the rest of the run.)
+//!
 //! Sans-IO and allocation-free: it counts ticks, reads no clock. While it has never
 //! tripped, its output is its input bit for bit, so runs without outages (every
 //! lockstep run) are untouched. The client applies it before step 6, and the replay
@@ -75,6 +83,8 @@ pub enum Transition {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ForceWatchdog {
     cfg: WatchdogConfig,
+    /// The newest VE-force tick applied so far.
+    last_c_tick: Option<u64>,
     stale: u64,
     out: [f64; 3],
     step: [f64; 3],
@@ -109,6 +119,7 @@ impl ForceWatchdog {
     pub fn new(cfg: WatchdogConfig) -> ForceWatchdog {
         ForceWatchdog {
             cfg,
+            last_c_tick: None,
             stale: 0,
             out: [0.0; 3],
             step: [0.0; 3],
@@ -123,8 +134,23 @@ impl ForceWatchdog {
         self.transitions
     }
 
-    /// One tick: `fresh` when this tick's data arrived, `c` the commanded (possibly
-    /// held) force. Returns the force to apply.
+    /// One tick with the commanded (possibly held) force `c` (N), which is the VE
+    /// force of tick `c_tick` (`None`: no VE force received yet). Fresh when `c_tick`
+    /// is newer than every earlier one (module docs). Returns the force to apply.
+    pub fn apply_tick(&mut self, c_tick: Option<u64>, c: [f64; 3]) -> Limited {
+        let fresh = match (c_tick, self.last_c_tick) {
+            (Some(t), Some(last)) => t > last,
+            (Some(_), None) => true,
+            (None, _) => false,
+        };
+        if fresh {
+            self.last_c_tick = c_tick;
+        }
+        self.apply(fresh, c)
+    }
+
+    /// One tick: `fresh` when new data arrived, `c` the commanded (possibly held)
+    /// force. Returns the force to apply.
     pub fn apply(&mut self, fresh: bool, c: [f64; 3]) -> Limited {
         self.stale = if fresh {
             0
@@ -230,6 +256,30 @@ mod tests {
         assert!(!l.degraded);
         assert_eq!(w.apply(true, [3.0, 0.0, 0.0]).force, [3.0, 0.0, 0.0]);
         assert_eq!(w.transitions(), 3);
+    }
+
+    #[test]
+    fn a_steady_delay_is_fresh_data_an_outage_is_not() {
+        let mut w = ForceWatchdog::new(cfg());
+        // Every force 2 ticks old (none in the first 2, fewer than trip_ticks = 3), a
+        // new one each tick: never trips.
+        for n in 0..50u64 {
+            let l = w.apply_tick(n.checked_sub(2), [1.0, 0.0, 0.0]);
+            assert!(!l.degraded, "tick {n}");
+        }
+        // Then the forces stop advancing (held at tick 47): trips after 3 ticks.
+        let mut tripped = None;
+        for n in 50..60u64 {
+            if w.apply_tick(Some(47), [1.0, 0.0, 0.0]).transition == Some(Transition::Tripped) {
+                tripped = Some(n);
+            }
+        }
+        assert_eq!(tripped, Some(52));
+        // A stale duplicate (older tick) is not fresh either.
+        assert!(w.apply_tick(Some(40), [1.0, 0.0, 0.0]).degraded);
+        // New data: resumes.
+        let l = w.apply_tick(Some(60), [1.0, 0.0, 0.0]);
+        assert_eq!(l.transition, Some(Transition::Resuming));
     }
 
     #[test]
