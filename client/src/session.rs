@@ -675,7 +675,7 @@ fn run_loop(
             realtime_priority: p.rt_priority,
             pin_core: p.pin_core,
             origin: Some(p.origin),
-            ..PacerConfig::default()
+            ..PacerConfig::with_period(period)
         })
     });
     let mut inbox = Inbox::new();

@@ -105,11 +105,13 @@ impl PacerConfig {
     /// ~30 % of one core per client at 1 kHz.
     pub const DEFAULT_SPIN_MARGIN: Duration = Duration::from_micros(300);
 
-    /// Default configuration with the given `period` (300 µs spin margin, no
-    /// RT priority, no pinning).
+    /// Default configuration with the given `period`: a spin margin of 300 µs, or
+    /// 30 % of the period if that is less (the margin must stay well below the
+    /// period); no RT priority, no pinning.
     pub fn with_period(period: Duration) -> Self {
         Self {
             period,
+            spin_margin: Self::DEFAULT_SPIN_MARGIN.min(period * 3 / 10),
             ..Self::default()
         }
     }
@@ -269,11 +271,13 @@ mod tests {
     fn default_config() {
         let c = PacerConfig::default();
         assert_eq!(c.period, Duration::from_millis(1));
-        assert_eq!(c.spin_margin, Duration::from_micros(200));
+        assert_eq!(c.spin_margin, Duration::from_micros(300));
         assert_eq!((c.realtime_priority, c.pin_core), (None, None));
+        let c = PacerConfig::with_period(Duration::from_millis(10));
+        assert_eq!(c.spin_margin, PacerConfig::DEFAULT_SPIN_MARGIN);
         let c = PacerConfig::with_period(Duration::from_micros(500));
         assert_eq!(c.period, Duration::from_micros(500));
-        assert_eq!(c.spin_margin, PacerConfig::DEFAULT_SPIN_MARGIN);
+        assert_eq!(c.spin_margin, Duration::from_micros(150));
     }
 
     /// Smoke test of the real clock path. No timing assertions: only the
