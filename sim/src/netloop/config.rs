@@ -148,7 +148,17 @@ pub enum ConfigError {
     /// The jitter does not fit the delays.
     #[error(transparent)]
     Jitter(#[from] super::jitter::JitterError),
+    /// A delay (nominal, playout, or nominal plus the largest jitter) beyond
+    /// [`MAX_DELAY_TICKS`].
+    #[error("delay of {0} ticks is beyond the supported {max} ticks", max = MAX_DELAY_TICKS)]
+    DelayTooLong(u64),
 }
+
+/// Longest cross-path delay a loop may have, ticks (1 s at 1 kHz, 10 s at the thesis's
+/// T = 0.01 s). The prediction works on a state of about 2·d + 10 entries (the probed
+/// state matrix and its eigenvalues, O(d³)); without a bound `--delay 100000` asked
+/// for an 80 GB matrix and aborted.
+pub const MAX_DELAY_TICKS: usize = 1000;
 
 impl LoopConfig {
     /// The thesis's symmetric loop: same plant, coupling and delay `d` for both users,
@@ -222,9 +232,21 @@ impl LoopConfig {
         if !self.axes.iter().any(|&a| a) {
             return Err(ConfigError::NoAxis);
         }
+        let too_long = |d: u64| {
+            if d > MAX_DELAY_TICKS as u64 {
+                Err(ConfigError::DelayTooLong(d))
+            } else {
+                Ok(())
+            }
+        };
+        for &d in &self.delays {
+            too_long(d as u64)?;
+        }
         if let Some(j) = &self.jitter {
             for &d in &self.delays {
                 j.validate(d)?;
+                too_long(d as u64 + u64::from(j.dist.max_ticks()))?;
+                too_long(j.prediction_delay(d) as u64)?;
             }
         }
         if let Some(l) = self.force_limit_n {
@@ -306,9 +328,26 @@ mod tests {
         let mut c = ok.clone();
         c.couplings[0].be = f64::NAN;
         assert!(matches!(c.validate(), Err(ConfigError::NotFinite(_))));
-        let mut c = ok;
+        let mut c = ok.clone();
         c.axes = [false; 3];
         assert_eq!(c.validate(), Err(ConfigError::NoAxis));
+        let mut c = ok.clone();
+        c.delays = [MAX_DELAY_TICKS, 1];
+        assert!(c.validate().is_ok());
+        c.delays = [1, MAX_DELAY_TICKS + 1];
+        assert_eq!(
+            c.validate(),
+            Err(ConfigError::DelayTooLong(MAX_DELAY_TICKS as u64 + 1))
+        );
+        // The nominal delay plus the largest jitter counts too.
+        let mut c = ok;
+        c.delays = [MAX_DELAY_TICKS; 2];
+        c.jitter = Some(super::super::jitter::TickJitter {
+            dist: super::super::jitter::JitterDist::Uniform { max_ticks: 2 },
+            seed: 7,
+            policy: super::super::jitter::JitterPolicy::HoldLast,
+        });
+        assert!(matches!(c.validate(), Err(ConfigError::DelayTooLong(_))));
     }
 
     #[test]
