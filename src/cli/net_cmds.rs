@@ -135,8 +135,19 @@ impl SessionArgs {
             self.duration.is_finite() && self.duration > 0.0,
             "--duration must be > 0 s"
         );
-        let ticks = (self.duration / self.period).round() as u64;
-        Ok(protocol::convert::from_loop_config(&c, timing, ticks))
+        let ticks = (self.duration / self.period).round();
+        let max = sim::netloop::config::MAX_RUN_TICKS;
+        anyhow::ensure!(
+            ticks <= max as f64,
+            "--duration {} s is {ticks:.0} ticks at T = {} s; at most {max} ticks per run",
+            self.duration,
+            self.period
+        );
+        Ok(protocol::convert::from_loop_config(
+            &c,
+            timing,
+            ticks as u64,
+        ))
     }
 }
 

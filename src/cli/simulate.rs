@@ -25,6 +25,8 @@ pub fn run(a: &SimulateArgs) -> Result<std::process::ExitCode> {
     let mut cfg = a.loop_args.to_config()?;
     cfg.jitter = a.jitter.to_jitter()?;
     cfg.validate()?;
+    let max = sim::netloop::config::MAX_RUN_TICKS;
+    anyhow::ensure!(a.ticks <= max, "--ticks {}: at most {max}", a.ticks);
     let tr = sim::netloop::simulate(&cfg, a.ticks)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("create {}", a.out.display()))?;
     recorder::write_rows(&a.out.join("user1.csv"), &tr.user1)?;

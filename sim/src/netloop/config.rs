@@ -160,6 +160,11 @@ pub enum ConfigError {
 /// for an 80 GB matrix and aborted.
 pub const MAX_DELAY_TICKS: usize = 1000;
 
+/// Longest run the command line accepts, ticks: 5 000 s at 1 kHz, 50 000 s at
+/// T = 0.01 s. An offline `simulate` keeps ~0.5 kB of rows per tick in memory
+/// (2.5 GB at this bound) and a recorded run writes ~0.6 kB of CSV per user per tick.
+pub const MAX_RUN_TICKS: u64 = 5_000_000;
+
 impl LoopConfig {
     /// The thesis's symmetric loop: same plant, coupling and delay `d` for both users,
     /// R₁ = +1 N, R₂ = −1 N steps at tick 0, x axis only, Ks as given, no force clamp.
