@@ -1,0 +1,264 @@
+//! The per-tick loop on its own thread: steps 1-3 and 6, the force watchdog, the
+//! safety stops and the recording.
+
+use super::*;
+
+/// What the network task hands the tick loop.
+pub(super) struct LoopParams {
+    pub(super) cfg: LoopConfig,
+    pub(super) user_index: usize,
+    pub(super) duration: u64,
+    pub(super) realtime: bool,
+    pub(super) paced: bool,
+    pub(super) data_timeout: Duration,
+    pub(super) rt_priority: Option<i32>,
+    pub(super) pin_core: Option<usize>,
+    /// Wall-clock instant of tick 0 (both clients: Start arrival + START_DELAY).
+    pub(super) origin: Instant,
+    /// Force watchdog settings, ticks.
+    pub(super) watchdog: WatchdogConfig,
+    /// Safety stop above this device speed on any axis, m/s.
+    pub(super) velocity_limit_m_s: f64,
+    /// Safety stop when the passivity observer falls below minus this, J.
+    pub(super) po_threshold_j: Option<f64>,
+}
+
+/// Ticks run, how the run ended, whether it completed, the loop's lateness, and the
+/// watchdog's transitions.
+type LoopOut = Result<(u64, String, bool, LatenessStats, u64), ClientError>;
+
+/// The loop thread: one tick per deadline (real time) or per arrived force
+/// (lockstep), recording every row, until the run's end or a stop.
+pub(super) fn run_loop(
+    p: LoopParams,
+    rx: Receiver<NetEvent>,
+    tx: tokio::sync::mpsc::Sender<(u64, Message)>,
+    sink: recorder::RowSink<UserRow>,
+) -> LoopOut {
+    let cfg = &p.cfg;
+    let i = p.user_index;
+    let t = cfg.period_s;
+    let period = Duration::from_secs_f64(t);
+    let mut me = UserSide::new(cfg, i).map_err(|e| ClientError::Config(e.to_string()))?;
+    let mut stats = LatenessStats::for_period(period);
+    let mut pacer = p.paced.then(|| {
+        Pacer::new(PacerConfig {
+            period,
+            realtime_priority: p.rt_priority,
+            pin_core: p.pin_core,
+            origin: Some(p.origin),
+            ..PacerConfig::with_period(period)
+        })
+    });
+    let mut inbox = Inbox::new();
+    let mut watchdog = ForceWatchdog::new(p.watchdog);
+    let mut clamped_run = 0u64;
+    // The delay this user runs at (the playout delay behind a buffer): a sample of
+    // another age is flagged as held.
+    let nominal = cfg.effective_delays()[i];
+    let mut served: Option<u64> = None;
+    let mut retransmits = 0u64;
+    let playout = match cfg.jitter.map(|j| j.policy) {
+        Some(JitterPolicy::Playout { delay_ticks }) if p.realtime => Some(delay_ticks as u64),
+        _ => None,
+    };
+    let period_ns = u64::try_from(period.as_nanos()).unwrap_or(u64::MAX);
+    let mut complete = false;
+    let mut end = format!("done: {} ticks", p.duration);
+    let mut n = 0u64;
+    while n < p.duration {
+        let mut late_us = 0.0;
+        let mut flags = 0u32;
+        let mut budget_end = None;
+        if let Some(pc) = pacer.as_mut() {
+            // Tick n belongs to wall-clock deadline origin + n·T. After a stall the
+            // pacer skips to the next boundary; the ticks owed in between run back to
+            // back (catch-up), so the tick number keeps matching the wall clock and
+            // the other client, and the simulated device keeps real time. Each owed
+            // tick records its own lateness and the deadline-missed flag.
+            let deadline = p.origin + Duration::from_nanos(period_ns.saturating_mul(n));
+            if served.is_none_or(|i| n > i) {
+                let tt = pc.wait_next();
+                stats.record_tick(&tt);
+                served = Some(tt.deadline_index);
+                if tt.missed || tt.skipped > 0 {
+                    flags |= FLAG_DEADLINE_MISSED;
+                }
+            }
+            let late = Instant::now().saturating_duration_since(deadline);
+            late_us = late.as_secs_f64() * 1e6;
+            if late > period / 2 {
+                flags |= FLAG_DEADLINE_MISSED;
+            }
+            budget_end = Some(deadline + period.mul_f64(0.7));
+        }
+        // Take whatever arrived since the last tick.
+        let mut stop = None;
+        inbox.release(n);
+        while let Ok(ev) = rx.try_recv() {
+            if let Some(s) = inbox.apply(ev, n) {
+                stop = Some(s);
+            }
+        }
+        if let Some(s) = stop {
+            end = s;
+            break;
+        }
+        let x = me.velocity();
+        // Real time with a playout policy: the client's buffer picks X_j[n − D]. In
+        // lockstep the server's relay already models arrival and buffer.
+        let (xj, used_xj_tick) = match playout {
+            Some(dp) => {
+                let (xj, t, late) = inbox.playout(n, dp);
+                if late {
+                    flags |= FLAG_PLAYOUT_LATE;
+                }
+                (xj, t)
+            }
+            None => (inbox.xj, inbox.xj_tick),
+        };
+        if used_xj_tick != n.checked_sub(nominal as u64) {
+            flags |= FLAG_XJ_HELD;
+        }
+        let (o, y) = me.couple(cfg, x, xj);
+        let up = Uplink { x, y, flags: 0 };
+        let _ = tx.try_send((n, Message::Uplink(up)));
+        // Wait for this tick's VE force. In lockstep a lost datagram would stall the
+        // run: the uplink is sent again every RETRANSMIT until the force arrives
+        // (the server answers a repeat with the same downlink), up to data_timeout.
+        let give_up = Instant::now() + p.data_timeout;
+        while inbox.c_tick != Some(n) {
+            let wait = match budget_end {
+                Some(b) if p.realtime => match b.checked_duration_since(Instant::now()) {
+                    Some(w) => w,
+                    None => break,
+                },
+                _ => match give_up.checked_duration_since(Instant::now()) {
+                    Some(left) => left.min(RETRANSMIT),
+                    None => Duration::ZERO,
+                },
+            };
+            match rx.recv_timeout(wait) {
+                Ok(ev) => {
+                    if let Some(s) = inbox.apply(ev, n) {
+                        stop = Some(s);
+                        break;
+                    }
+                }
+                Err(RecvTimeoutError::Timeout) if p.realtime => break,
+                Err(RecvTimeoutError::Timeout) if Instant::now() < give_up => {
+                    retransmits += 1;
+                    let _ = tx.try_send((n, Message::Uplink(up)));
+                }
+                Err(RecvTimeoutError::Timeout) => {
+                    let _ = tx.try_send((n, leave(LeaveReason::Timeout, "server silent")));
+                    drop(tx);
+                    return Err(ClientError::ServerSilent(p.data_timeout, n));
+                }
+                Err(RecvTimeoutError::Disconnected) => {
+                    stop = Some("network task ended".into());
+                    break;
+                }
+            }
+        }
+        if let Some(s) = stop {
+            end = s;
+            break;
+        }
+        if inbox.c_tick != Some(n) {
+            flags |= FLAG_C_HELD;
+        }
+        let c = inbox.c;
+        // The force limiter: after `trip_ticks` without a newer VE force the applied
+        // force ramps to zero (bit-exact pass-through otherwise); the replay runs the
+        // same.
+        let lim = watchdog.apply_tick(inbox.c_tick, c);
+        if lim.degraded {
+            flags |= FLAG_WATCHDOG;
+        }
+        if let Some(tr) = lim.transition {
+            log_transition(i + 1, n, tr);
+        }
+        let act = me.actuate(cfg, n, lim.force);
+        flags |= act.flags;
+        clamped_run = if act.flags & FLAG_CLAMPED != 0 {
+            clamped_run + 1
+        } else {
+            0
+        };
+        let safety = clamped_run >= SAFETY_CLAMP_TICKS;
+        if safety {
+            flags |= FLAG_SAFETY_STOP;
+        }
+        sink.push(UserRow {
+            tick: n,
+            t_s: n as f64 * t,
+            r: act.r,
+            x,
+            o,
+            y,
+            c,
+            xj_tick: used_xj_tick,
+            c_tick: inbox.c_tick,
+            late_us,
+            flags,
+            po_energy_j: act.po_energy_j,
+        });
+        n += 1;
+        // Further safety layers: a velocity limit and the passivity observer.
+        let fast = x.iter().any(|v| v.abs() > p.velocity_limit_m_s);
+        let active = p.po_threshold_j.is_some_and(|th| act.po_energy_j < -th);
+        if (fast || active) && !safety {
+            end = if fast {
+                format!(
+                    "safety stop at tick {}: device velocity above the {} m/s limit",
+                    n - 1,
+                    p.velocity_limit_m_s
+                )
+            } else {
+                format!(
+                    "safety stop at tick {}: passivity observer at {:.4} J, below -{} J (the loop is generating energy)",
+                    n - 1,
+                    act.po_energy_j,
+                    p.po_threshold_j.unwrap_or(0.0)
+                )
+            };
+            let _ = tx.try_send((n, leave(LeaveReason::SafetyStop, end.clone())));
+            complete = true;
+            break;
+        }
+        if safety {
+            end = format!("safety stop at tick {}: force clamped at the device limit for {SAFETY_CLAMP_TICKS} ticks", n - 1);
+            let _ = tx.try_send((n, leave(LeaveReason::SafetyStop, end.clone())));
+            complete = true;
+            break;
+        }
+    }
+    if n >= p.duration {
+        let _ = tx.try_send((n, leave(LeaveReason::Done, end.clone())));
+        complete = true;
+    }
+    drop(tx);
+    if retransmits > 0 {
+        end.push_str(&format!(
+            " ({retransmits} lockstep uplinks sent again after a loss)"
+        ));
+    }
+    Ok((n, end, complete, stats, watchdog.transitions()))
+}
+
+/// Logs a watchdog state change (rare: not on the per-tick path).
+#[cold]
+fn log_transition(user: usize, n: u64, tr: Transition) {
+    match tr {
+        Transition::Tripped => tracing::warn!(
+            "user {user}: no VE data: watchdog tripped at tick {n}, force ramping to zero (session degraded)"
+        ),
+        Transition::Resuming => {
+            tracing::warn!("user {user}: VE data back at tick {n}, force slewing back")
+        }
+        Transition::Recovered => {
+            tracing::info!("user {user}: watchdog recovered at tick {n}, session no longer degraded")
+        }
+    }
+}
