@@ -11,7 +11,7 @@
 //! counts the rejections by reason. No timing assertions. The RNG seed is printed
 //! (set `HNET_FLOOD_SEED` to repeat a run).
 mod common;
-use common::{bin, listening_addr, Proc};
+use common::{bin, check_with_server_recording, spawn_server, stop_server, Proc};
 
 use protocol::auth::{seal, Secret, TAG_LEN};
 use protocol::{
@@ -140,18 +140,9 @@ fn hostile_flood_does_not_disturb_a_lockstep_session() {
     let mut rng = Rng(seed);
     let dir = std::env::temp_dir().join(format!("hapticnet-flood-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let mut server = Proc(
-        Command::new(bin())
-            .args(["server", "--listen", "127.0.0.1:0", "--secret", SECRET])
-            .args(["--mode", "lockstep", "--duration", "15", "--out"])
-            .arg(dir.join("server"))
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
+    let args = ["--secret", SECRET, "--mode", "lockstep", "--duration", "15"];
+    let (mut server, server_addr) = spawn_server(&dir.join("server"), &args);
     let spid = server.0.id();
-    let server_addr: SocketAddr = listening_addr(&mut server.0);
     let relay = relay(server_addr);
     let relay_addr = relay.sock.local_addr().unwrap().to_string();
     let client = |u: &str, to: &str| {
@@ -314,17 +305,7 @@ fn hostile_flood_does_not_disturb_a_lockstep_session() {
         "server VmRSS grew from {rss_before} KiB to {rss_after} KiB (seed {seed})"
     );
     relay.stop.store(true, Ordering::Relaxed);
-    // SAFETY: kill(2) on our own child's pid; SIGTERM makes the server print its stats.
-    unsafe { libc::kill(spid as i32, libc::SIGTERM) };
-    server.0.wait().unwrap();
-    let mut stats = String::new();
-    server
-        .0
-        .stderr
-        .as_mut()
-        .unwrap()
-        .read_to_string(&mut stats)
-        .unwrap();
+    let stats = stop_server(&mut server);
     let stats_line = stats
         .lines()
         .find(|l| l.starts_with("server: "))
@@ -345,13 +326,7 @@ fn hostile_flood_does_not_disturb_a_lockstep_session() {
         );
     }
     assert!(stats_line.contains("0 rebinds"), "{stats_line}");
-    std::fs::copy(
-        dir.join("server/session-1/server.csv"),
-        dir.join("server.csv"),
-    )
-    .unwrap();
-    let out = Command::new(bin()).arg("check").arg(&dir).output().unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = check_with_server_recording(&dir, &dir.join("server"));
     assert!(text.contains("replay: holds"), "seed {seed}: {text}");
     let rows = std::fs::read_to_string(&u2).unwrap().lines().count() - 1;
     assert_eq!(rows, 15000, "user 2 ran every tick (seed {seed})");

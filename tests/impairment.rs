@@ -124,17 +124,8 @@ fn realtime_through_the_netem_proxy_delay_3ms() {
     use std::process::{Command, Stdio};
     let dir = tmp("proxy3ms");
     std::fs::create_dir_all(&dir).unwrap();
-    let mut server = common::Proc(
-        Command::new(common::bin())
-            .args(["server", "--listen", "127.0.0.1:0", "--mode", "realtime"])
-            .args(["--duration", "2", "--out"])
-            .arg(dir.join("server"))
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let server_addr = common::listening_addr(&mut server.0);
+    let args = ["--mode", "realtime", "--duration", "2"];
+    let (_server, server_addr) = common::spawn_server(&dir.join("server"), &args);
     // The proxy's stdout goes to a file (it prints statistics at exit).
     let proxy_out = dir.join("proxy.out");
     let _proxy = common::Proc(

@@ -2,7 +2,7 @@
 //! No timing assertions: lockstep runs are compared tick by tick.
 
 mod common;
-use common::{bin, column, listening_addr, run_ok, tmp, wait_exit, Proc};
+use common::{bin, column, run_ok, spawn_server, tmp, wait_exit, Proc};
 use std::process::Command;
 
 #[test]
@@ -209,7 +209,9 @@ fn realtime_two_seconds_completes_and_replay_holds() {
 fn client_killed_mid_run_server_ends_session_and_records_it() {
     use std::process::Stdio;
     let dir = tmp("killed");
-    let session = [
+    let args = [
+        "--peer-timeout-ms",
+        "200",
         "--mode",
         "realtime",
         "--duration",
@@ -219,24 +221,8 @@ fn client_killed_mid_run_server_ends_session_and_records_it() {
         "--be",
         "30",
     ];
-    let mut server = Proc(
-        Command::new(bin())
-            .args([
-                "server",
-                "--listen",
-                "127.0.0.1:0",
-                "--peer-timeout-ms",
-                "200",
-                "--out",
-            ])
-            .arg(dir.join("server"))
-            .args(session)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
-    let addr = listening_addr(&mut server.0).to_string();
+    let (mut server, addr) = spawn_server(&dir.join("server"), &args);
+    let addr = addr.to_string();
     let client = |u: &str| {
         Proc(
             Command::new(bin())

@@ -9,7 +9,7 @@
 //! off-path packet forwarding). The slot must not move: the session completes with
 //! 0 rebinds. No timing assertions.
 mod common;
-use common::{bin, listening_addr, Proc};
+use common::{bin, check_with_server_recording, spawn_server, stop_server, Proc};
 
 use std::io::Read;
 use std::net::{SocketAddr, UdpSocket};
@@ -73,17 +73,8 @@ fn a_copy_that_overtakes_the_original_does_not_move_the_slot() {
 fn run_through(relay: Relay, tag: &str) -> String {
     let dir = std::env::temp_dir().join(format!("hapticnet-rebind-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let mut server = Proc(
-        Command::new(bin())
-            .args(["server", "--listen", "127.0.0.1:0", "--secret", "nat"])
-            .args(["--mode", "lockstep", "--duration", "2", "--out"])
-            .arg(dir.join("server"))
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
-    let server_addr: SocketAddr = listening_addr(&mut server.0);
+    let args = ["--secret", "nat", "--mode", "lockstep", "--duration", "2"];
+    let (mut server, server_addr) = spawn_server(&dir.join("server"), &args);
     let front = UdpSocket::bind("127.0.0.1:0").unwrap();
     front
         .set_read_timeout(Some(Duration::from_millis(50)))
@@ -147,26 +138,10 @@ fn run_through(relay: Relay, tag: &str) -> String {
     }
     nat.stop.store(true, Ordering::Relaxed);
     forwarder.join().unwrap();
-    // SAFETY: kill(2) on our own child's pid; SIGTERM makes the server print its stats.
-    unsafe { libc::kill(server.0.id() as i32, libc::SIGTERM) };
-    server.0.wait().unwrap();
-    let mut stats = String::new();
-    server
-        .0
-        .stderr
-        .as_mut()
-        .unwrap()
-        .read_to_string(&mut stats)
-        .unwrap();
+    let stats = stop_server(&mut server);
     let line = stats.lines().find(|l| l.starts_with("server: ")).unwrap();
     println!("{line}");
-    std::fs::copy(
-        dir.join("server/session-1/server.csv"),
-        dir.join("server.csv"),
-    )
-    .unwrap();
-    let out = Command::new(bin()).arg("check").arg(&dir).output().unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = check_with_server_recording(&dir, &dir.join("server"));
     assert!(text.contains("replay: holds"), "{text}");
     line.to_string()
 }

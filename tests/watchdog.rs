@@ -5,7 +5,7 @@
 //! replays exactly. No timing assertions: the stop is the cause, its length is far
 //! from any threshold.
 mod common;
-use common::{bin, column, listening_addr, Proc};
+use common::{bin, check_with_server_recording, column, spawn_server, stop_server, Proc};
 
 use std::process::{Command, Stdio};
 
@@ -16,25 +16,16 @@ const FLAG_WATCHDOG: u64 = sim::netloop::record::FLAG_WATCHDOG as u64;
 fn stalled_peer_trips_the_watchdog_and_the_run_still_replays() {
     let dir = std::env::temp_dir().join(format!("hapticnet-wd-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let session = ["--mode", "realtime", "--duration", "3"];
-    let mut server = Proc(
-        Command::new(bin())
-            .args([
-                "server",
-                "--listen",
-                "127.0.0.1:0",
-                "--secret",
-                "wd-test",
-                "--out",
-            ])
-            .arg(dir.join("server"))
-            .args(session)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
-    let addr = listening_addr(&mut server.0).to_string();
+    let args = [
+        "--secret",
+        "wd-test",
+        "--mode",
+        "realtime",
+        "--duration",
+        "3",
+    ];
+    let (mut server, addr) = spawn_server(&dir.join("server"), &args);
+    let addr = addr.to_string();
     let client = |u: &str| {
         Proc(
             Command::new(bin())
@@ -68,14 +59,8 @@ fn stalled_peer_trips_the_watchdog_and_the_run_still_replays() {
         std::io::Read::read_to_string(c.0.stderr.as_mut().unwrap(), &mut err).unwrap();
         assert!(st.success(), "client failed: {err}");
     }
-    // SAFETY: as above; SIGTERM flushes the server's recording.
-    unsafe { libc::kill(server.0.id() as i32, libc::SIGTERM) };
-    server.0.wait().unwrap();
-    std::fs::copy(
-        dir.join("server/session-1/server.csv"),
-        dir.join("server.csv"),
-    )
-    .unwrap();
+    stop_server(&mut server);
+    let text = check_with_server_recording(&dir, &dir.join("server"));
     let flags = column(&dir.join("user1.csv"), "flags");
     let tripped = flags
         .iter()
@@ -92,8 +77,6 @@ fn stalled_peer_trips_the_watchdog_and_the_run_still_replays() {
         summary["watchdog_transitions"].as_u64().unwrap() >= 2,
         "{summary}"
     );
-    let out = Command::new(bin()).arg("check").arg(&dir).output().unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("replay: holds"), "{text}");
     println!("user 1 rows flagged by the watchdog: {tripped}");
 }

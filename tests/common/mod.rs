@@ -81,3 +81,43 @@ pub fn listening_addr(server: &mut std::process::Child) -> std::net::SocketAddr 
         .parse()
         .unwrap()
 }
+
+/// Spawns `hapticnet server --listen 127.0.0.1:0 --out OUT ARGS…` (stdout and stderr
+/// piped) and returns it with the address it printed.
+pub fn spawn_server(out: &Path, args: &[&str]) -> (Proc, std::net::SocketAddr) {
+    let mut server = Proc(
+        Command::new(bin())
+            .args(["server", "--listen", "127.0.0.1:0", "--out"])
+            .arg(out)
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let addr = listening_addr(&mut server.0);
+    (server, addr)
+}
+
+/// Sends SIGTERM to a spawned server (it flushes its recordings and prints its
+/// stats), waits for it, and returns its stderr.
+pub fn stop_server(server: &mut Proc) -> String {
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(server.0.id() as i32, libc::SIGTERM) };
+    server.0.wait().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(server.0.stderr.as_mut().unwrap(), &mut err).unwrap();
+    err
+}
+
+/// Copies the server's recording of session 1 (`SERVER_OUT/session-1/server.csv`)
+/// into the run directory `dir` and returns the stdout of `hapticnet check dir`.
+pub fn check_with_server_recording(dir: &Path, server_out: &Path) -> String {
+    std::fs::copy(
+        server_out.join("session-1").join("server.csv"),
+        dir.join("server.csv"),
+    )
+    .unwrap();
+    let out = Command::new(bin()).arg("check").arg(dir).output().unwrap();
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
