@@ -13,13 +13,12 @@
 //! `/proc/<pid>/stat` (utime + stime) over the measured window, divided by the
 //! datagrams the server handled (2 in + 2 out per session tick).
 
+use super::child_server::ServerProc;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use protocol::*;
-use std::io::{BufRead, BufReader};
 use std::net::{SocketAddr, UdpSocket};
 use std::os::fd::AsRawFd;
-use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
@@ -45,39 +44,15 @@ const RING: usize = 256;
 /// Datagrams per `recvmmsg` call.
 const BATCH: usize = 16;
 
-struct ServerProc(Child, std::path::PathBuf);
-impl Drop for ServerProc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-        let _ = std::fs::remove_dir_all(&self.1);
-    }
-}
-
+/// Spawns the real-time server the sessions run against, for `ticks` ticks of 1 ms.
 fn spawn_server(ticks: u64) -> Result<(ServerProc, SocketAddr)> {
-    let exe = std::env::current_exe().context("locate own binary")?;
-    let out = std::env::temp_dir().join(format!("hapticnet-loadgen-{}", std::process::id()));
-    let mut child = Command::new(exe)
-        .arg("server")
-        .arg("--listen=127.0.0.1:0")
-        .arg(format!("--out={}", out.display()))
-        .arg("--mode=realtime")
-        .arg("--period=0.001")
-        .arg(format!("--duration={}", ticks as f64 / 1000.0))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .context("spawn server")?;
-    let stdout = child.stdout.take().context("server stdout")?;
-    let guard = ServerProc(child, out);
-    let mut line = String::new();
-    BufReader::new(stdout).read_line(&mut line)?;
-    let addr = line
-        .trim()
-        .strip_prefix("listening ")
-        .with_context(|| format!("server said '{}'", line.trim()))?
-        .parse()?;
-    Ok((guard, addr))
+    let args = [
+        "--mode=realtime".to_string(),
+        "--period=0.001".to_string(),
+        format!("--duration={}", ticks as f64 / 1000.0),
+    ];
+    let (p, a, _) = super::child_server::spawn("loadgen", "udp", &args)?;
+    Ok((p, a))
 }
 
 /// utime + stime of `pid`, seconds.

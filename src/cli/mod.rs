@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod check;
+pub mod child_server;
 pub mod design;
 pub mod loadgen;
 pub mod loop_args;

@@ -9,12 +9,11 @@
 //! users each on its own QUIC connection (datagrams over TLS 1.3), against the raw
 //! UDP tick RTT of the same run.
 
+use super::super::child_server::ServerProc;
 use super::{Better, Ctx, Figure};
 use anyhow::{bail, Context, Result};
 use protocol::*;
-use std::io::{BufRead, BufReader};
 use std::net::{SocketAddr, UdpSocket};
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// Percentile (nearest rank) of sorted `v`.
@@ -132,17 +131,7 @@ fn baseline(n_b2b: usize, n_paced: usize) -> Result<(Vec<f64>, Vec<f64>, Vec<f64
     Ok((r1?, r2?, ow))
 }
 
-/// Kills the spawned server when dropped.
-struct ServerProc(Child, std::path::PathBuf);
-impl Drop for ServerProc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-        let _ = std::fs::remove_dir_all(&self.1);
-    }
-}
-
-/// Spawns `hapticnet server` in lockstep mode for `ticks` ticks of 1 ms.
+/// Spawns `hapticnet server` in `mode` for `ticks` ticks of 1 ms.
 fn spawn_server(ticks: u64, mode: &str) -> Result<(ServerProc, SocketAddr)> {
     let (p, a, _) = spawn_server_on(ticks, mode, "udp")?;
     Ok((p, a))
@@ -154,45 +143,13 @@ fn spawn_server_on(
     mode: &str,
     transport: &str,
 ) -> Result<(ServerProc, SocketAddr, Option<String>)> {
-    let exe = std::env::current_exe().context("locate own binary")?;
-    let out = std::env::temp_dir().join(format!(
-        "hapticnet-bench-srv-{}-{mode}-{transport}",
-        std::process::id()
-    ));
-    let mut child = Command::new(exe)
-        .arg("server")
-        .arg(format!("--transport={transport}"))
-        .arg("--listen=127.0.0.1:0")
-        .arg(format!("--out={}", out.display()))
-        .arg("--peer-timeout-ms=5000")
-        .arg(format!("--mode={mode}"))
-        .arg("--period=0.001")
-        .arg(format!("--duration={}", ticks as f64 / 1000.0))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .context("spawn server")?;
-    let stdout = child.stdout.take().context("server stdout")?;
-    let guard = ServerProc(child, out);
-    let mut r = BufReader::new(stdout);
-    let mut line = String::new();
-    r.read_line(&mut line)?;
-    let addr = line
-        .trim()
-        .strip_prefix("listening ")
-        .with_context(|| format!("server said '{}'", line.trim()))?
-        .parse()?;
-    let mut pin = None;
-    if transport == "quic" {
-        let mut line = String::new();
-        r.read_line(&mut line)?;
-        let hex = line
-            .trim()
-            .strip_prefix("cert-sha256 ")
-            .with_context(|| format!("server said '{}'", line.trim()))?;
-        pin = Some(hex.to_string());
-    }
-    Ok((guard, addr, pin))
+    let args = [
+        "--peer-timeout-ms=5000".to_string(),
+        format!("--mode={mode}"),
+        "--period=0.001".to_string(),
+        format!("--duration={}", ticks as f64 / 1000.0),
+    ];
+    super::super::child_server::spawn(&format!("bench-srv-{mode}-{transport}"), transport, &args)
 }
 
 /// One user on its own QUIC connection, speaking the wire protocol.
