@@ -4,7 +4,7 @@
 //!
 //! **Recommendation rule.** Among grid points stable at d + 1 with ρ(d) ≤ 1 − ε, the
 //! one with the smallest ρ at d (fastest decay of the slowest mode). Ties go to
-//! the smaller Ke, then the smaller be. A pick on the grid's edge is reported as such:
+//! the smaller be, then the smaller Ke (the lower grid index, rows of constant be). A pick on the grid's edge is reported as such:
 //! a larger grid may do better.
 
 use crate::lti::max_modulus;
