@@ -91,9 +91,15 @@ pub fn evaluate(template: &LoopConfig, axis: Axis, ke: f64, be: f64) -> Option<P
     };
     let (v0, r0) = at(d)?;
     let (v1, r1) = at(d + 1)?;
-    let max_stable_delay = if v0 == Verdict::Stable {
-        let mut last = d;
-        for dd in d + 1..=MAX_DELAY_SEARCH {
+    // d + 1 is already judged (v1); the search for the largest stable delay goes on
+    // from d + 2.
+    let max_stable_delay = if v0 != Verdict::Stable {
+        None
+    } else if d + 1 > MAX_DELAY_SEARCH || v1 != Verdict::Stable {
+        Some(d)
+    } else {
+        let mut last = d + 1;
+        for dd in d + 2..=MAX_DELAY_SEARCH {
             let p = char_poly(&with_delay(&c, dd), axis).ok()?;
             if crate::stability::jury(&p).verdict != Verdict::Stable {
                 break;
@@ -101,8 +107,6 @@ pub fn evaluate(template: &LoopConfig, axis: Axis, ke: f64, be: f64) -> Option<P
             last = dd;
         }
         Some(last)
-    } else {
-        None
     };
     Some(PointReport {
         ke,
