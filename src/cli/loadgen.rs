@@ -134,7 +134,7 @@ fn join_all(server: SocketAddr, first_id: u64, n: usize) -> Result<Vec<User>> {
                 Message::Join(Join {
                     requested_slot: slot,
                     token: Vec::new(),
-                    client_version: SoftwareVersion::new(0, 1, 0),
+                    client_version: SoftwareVersion::CURRENT,
                 }),
                 &mut tx,
             )?;

@@ -33,7 +33,7 @@ pub(super) async fn run_session(
         Message::Join(Join {
             requested_slot: opts.slot,
             token: link.as_ref().map(AuthLink::token).unwrap_or_default(),
-            client_version: SoftwareVersion::new(0, 1, 0),
+            client_version: SoftwareVersion::CURRENT,
         }),
     );
     let n = encode_into(&join, &mut tx).map_err(|e| ClientError::Config(e.to_string()))?;

@@ -77,7 +77,7 @@ pub fn samples() -> Vec<(&'static str, Packet)> {
                 Message::Join(Join {
                     requested_slot: SlotRequest::Any,
                     token: b"secret".to_vec(),
-                    client_version: SoftwareVersion::new(0, 1, 0),
+                    client_version: SoftwareVersion::CURRENT,
                 }),
             ),
         ),

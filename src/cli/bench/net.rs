@@ -236,7 +236,7 @@ fn quic_rtt(n: usize) -> Result<Vec<f64>> {
                 Message::Join(Join {
                     requested_slot: slot,
                     token: Vec::new(),
-                    client_version: SoftwareVersion::new(0, 1, 0),
+                    client_version: SoftwareVersion::CURRENT,
                 }),
             )?;
             let w = u.recv_kind(MessageKind::Welcome).await?;
@@ -342,7 +342,7 @@ pub fn join_pair(server: SocketAddr, session: u64) -> Result<[User; 2]> {
             Message::Join(Join {
                 requested_slot: slot,
                 token: Vec::new(),
-                client_version: SoftwareVersion::new(0, 1, 0),
+                client_version: SoftwareVersion::CURRENT,
             }),
         )?;
         let w = u.recv_kind(MessageKind::Welcome)?;
