@@ -123,9 +123,6 @@ impl SessionArgs {
             self.mode == "lockstep" || self.jitter.tick_jitter.is_none(),
             "--tick-jitter is a lockstep experiment; in real time impair the network with --netem-up/--netem-down (and use --playout for a jitter buffer)"
         );
-        if let Some(d) = self.jitter.playout {
-            anyhow::ensure!(d < 64, "--playout {d}: at most 63 ticks");
-        }
         let timing = match self.mode.as_str() {
             "lockstep" => TimingMode::Lockstep,
             "realtime" => TimingMode::Realtime,

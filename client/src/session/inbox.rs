@@ -4,7 +4,7 @@ use super::*;
 
 /// Received remote velocities kept for the playout buffer, ticks (the largest
 /// playout delay a real-time client honours is one less).
-const XJ_RING: usize = 64;
+const XJ_RING: usize = sim::netloop::jitter::MAX_PLAYOUT_TICKS as usize + 1;
 
 /// Downlinks of VE ticks later than the local tick wait in a ring of this many slots.
 const FUTURE_SLOTS: usize = 64;

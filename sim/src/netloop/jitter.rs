@@ -14,6 +14,7 @@
 //!   as late for the buffer). With d + Jmax ≤ D the delay is exactly D and the Jury
 //!   prediction for d = D holds exactly.
 
+use super::config::MAX_DELAY_TICKS;
 use serde::{Deserialize, Serialize};
 
 /// Distribution of the extra delay J, ticks.
@@ -64,8 +65,8 @@ pub enum JitterError {
     /// Syntax error.
     #[error("jitter '{0}': expected uniform:MAX or halfnormal:SIGMA,MAX (ticks)")]
     Syntax(String),
-    /// σ not finite and positive, or a cap above 1000 ticks.
-    #[error("jitter '{0}': sigma must be finite and > 0, caps at most 1000 ticks")]
+    /// σ not finite and positive, or a cap above [`MAX_DELAY_TICKS`].
+    #[error("jitter '{0}': sigma must be finite and > 0, caps at most {max} ticks", max = MAX_DELAY_TICKS)]
     Range(String),
     /// Playout shorter than the nominal delay.
     #[error("playout delay {playout} ticks is shorter than the nominal delay {nominal}")]
@@ -75,7 +76,15 @@ pub enum JitterError {
         /// d.
         nominal: usize,
     },
+    /// Playout longer than [`MAX_PLAYOUT_TICKS`].
+    #[error("playout delay {0} ticks: at most {max} ticks", max = MAX_PLAYOUT_TICKS)]
+    PlayoutTooLong(u32),
 }
+
+/// Longest playout delay D, ticks: a real-time client keeps the last
+/// `MAX_PLAYOUT_TICKS + 1` received remote velocities for its playout buffer, so a
+/// longer D would find none and play zeros.
+pub const MAX_PLAYOUT_TICKS: u32 = 63;
 
 /// splitmix64: a well-mixed 64-bit hash.
 fn mix(mut z: u64) -> u64 {
@@ -109,11 +118,15 @@ impl JitterDist {
             _ => return Err(err()),
         };
         let ok = match d {
-            JitterDist::Uniform { max_ticks } => max_ticks <= 1000,
+            JitterDist::Uniform { max_ticks } => max_ticks as usize <= MAX_DELAY_TICKS,
             JitterDist::HalfNormal {
                 sigma_ticks,
                 max_ticks,
-            } => sigma_ticks.is_finite() && sigma_ticks > 0.0 && max_ticks <= 1000,
+            } => {
+                sigma_ticks.is_finite()
+                    && sigma_ticks > 0.0
+                    && max_ticks as usize <= MAX_DELAY_TICKS
+            }
         };
         if ok {
             Ok(d)
@@ -136,6 +149,9 @@ impl TickJitter {
     /// Checks the policy against the nominal delay `d`.
     pub fn validate(&self, d: usize) -> Result<(), JitterError> {
         if let JitterPolicy::Playout { delay_ticks } = self.policy {
+            if delay_ticks > MAX_PLAYOUT_TICKS {
+                return Err(JitterError::PlayoutTooLong(delay_ticks));
+            }
             if (delay_ticks as usize) < d {
                 return Err(JitterError::PlayoutTooShort {
                     playout: delay_ticks,
@@ -245,6 +261,16 @@ mod tests {
             seed: 42,
             policy,
         }
+    }
+
+    #[test]
+    fn playout_fits_the_clients_ring() {
+        let p = |d| j(2, JitterPolicy::Playout { delay_ticks: d });
+        assert_eq!(p(MAX_PLAYOUT_TICKS).validate(1), Ok(()));
+        assert_eq!(
+            p(MAX_PLAYOUT_TICKS + 1).validate(1),
+            Err(JitterError::PlayoutTooLong(MAX_PLAYOUT_TICKS + 1))
+        );
     }
 
     #[test]
