@@ -19,7 +19,7 @@
 //! mask and the Welcome's config hash. Golden vectors pin the layout, so if wincode
 //! ever has to go, a hand-written encoder can take its place without a wire change.
 //!
-//! The crate is sans-IO: pure encode/decode plus a little state ([`SeqTracker`]); no
+//! The crate is sans-IO: pure encode/decode plus a little state (the anti-replay [`auth::ReplayWindow`]); no
 //! sockets, no clocks. `docs/wire.md` specifies every byte, with golden vectors that
 //! `tests/golden.rs` checks against both the encoder and the document itself.
 //!
@@ -48,7 +48,6 @@ mod error;
 mod hash;
 mod message;
 mod outbox;
-mod seq;
 mod validate;
 
 pub use codec::{decode, decode_header, encode, encode_into, encode_into_vec};
@@ -60,7 +59,6 @@ pub use message::{
     SlotRequest, SoftwareVersion, Start, TimingMode, Uplink, Welcome,
 };
 pub use outbox::Outbox;
-pub use seq::{SeqStatus, SeqTracker};
 pub use validate::{sender_allowed, validate, Expect, Refusal};
 
 /// First 4 bytes of every packet.

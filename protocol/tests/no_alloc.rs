@@ -54,7 +54,7 @@ fn hot_path_does_not_allocate() {
     let mut hb = Packet::new(header, Message::Heartbeat);
     let mut buf = [0u8; MAX_PACKET_LEN];
     let mut reused = Vec::with_capacity(MAX_PACKET_LEN);
-    let mut tracker = SeqTracker::new();
+    let mut window = protocol::auth::ReplayWindow::new();
     let expect = Expect {
         session_id: 1,
         config_hash: 0xfeed,
@@ -77,7 +77,7 @@ fn hot_path_does_not_allocate() {
             encode_into_vec(p, &mut reused).unwrap();
             assert_eq!(&reused[..], &buf[..len]);
         }
-        assert!(matches!(tracker.observe(n), SeqStatus::Fresh { lost: 0 }));
+        assert!(window.check_and_accept(n).is_ok());
     }
     assert_eq!(allocations() - before, 0, "allocations on the 1 kHz path");
 
