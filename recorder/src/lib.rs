@@ -335,8 +335,11 @@ mod tests {
             assert!(Instant::now() < limit, "nothing written");
             std::thread::sleep(Duration::from_millis(10));
         }
-        // Read while the writer may be mid-write: only complete rows come back, in
-        // order (a torn last line is dropped by the reader).
+        // Read while the writer may be mid-write: the bytes on disk end at a row
+        // boundary (the property itself; `read_rows` would hide a torn line), and the
+        // rows are complete and in order.
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(bytes.last(), Some(&b'\n'), "the open file ends mid-row");
         let rows = read_rows(&path, UserRow::parse).unwrap();
         assert!(rows.iter().enumerate().all(|(i, r)| r.tick == i as u64));
         drop(sink);
