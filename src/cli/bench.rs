@@ -10,6 +10,7 @@
 mod codec;
 mod jury;
 mod net;
+pub(crate) use net::pct;
 mod rt;
 mod sim_loop;
 

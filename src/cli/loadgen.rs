@@ -451,17 +451,18 @@ fn measure(n: usize, a: &LoadgenArgs) -> Result<Point> {
         .count() as u64;
     let mut rtt = recvd.rtt_us;
     rtt.sort_by(|a, b| a.total_cmp(b));
-    let q = |f: f64| {
-        if rtt.is_empty() {
-            f64::NAN
-        } else {
-            rtt[((f * rtt.len() as f64).ceil() as usize).clamp(1, rtt.len()) - 1]
-        }
-    };
+    let q = |f: f64| super::bench::pct(&rtt, f);
     let late = recvd.late + sent.lost + unanswered;
     // Datagrams the server handled: 2 uplinks + 2 downlinks per session tick.
     let packets = 4.0 * n as f64 * total as f64;
-    let _ = sent.errors + recvd.errors;
+    if sent.errors + recvd.errors > 0 {
+        tracing::warn!(
+            "{n} sessions: {} uplinks failed to send, {} replies did not decode \
+             (counted as late when unanswered)",
+            sent.errors,
+            recvd.errors
+        );
+    }
     Ok(Point {
         sessions: n,
         late_pct: 100.0 * late as f64 / sent.expected.max(1) as f64,
