@@ -542,23 +542,16 @@ impl Server {
                     return;
                 }
             };
-            let session = Session::new(
+            let mut session = Session::new(
                 sid,
                 self.opts.config.clone(),
                 self.cfg.clone(),
                 self.opts.peer_timeout_ms,
             );
-            let mut session = session;
-            let period = self.opts.config.period_s;
-            session.set_watchdog_ticks(
-                sim::netloop::watchdog::WatchdogConfig::from_ms(
-                    period,
-                    self.opts.watchdog_ms,
-                    1.0,
-                    1.0,
-                )
-                .trip_ticks,
-            );
+            session.set_watchdog_ticks(sim::netloop::watchdog::WatchdogConfig::ticks_for_ms(
+                self.opts.config.period_s,
+                self.opts.watchdog_ms,
+            ));
             let sink = rec.sink();
             self.sessions.insert(
                 sid,

@@ -43,9 +43,15 @@ pub const DEFAULT_RAMP_MS: f64 = 100.0;
 pub const DEFAULT_MAX_STEP_N: f64 = 0.1;
 
 impl WatchdogConfig {
+    /// A time of `ms` milliseconds at period `period_s` in whole ticks, rounded up,
+    /// at least one.
+    pub fn ticks_for_ms(period_s: f64, ms: f64) -> u64 {
+        ((ms * 1e-3 / period_s).ceil() as u64).max(1)
+    }
+
     /// Settings for times in ms at period `period_s` (each at least one tick).
     pub fn from_ms(period_s: f64, trip_ms: f64, ramp_ms: f64, max_step_n: f64) -> WatchdogConfig {
-        let ticks = |ms: f64| ((ms * 1e-3 / period_s).ceil() as u64).max(1);
+        let ticks = |ms: f64| Self::ticks_for_ms(period_s, ms);
         WatchdogConfig {
             trip_ticks: ticks(trip_ms),
             ramp_ticks: ticks(ramp_ms),
