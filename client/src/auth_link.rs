@@ -19,7 +19,7 @@ pub fn random_nonce() -> std::io::Result<Nonce> {
 pub fn random_secret_hex() -> std::io::Result<String> {
     let mut b = [0u8; 32];
     getrandom::fill(&mut b).map_err(|e| std::io::Error::other(e.to_string()))?;
-    Ok(b.iter().map(|x| format!("{x:02x}")).collect())
+    Ok(protocol::auth::hex(&b))
 }
 
 /// Why a datagram from the server was not taken.

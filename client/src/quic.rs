@@ -53,11 +53,6 @@ pub enum QuicError {
     Io(#[from] std::io::Error),
 }
 
-/// Lowercase hex of `b`.
-pub fn hex(b: &[u8]) -> String {
-    b.iter().map(|x| format!("{x:02x}")).collect()
-}
-
 /// Parses a SHA-256 fingerprint: 64 hex digits, `:` separators allowed.
 pub fn parse_sha256(s: &str) -> Result<[u8; 32], QuicError> {
     let digits: String = s.trim().chars().filter(|&c| c != ':').collect();
@@ -212,8 +207,8 @@ pub async fn connect(
         Ok(Err(e)) => {
             if let Some(got) = verifier.seen.lock().ok().and_then(|s| *s) {
                 return Err(QuicError::Mismatch {
-                    expected: hex(&pin),
-                    got: hex(&got),
+                    expected: protocol::auth::hex(&pin),
+                    got: protocol::auth::hex(&got),
                 });
             }
             return Err(QuicError::Connect(e.to_string()));

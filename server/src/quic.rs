@@ -104,7 +104,7 @@ impl ServerCert {
 
     /// [`Self::sha256`] as lowercase hex (what `--server-cert-sha256` takes).
     pub fn sha256_hex(&self) -> String {
-        self.sha256.iter().map(|b| format!("{b:02x}")).collect()
+        protocol::auth::hex(&self.sha256)
     }
 }
 

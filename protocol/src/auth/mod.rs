@@ -19,6 +19,16 @@ pub use keys::{Nonce, Secret, SessionKeys, NONCE_LEN};
 pub use mac::{open, open_with, seal, seal_with, split_tag, MacKey, TAG_LEN};
 pub use replay::{Replay, ReplayWindow, WINDOW};
 
+/// Lowercase hex of `b` (secrets, certificate fingerprints).
+pub fn hex(b: &[u8]) -> String {
+    use std::fmt::Write;
+    b.iter()
+        .fold(String::with_capacity(2 * b.len()), |mut s, x| {
+            let _ = write!(s, "{x:02x}");
+            s
+        })
+}
+
 /// Why an authenticated datagram is refused, or a secret is unusable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum AuthError {
@@ -54,5 +64,14 @@ impl AuthError {
             AuthError::BufferTooSmall { .. } => "auth: buffer too small",
             AuthError::EmptySecret => "auth: empty secret",
         }
+    }
+}
+
+#[cfg(test)]
+mod hex_tests {
+    #[test]
+    fn lowercase_two_digits_per_byte() {
+        assert_eq!(super::hex(&[0x00, 0x0a, 0xab, 0xff]), "000aabff");
+        assert_eq!(super::hex(&[]), "");
     }
 }
