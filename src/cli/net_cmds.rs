@@ -366,7 +366,8 @@ pub struct ClientArgs {
     pub po_threshold: f64,
     #[command(flatten)]
     pub secret: super::secret::SecretArgs,
-    /// Force watchdog: trip after this long without VE data, ms.
+    /// Force watchdog: trip after this long without a fresh VE force (one newer than
+    /// the last applied), ms.
     #[arg(long, default_value_t = sim::netloop::watchdog::DEFAULT_TRIP_MS)]
     pub watchdog_ms: f64,
     /// Force watchdog: ramp the force to zero over this long, ms.
