@@ -63,6 +63,8 @@ pub(super) fn run_loop(
         _ => None,
     };
     let period_ns = u64::try_from(period.as_nanos()).unwrap_or(u64::MAX);
+    // A real-time tick waits for its force until 70 % of the period has passed.
+    let wait_budget = period.mul_f64(0.7);
     let mut complete = false;
     let mut end = format!("done: {} ticks", p.duration);
     let mut n = 0u64;
@@ -90,7 +92,7 @@ pub(super) fn run_loop(
             if late > period / 2 {
                 flags |= FLAG_DEADLINE_MISSED;
             }
-            budget_end = Some(deadline + period.mul_f64(0.7));
+            budget_end = Some(deadline + wait_budget);
         }
         // Take whatever arrived since the last tick.
         let mut stop = None;
