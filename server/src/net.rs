@@ -385,12 +385,15 @@ impl Server {
         self.stats.received += 1;
         if self.gate.is_some() {
             let sealed = protocol::auth::split_tag(bytes)
-                .ok()
-                .and_then(|(covered, tag)| Some((decode(covered).ok()?, covered, tag)));
+                .map_err(|e| e.name())
+                .and_then(|(covered, tag)| match decode(covered) {
+                    Ok(p) => Ok((p, covered, tag)),
+                    Err(e) => Err(e.name()),
+                });
             match sealed {
-                Some((pkt, covered, tag)) => self.packet(pkt, from, now, Some((covered, tag))),
+                Ok((pkt, covered, tag)) => self.packet(pkt, from, now, Some((covered, tag))),
                 // An untagged Join (a client without the secret) is told so.
-                None => match decode(bytes) {
+                Err(why) => match decode(bytes) {
                     Ok(
                         p @ Packet {
                             message: Message::Join(_),
@@ -402,15 +405,7 @@ impl Server {
                         let sid = p.header.session_id;
                         self.refuse_bound(from, sid, RejectReason::Unauthorized, text, None);
                     }
-                    _ => {
-                        let why = match protocol::auth::split_tag(bytes) {
-                            Err(e) => e.name(),
-                            Ok((covered, _)) => {
-                                decode(covered).err().map_or("decode", |e| e.name())
-                            }
-                        };
-                        self.stats.reject(why);
-                    }
+                    _ => self.stats.reject(why),
                 },
             }
             return;
