@@ -4,7 +4,7 @@
 use crate::auth_gate::{Admit, Gate, SlotAuth};
 use crate::session::{Outgoing, Session};
 use protocol::{decode, encode_into, Message, Packet, Reject, RejectReason, SessionConfig};
-use recorder::Recorder;
+use recorder::InlineRecorder;
 use sim::netloop::record::ServerRow;
 use sim::netloop::LoopConfig;
 use std::collections::{BTreeMap, HashMap};
@@ -23,8 +23,11 @@ pub struct ServerOptions {
     pub out: PathBuf,
     /// A started session whose peer is silent this long ends (ms).
     pub peer_timeout_ms: u64,
-    /// Most sessions at once.
+    /// Most sessions at once (a Join beyond it is refused SessionFull).
     pub max_sessions: usize,
+    /// A session that has not started (both users joined) this long after it was
+    /// created ends (ms).
+    pub join_timeout_ms: u64,
     /// Session secret: with it every datagram is authenticated (`docs/wire.md`,
     /// "Authentication"); without it the server runs unauthenticated.
     pub secret: Option<protocol::auth::Secret>,
@@ -64,8 +67,8 @@ pub const CLIENT_MAJOR: u16 = 0;
 
 struct Live {
     session: Session,
-    rec: Recorder<ServerRow>,
-    sink: recorder::RowSink<ServerRow>,
+    /// The session's `server.csv`, written on this loop (no thread per session).
+    rec: InlineRecorder<ServerRow>,
     /// Keys and replay windows of the two slots (authenticated mode).
     auth: [Option<SlotAuth>; 2],
     /// This session's recording directory ([`session_dir`]).
@@ -107,6 +110,45 @@ struct Server {
     /// The session the last datagram was for: the only one it can have ended, so
     /// only it is checked after a datagram (all of them after a timer tick).
     touched: Option<u64>,
+    /// (session id, client nonce) of every authenticated Join of a session that
+    /// ended, newest [`SPENT_JOINS`] of them: a captured Join replayed after its
+    /// session ended must not create the session again.
+    spent: SpentJoins,
+}
+
+/// How many (session id, client nonce) pairs of ended sessions the server remembers.
+/// Bounded (24 B each, 384 KiB in all); a Join older than that many ended slots could
+/// be replayed again, which an attacker can only force by ending 16 384 authenticated
+/// slots, i.e. with the secret.
+const SPENT_JOINS: usize = 16_384;
+
+/// Counter name: an authenticated Join whose (session id, nonce) belongs to a session
+/// that already ended; dropped without an answer.
+pub const REPLAYED_JOIN: &str = "auth: replayed join";
+
+/// A bounded FIFO set of spent (session id, client nonce) pairs.
+#[derive(Debug, Default)]
+struct SpentJoins {
+    set: std::collections::HashSet<(u64, protocol::auth::Nonce)>,
+    order: std::collections::VecDeque<(u64, protocol::auth::Nonce)>,
+}
+
+impl SpentJoins {
+    fn insert(&mut self, key: (u64, protocol::auth::Nonce)) {
+        if !self.set.insert(key) {
+            return;
+        }
+        if self.order.len() == SPENT_JOINS {
+            if let Some(old) = self.order.pop_front() {
+                self.set.remove(&old);
+            }
+        }
+        self.order.push_back(key);
+    }
+
+    fn contains(&self, key: &(u64, protocol::auth::Nonce)) -> bool {
+        self.set.contains(key)
+    }
 }
 
 /// Unauthenticated Rejects allowed per 50 ms timer tick.
@@ -177,6 +219,7 @@ pub(crate) async fn serve_on<D: Datagrams>(
         raw: Vec::new(),
         plain_reject_budget: PLAIN_REJECTS_PER_TICK,
         touched: None,
+        spent: SpentJoins::default(),
     };
     let mut buf = vec![0u8; 2048];
     let mut tx = vec![0u8; protocol::MAX_PACKET_LEN + TRAILER_MAX];
@@ -228,14 +271,22 @@ pub(crate) async fn serve_on<D: Datagrams>(
                 srv.recently_ended.pop_front();
             }
             srv.recently_ended.push_back(l.session.id());
+            for a in l.auth.iter().flatten() {
+                srv.spent.insert((l.session.id(), a.nonce_c));
+            }
             finish(l, &mut srv.stats, &srv.opts.stability);
         }
     }
-    for (_, mut l) in srv.sessions.drain() {
+    // Tell every user first, while the sessions (and so their keys) still exist: a
+    // Shutdown sealed after the sessions were drained would have no key to be sealed
+    // with and would never be sent.
+    for l in srv.sessions.values_mut() {
         l.session.shutdown(&mut srv.out);
-        finish(l, &mut srv.stats, &srv.opts.stability);
     }
     send_all(&*socket, &mut srv.out, &mut tx, &srv.gate, &srv.sessions).await;
+    for (_, l) in srv.sessions.drain() {
+        finish(l, &mut srv.stats, &srv.opts.stability);
+    }
     Ok(srv.stats)
 }
 
@@ -301,7 +352,6 @@ fn finish(l: Live, stats: &mut ServerStats, stability: &str) {
         .map(|e| format!("{:?}: {}", e.reason, e.text))
         .unwrap_or_default();
     tracing::info!("session {id} ended: {why}");
-    drop(l.sink);
     let (rows, dropped) = match l.rec.close() {
         Ok(s) => {
             tracing::info!(
@@ -496,7 +546,7 @@ impl Server {
                 l.session
                     .on_uplink(slot, pkt.header.tick, u, now, &mut self.out, &mut self.rows);
                 for r in self.rows.drain(..) {
-                    l.sink.push(r);
+                    l.rec.push(r);
                 }
             }
             Message::Leave(lv) => l.session.on_leave(slot, lv, &mut self.out),
@@ -515,6 +565,10 @@ impl Server {
         nonce_c: Option<protocol::auth::Nonce>,
     ) {
         // Refuse before creating anything: a bad join leaves no session or file behind.
+        if nonce_c.is_some_and(|n| self.spent.contains(&(sid, n))) {
+            self.stats.reject(REPLAYED_JOIN);
+            return;
+        }
         if j.client_version.major != CLIENT_MAJOR {
             let text = format!("client version {:?}", j.client_version);
             self.refuse_bound(from, sid, RejectReason::BadVersion, text, nonce_c);
@@ -528,7 +582,7 @@ impl Server {
             }
             let dir = session_dir(&self.opts.out, sid);
             let path = dir.join("server.csv");
-            let rec = match Recorder::<ServerRow>::create(&path) {
+            let rec = match InlineRecorder::<ServerRow>::create(&path) {
                 Ok(r) => r,
                 Err(e) => {
                     tracing::error!("{e}");
@@ -543,17 +597,16 @@ impl Server {
                 self.cfg.clone(),
                 self.opts.peer_timeout_ms,
             );
+            session.set_join_timeout(now, self.opts.join_timeout_ms);
             session.set_watchdog_ticks(sim::netloop::watchdog::WatchdogConfig::ticks_for_ms(
                 self.opts.config.period_s,
                 self.opts.watchdog_ms,
             ));
-            let sink = rec.sink();
             self.sessions.insert(
                 sid,
                 Live {
                     session,
                     rec,
-                    sink,
                     auth: [None, None],
                     dir,
                 },

@@ -134,6 +134,9 @@ pub struct Session {
     silent: [bool; 2],
     /// Changes of `silent`.
     watchdog_transitions: u64,
+    /// When the session was created (server ms) and how long it may wait for its
+    /// Start: a session that never starts expires ([`Session::set_join_timeout`]).
+    join_deadline_ms: Option<u64>,
 }
 
 impl Session {
@@ -162,7 +165,44 @@ impl Session {
             watchdog_ticks,
             silent: [false; 2],
             watchdog_transitions: 0,
+            join_deadline_ms: None,
         }
+    }
+
+    /// A session created at `created_ms` that has not started (both users joined)
+    /// `timeout_ms` later ends with reason Timeout at the next [`Session::on_timer`],
+    /// telling whoever joined: a half-open session never holds its slots forever.
+    pub fn set_join_timeout(&mut self, created_ms: u64, timeout_ms: u64) {
+        self.join_deadline_ms = Some(created_ms.saturating_add(timeout_ms));
+    }
+
+    /// Ends a session that never started, once its join deadline passed.
+    fn expire_unstarted(&mut self, now_ms: u64, out: &mut Vec<Outgoing>) {
+        let Some(deadline) = self.join_deadline_ms else {
+            return;
+        };
+        if now_ms <= deadline {
+            return;
+        }
+        let joined = self.peers.iter().filter(|p| p.is_some()).count();
+        let text = format!(
+            "session never started: {joined} of 2 users joined within the join timeout"
+        );
+        for i in 0..2 {
+            self.send(
+                out,
+                i,
+                0,
+                Message::Leave(Leave {
+                    reason: LeaveReason::Timeout,
+                    text: text.clone(),
+                }),
+            );
+        }
+        self.ended = Some(Ended {
+            reason: LeaveReason::Timeout,
+            text,
+        });
     }
 
     /// Sets the watchdog threshold, VE ticks (≥ 1).
@@ -477,9 +517,14 @@ impl Session {
     }
 
     /// Periodic check: a started session whose peer is silent for longer than the
-    /// timeout ends, and the other peer is told.
+    /// timeout ends, and the other peer is told; a session that has not started by
+    /// its join deadline ([`Session::set_join_timeout`]) ends and whoever joined is told.
     pub fn on_timer(&mut self, now_ms: u64, out: &mut Vec<Outgoing>) {
-        if self.ended.is_some() || !self.started {
+        if self.ended.is_some() {
+            return;
+        }
+        if !self.started {
+            self.expire_unstarted(now_ms, out);
             return;
         }
         for i in 0..2 {

@@ -180,6 +180,14 @@ pub struct ServerArgs {
     /// A started session whose peer is silent this long ends, ms.
     #[arg(long, default_value_t = 1000)]
     pub peer_timeout_ms: u64,
+    /// A session that has not started (both users joined) this long after its first
+    /// Join ends and frees its slots, ms (1..=3 600 000).
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..=3_600_000))]
+    pub join_timeout_ms: u64,
+    /// Most sessions the server hosts at once; a Join beyond it is refused
+    /// SessionFull (1..=4096).
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u64).range(1..=4096))]
+    pub max_sessions: u64,
     #[command(flatten)]
     pub session: SessionArgs,
     #[command(flatten)]
@@ -247,7 +255,8 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
             config: wire,
             out: a.out.clone(),
             peer_timeout_ms: a.peer_timeout_ms,
-            max_sessions: 1024,
+            max_sessions: a.max_sessions as usize,
+            join_timeout_ms: a.join_timeout_ms,
             secret,
             watchdog_ms: a.watchdog_ms,
             stability,
@@ -284,6 +293,10 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
     })?;
     Ok(std::process::ExitCode::SUCCESS)
 }
+
+/// Longest `client --join-timeout`, s (one hour; a larger value would overflow the
+/// timer's `Duration`, which used to panic at 1e30).
+const MAX_JOIN_TIMEOUT_S: f64 = 3600.0;
 
 /// Receive buffer asked for on the server's socket: a flood of hostile datagrams must
 /// not crowd the legitimate 1 kHz packets out of the kernel's queue while the server
@@ -334,7 +347,7 @@ pub struct ClientArgs {
     /// Force profile samples (one number per line or CSV first column, N per tick).
     #[arg(long)]
     pub profile_csv: Option<PathBuf>,
-    /// Give up joining after this many seconds.
+    /// Give up joining after this many seconds (at most 3600).
     #[arg(long, default_value_t = 5.0)]
     pub join_timeout: f64,
     /// SCHED_FIFO priority for the loop thread (falls back with a warning).
@@ -458,8 +471,9 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
         Some(o) => anyhow::bail!("--user must be 1 or 2 (got {o})"),
     };
     anyhow::ensure!(
-        a.join_timeout.is_finite() && a.join_timeout > 0.0,
-        "--join-timeout must be > 0"
+        a.join_timeout.is_finite() && a.join_timeout > 0.0 && a.join_timeout <= MAX_JOIN_TIMEOUT_S,
+        "--join-timeout must be > 0 and at most {MAX_JOIN_TIMEOUT_S} s (got {})",
+        a.join_timeout
     );
     anyhow::ensure!(
         a.velocity_limit.is_finite() && a.velocity_limit > 0.0,

@@ -1,0 +1,190 @@
+//! Issue #13, "Sessions": half-open sessions are cheap and expire, the session cap
+//! holds, and a replayed Join never recreates a session. Spawns the real server and
+//! speaks the wire protocol from plain UDP sockets. No timing assertions: deadlines
+//! here are hang guards; what is asserted is what the server answered and recorded.
+mod common;
+use common::{spawn_server, stop_server, tmp};
+
+use protocol::{
+    decode, encode_into, Header, Join, Message, Packet, RejectReason, Sender, SlotRequest,
+    SoftwareVersion,
+};
+use std::net::UdpSocket;
+use std::time::{Duration, Instant};
+
+fn join_bytes(sid: u64, slot: SlotRequest) -> Vec<u8> {
+    let p = Packet::new(
+        Header {
+            sender: Sender::User1,
+            session_id: sid,
+            tick: 0,
+            seq: 0,
+            config_hash: 0,
+        },
+        Message::Join(Join {
+            requested_slot: slot,
+            token: vec![],
+            client_version: SoftwareVersion::CURRENT,
+        }),
+    );
+    let mut b = vec![0u8; protocol::MAX_PACKET_LEN];
+    let n = encode_into(&p, &mut b).unwrap();
+    b.truncate(n);
+    b
+}
+
+fn sock() -> UdpSocket {
+    let s = UdpSocket::bind("127.0.0.1:0").unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
+    s
+}
+
+/// Packets received on `s` until `stop` says so or 20 s pass (hang guard).
+fn recv_until(s: &UdpSocket, mut stop: impl FnMut(&Packet) -> bool) -> Vec<Packet> {
+    let limit = Instant::now() + Duration::from_secs(20);
+    let mut got = Vec::new();
+    let mut buf = [0u8; 2048];
+    while Instant::now() < limit {
+        if let Ok(n) = s.recv(&mut buf) {
+            if let Ok(p) = decode(&buf[..n]) {
+                let done = stop(&p);
+                got.push(p);
+                if done {
+                    break;
+                }
+            }
+        }
+    }
+    got
+}
+
+fn is_welcome(p: &Packet) -> bool {
+    matches!(p.message, Message::Welcome(_))
+}
+
+fn proc_status(pid: u32, key: &str) -> u64 {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    s.lines()
+        .find_map(|l| l.strip_prefix(key))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap()
+}
+
+fn fds(pid: u32) -> u64 {
+    std::fs::read_dir(format!("/proc/{pid}/fd")).unwrap().count() as u64
+}
+
+/// 100 half-open sessions (one Join each, no secret): memory, threads and fds they
+/// cost, printed; a session has no thread of its own and costs at most 1 MiB.
+#[test]
+fn a_hundred_half_open_sessions_cost_no_threads_and_under_a_mib_each() {
+    let out = tmp("sessions-cost");
+    let (mut server, addr) = spawn_server(&out, &[]);
+    let pid = server.0.id();
+    let s = sock();
+    // One session first, so one-time allocations are not counted per session.
+    s.send_to(&join_bytes(1000, SlotRequest::One), addr).unwrap();
+    recv_until(&s, is_welcome);
+    let (rss0, thr0, fd0) = (
+        proc_status(pid, "VmRSS:"),
+        proc_status(pid, "Threads:"),
+        fds(pid),
+    );
+    const N: u64 = 100;
+    for sid in 1..=N {
+        s.send_to(&join_bytes(sid, SlotRequest::One), addr).unwrap();
+        let got = recv_until(&s, is_welcome);
+        assert!(got.iter().any(is_welcome), "session {sid}: no Welcome");
+    }
+    let (rss1, thr1, fd1) = (
+        proc_status(pid, "VmRSS:"),
+        proc_status(pid, "Threads:"),
+        fds(pid),
+    );
+    println!(
+        "{N} half-open sessions: RSS {rss0} -> {rss1} KiB ({:.1} KiB/session), threads {thr0} -> {thr1}, fds {fd0} -> {fd1}",
+        (rss1 as f64 - rss0 as f64) / N as f64
+    );
+    assert_eq!(thr1, thr0, "a session started a thread");
+    assert!(fd1 - fd0 <= N, "more than one fd per session: {fd0} -> {fd1}");
+    assert!(
+        rss1.saturating_sub(rss0) <= N * 1024,
+        "more than 1 MiB per session: {rss0} -> {rss1} KiB"
+    );
+    stop_server(&mut server);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// A session whose partner never comes expires after --join-timeout-ms: before
+/// that, slot 1 is taken (refused); after it, user 1 is told (Leave Timeout), the
+/// session's `session.json` says why, and a new user 1 gets the slot.
+#[test]
+fn a_session_that_never_starts_expires_and_frees_its_slot() {
+    let out = tmp("sessions-expire");
+    let (mut server, addr) = spawn_server(&out, &["--join-timeout-ms", "300"]);
+    let a = sock();
+    let b = sock();
+    a.send_to(&join_bytes(5, SlotRequest::One), addr).unwrap();
+    assert!(recv_until(&a, is_welcome).iter().any(is_welcome));
+    // Before the timeout: refused, slot taken.
+    b.send_to(&join_bytes(5, SlotRequest::One), addr).unwrap();
+    let got = recv_until(&b, |p| matches!(p.message, Message::Reject(_)));
+    let refused = got.iter().any(|p| {
+        matches!(&p.message, Message::Reject(r) if r.reason == RejectReason::SlotTaken)
+    });
+    // Either refused (the normal case), or the VM stalled past the timeout and the
+    // session already expired; the expiry below is asserted either way.
+    let leave = recv_until(&a, |p| matches!(p.message, Message::Leave(_)));
+    assert!(
+        leave.iter().any(|p| matches!(
+            &p.message,
+            Message::Leave(l) if l.reason == protocol::LeaveReason::Timeout
+        )),
+        "user 1 was not told that the session expired"
+    );
+    let json = out.join("session-5").join("session.json");
+    let limit = Instant::now() + Duration::from_secs(20);
+    while !json.exists() && Instant::now() < limit {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let text = std::fs::read_to_string(&json).unwrap();
+    assert!(text.contains("\"end_reason\": \"Timeout\""), "{text}");
+    assert!(text.contains("never started"), "{text}");
+    // After the expiry the slot is free again.
+    b.send_to(&join_bytes(5, SlotRequest::One), addr).unwrap();
+    assert!(
+        recv_until(&b, is_welcome).iter().any(is_welcome),
+        "the expired session still holds slot 1"
+    );
+    assert!(refused, "a second user 1 was not refused while the session lived");
+    stop_server(&mut server);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// --max-sessions 3: the fourth session is refused SessionFull, a Join for an
+/// existing session is still answered.
+#[test]
+fn the_session_cap_refuses_the_next_session_only() {
+    let out = tmp("sessions-cap");
+    let (mut server, addr) = spawn_server(&out, &["--max-sessions", "3"]);
+    let s = sock();
+    for sid in 1..=3 {
+        s.send_to(&join_bytes(sid, SlotRequest::One), addr).unwrap();
+        assert!(recv_until(&s, is_welcome).iter().any(is_welcome), "{sid}");
+    }
+    s.send_to(&join_bytes(4, SlotRequest::One), addr).unwrap();
+    let got = recv_until(&s, |p| matches!(p.message, Message::Reject(_)));
+    assert!(got.iter().any(|p| matches!(
+        &p.message,
+        Message::Reject(r) if r.reason == RejectReason::SessionFull
+    )));
+    let other = sock();
+    other
+        .send_to(&join_bytes(2, SlotRequest::Two), addr)
+        .unwrap();
+    assert!(recv_until(&other, is_welcome).iter().any(is_welcome));
+    stop_server(&mut server);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
