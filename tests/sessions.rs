@@ -80,7 +80,23 @@ fn fds(pid: u32) -> u64 {
 #[test]
 fn a_hundred_half_open_sessions_cost_no_threads_and_under_a_mib_each() {
     let out = tmp("sessions-cost");
-    let (mut server, addr) = spawn_server(&out, &[]);
+    // HNET_SERVER_BIN: measure another build (e.g. the old one) with the same test.
+    let (mut server, addr) = match std::env::var("HNET_SERVER_BIN") {
+        Ok(b) => {
+            let mut c = common::Proc(
+                std::process::Command::new(b)
+                    .args(["server", "--listen", "127.0.0.1:0", "--out"])
+                    .arg(&out)
+                    .stdout(std::process::Stdio::piped())
+                    .stderr(std::process::Stdio::piped())
+                    .spawn()
+                    .unwrap(),
+            );
+            let a = common::listening_addr(&mut c.0);
+            (c, a)
+        }
+        Err(_) => spawn_server(&out, &[]),
+    };
     let pid = server.0.id();
     let s = sock();
     // One session first, so one-time allocations are not counted per session.
