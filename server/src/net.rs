@@ -126,6 +126,15 @@ const SPENT_JOINS: usize = 16_384;
 /// that already ended; dropped without an answer.
 pub const REPLAYED_JOIN: &str = "auth: replayed join";
 
+/// Counter name: an uplink whose tick lies outside the allowed window (ahead of the
+/// server's clock in real time, too far ahead of the VE in lockstep).
+pub const TICK_OUT_OF_WINDOW: &str = "uplink tick out of window";
+
+/// Real time: how far (ms) an uplink's tick may be ahead of the server's own clock
+/// (the millisecond resolution of the server's clock, and the offset between the
+/// clocks of hosts synchronised by NTP, which is typically a few ms).
+const CLOCK_SLACK_MS: f64 = 20.0;
+
 /// A bounded FIFO set of spent (session id, client nonce) pairs.
 #[derive(Debug, Default)]
 struct SpentJoins {
@@ -543,8 +552,12 @@ impl Server {
         l.session.heard(slot, now);
         match &pkt.message {
             Message::Uplink(u) => {
+                let refused = l.session.ticks_refused();
                 l.session
                     .on_uplink(slot, pkt.header.tick, u, now, &mut self.out, &mut self.rows);
+                if l.session.ticks_refused() != refused {
+                    self.stats.reject(TICK_OUT_OF_WINDOW);
+                }
                 for r in self.rows.drain(..) {
                     l.rec.push(r);
                 }
@@ -598,6 +611,13 @@ impl Server {
                 self.opts.peer_timeout_ms,
             );
             session.set_join_timeout(now, self.opts.join_timeout_ms);
+            session.set_tick_clock(
+                sim::netloop::watchdog::WatchdogConfig::ticks_for_ms(
+                    self.opts.config.period_s,
+                    CLOCK_SLACK_MS,
+                )
+                .max(2),
+            );
             session.set_watchdog_ticks(sim::netloop::watchdog::WatchdogConfig::ticks_for_ms(
                 self.opts.config.period_s,
                 self.opts.watchdog_ms,

@@ -17,6 +17,14 @@
 //! driven by a stale partner. When j's uplinks catch up, downlinks resume (the
 //! client slews back); the peer timeout still ends a session whose user stays
 //! silent. Every change of the degraded state is counted.
+//!
+//! **Tick claims.** An uplink's tick is a claim the server checks before it stores
+//! it: in lockstep a tick more than [`LOCKSTEP_AHEAD`] beyond the next VE tick is
+//! refused, and a VE tick runs only when both users' uplinks *for that tick* are in
+//! (one tick per complete pair); in real time with a clock bound
+//! ([`Session::set_tick_clock`]) a tick beyond the server's own clock plus its slack,
+//! or older than the uplink history keeps, is refused, and the VE never runs ahead of
+//! that clock. Refusals are counted ([`Session::ticks_refused`]).
 
 use protocol::{
     Downlink, Header, Leave, LeaveReason, Message, Packet, RejectReason, SessionConfig, Slot,
@@ -29,6 +37,11 @@ use std::net::SocketAddr;
 
 /// Downlinks kept per user for retransmission, VE ticks.
 const RESEND_RING: usize = 64;
+
+/// Lockstep tick window: an uplink more than this many ticks beyond the next VE tick
+/// is refused and counted. An honest lockstep client has one uplink outstanding (it
+/// waits for tick n's force before tick n + 1), so its tick is never beyond `next_m`.
+pub const LOCKSTEP_AHEAD: u64 = RESEND_RING as u64;
 
 /// Uplinks kept per user, ticks: more than the longest jitter history (cap 1000 ticks
 /// plus the delays).
@@ -137,6 +150,15 @@ pub struct Session {
     /// When the session was created (server ms) and how long it may wait for its
     /// Start: a session that never starts expires ([`Session::set_join_timeout`]).
     join_deadline_ms: Option<u64>,
+    /// Real time: how many ticks the server's clock may be overtaken (`None`: no
+    /// clock bound, e.g. sans-IO tests that pass `now_ms = 0`; see
+    /// [`Session::set_tick_clock`]).
+    clock_slack_ticks: Option<u64>,
+    /// Real time: the server's `now_ms` at which tick 0 starts (fixed with the first
+    /// Start).
+    start_ms: Option<u64>,
+    /// Uplinks refused because their tick was outside the allowed window.
+    ticks_refused: u64,
 }
 
 impl Session {
@@ -166,6 +188,58 @@ impl Session {
             silent: [false; 2],
             watchdog_transitions: 0,
             join_deadline_ms: None,
+            clock_slack_ticks: None,
+            start_ms: None,
+            ticks_refused: 0,
+        }
+    }
+
+    /// Real time: bounds tick claims by the server's own clock. Tick `n` starts
+    /// `n` periods after the Start instant; an uplink claiming a tick more than
+    /// `slack_ticks` beyond the current one is refused and counted, and the VE never
+    /// runs a tick more than `slack_ticks` ahead of the clock (the slack absorbs the
+    /// millisecond resolution of `now_ms` and clock offsets between hosts). Without
+    /// it a single uplink claiming the last tick made the server run every tick up
+    /// to it at once (issue #13: 6.0 MB sent back for 202 B, 1.08 s blocked).
+    pub fn set_tick_clock(&mut self, slack_ticks: u64) {
+        self.clock_slack_ticks = Some(slack_ticks);
+    }
+
+    /// Uplinks refused because their tick was outside the allowed window (lockstep:
+    /// more than [`LOCKSTEP_AHEAD`] beyond the next VE tick; real time: beyond the
+    /// server's clock plus its slack, or older than the history keeps).
+    pub fn ticks_refused(&self) -> u64 {
+        self.ticks_refused
+    }
+
+    /// Real time with a clock bound: the highest tick the clock allows at `now_ms`
+    /// (`None` before the Start instant is known: nothing may run then).
+    fn clock_limit(&self, now_ms: u64) -> Option<u64> {
+        let slack = self.clock_slack_ticks?;
+        let start = self.start_ms?;
+        let period_ms = self.wire.period_s * 1000.0;
+        let elapsed = now_ms.checked_sub(start).unwrap_or(0) as f64;
+        // Before the start instant the clock is at tick 0.
+        let tick = if period_ms > 0.0 {
+            (elapsed / period_ms).floor().min(u64::MAX as f64 / 2.0) as u64
+        } else {
+            0
+        };
+        Some(tick.saturating_add(slack))
+    }
+
+    /// Whether an uplink for `tick` lies in the allowed window (module docs).
+    fn tick_in_window(&self, tick: u64, now_ms: u64) -> bool {
+        match self.wire.timing {
+            TimingMode::Lockstep => tick <= self.next_m.saturating_add(LOCKSTEP_AHEAD),
+            TimingMode::Realtime => {
+                let not_ahead = match self.clock_slack_ticks {
+                    // A clock bound before the start instant is known: refuse.
+                    Some(_) => self.clock_limit(now_ms).is_some_and(|l| tick <= l),
+                    None => true,
+                };
+                not_ahead && tick.saturating_add(RING as u64) > self.next_m
+            }
         }
     }
 
@@ -324,9 +398,14 @@ impl Session {
                 self.started = true;
                 let start_unix_us = match self.wire.timing {
                     TimingMode::Lockstep => 0,
-                    TimingMode::Realtime => *self.start_unix_us.get_or_insert(
-                        wall_us.saturating_add(protocol::START_DELAY.as_micros() as u64),
-                    ),
+                    TimingMode::Realtime => {
+                        self.start_ms.get_or_insert(
+                            now_ms.saturating_add(protocol::START_DELAY.as_millis() as u64),
+                        );
+                        *self.start_unix_us.get_or_insert(
+                            wall_us.saturating_add(protocol::START_DELAY.as_micros() as u64),
+                        )
+                    }
                 };
                 for &i in to {
                     self.send(
@@ -381,16 +460,31 @@ impl Session {
             }
             return;
         }
+        if !self.tick_in_window(tick, now_ms) {
+            self.ticks_refused += 1;
+            return;
+        }
         self.hist[i].put(tick, up.x, up.y);
+        let clock = if realtime {
+            self.clock_limit(now_ms)
+        } else {
+            None
+        };
         loop {
             let m = self.next_m;
-            if m >= self.wire.duration_ticks {
+            if m >= self.wire.duration_ticks || clock.is_some_and(|c| m > c) {
                 break;
             }
-            let l = [self.hist[0].latest, self.hist[1].latest];
-            let has = |k: usize| l[k].is_some_and(|t| t >= m);
-            let ahead = |k: usize| l[k].is_some_and(|t| t > m);
-            let ready = (has(0) && has(1)) || (realtime && (ahead(0) || ahead(1)));
+            let ready = if realtime {
+                let l = [self.hist[0].latest, self.hist[1].latest];
+                let has = |k: usize| l[k].is_some_and(|t| t >= m);
+                let ahead = |k: usize| l[k].is_some_and(|t| t > m);
+                (has(0) && has(1)) || ahead(0) || ahead(1)
+            } else {
+                // Lockstep: one VE tick per complete pair of uplinks for that tick.
+                let exact = |k: usize| self.hist[k].at_or_before(m).is_some_and(|s| s.tick == m);
+                exact(0) && exact(1)
+            };
             if !ready {
                 break;
             }
