@@ -35,7 +35,8 @@ fn join_bytes(sid: u64, slot: SlotRequest) -> Vec<u8> {
 
 fn sock() -> UdpSocket {
     let s = UdpSocket::bind("127.0.0.1:0").unwrap();
-    s.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
     s
 }
 
@@ -72,7 +73,9 @@ fn proc_status(pid: u32, key: &str) -> u64 {
 }
 
 fn fds(pid: u32) -> u64 {
-    std::fs::read_dir(format!("/proc/{pid}/fd")).unwrap().count() as u64
+    std::fs::read_dir(format!("/proc/{pid}/fd"))
+        .unwrap()
+        .count() as u64
 }
 
 /// 100 half-open sessions (one Join each, no secret): memory, threads and fds they
@@ -100,7 +103,8 @@ fn a_hundred_half_open_sessions_cost_no_threads_and_under_a_mib_each() {
     let pid = server.0.id();
     let s = sock();
     // One session first, so one-time allocations are not counted per session.
-    s.send_to(&join_bytes(1000, SlotRequest::One), addr).unwrap();
+    s.send_to(&join_bytes(1000, SlotRequest::One), addr)
+        .unwrap();
     recv_until(&s, is_welcome);
     let (rss0, thr0, fd0) = (
         proc_status(pid, "VmRSS:"),
@@ -123,7 +127,10 @@ fn a_hundred_half_open_sessions_cost_no_threads_and_under_a_mib_each() {
         (rss1 as f64 - rss0 as f64) / N as f64
     );
     assert_eq!(thr1, thr0, "a session started a thread");
-    assert!(fd1 - fd0 <= N, "more than one fd per session: {fd0} -> {fd1}");
+    assert!(
+        fd1 - fd0 <= N,
+        "more than one fd per session: {fd0} -> {fd1}"
+    );
     assert!(
         rss1.saturating_sub(rss0) <= N * 1024,
         "more than 1 MiB per session: {rss0} -> {rss1} KiB"
@@ -146,9 +153,9 @@ fn a_session_that_never_starts_expires_and_frees_its_slot() {
     // Before the timeout: refused, slot taken.
     b.send_to(&join_bytes(5, SlotRequest::One), addr).unwrap();
     let got = recv_until(&b, |p| matches!(p.message, Message::Reject(_)));
-    let refused = got.iter().any(|p| {
-        matches!(&p.message, Message::Reject(r) if r.reason == RejectReason::SlotTaken)
-    });
+    let refused = got
+        .iter()
+        .any(|p| matches!(&p.message, Message::Reject(r) if r.reason == RejectReason::SlotTaken));
     // Either refused (the normal case), or the VM stalled past the timeout and the
     // session already expired; the expiry below is asserted either way.
     let leave = recv_until(&a, |p| matches!(p.message, Message::Leave(_)));
@@ -173,7 +180,10 @@ fn a_session_that_never_starts_expires_and_frees_its_slot() {
         recv_until(&b, is_welcome).iter().any(is_welcome),
         "the expired session still holds slot 1"
     );
-    assert!(refused, "a second user 1 was not refused while the session lived");
+    assert!(
+        refused,
+        "a second user 1 was not refused while the session lived"
+    );
     stop_server(&mut server);
     let _ = std::fs::remove_dir_all(&out);
 }
@@ -203,4 +213,3 @@ fn the_session_cap_refuses_the_next_session_only() {
     stop_server(&mut server);
     let _ = std::fs::remove_dir_all(&out);
 }
-

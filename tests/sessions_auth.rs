@@ -8,8 +8,7 @@ use common::{spawn_server, stop_server, tmp};
 use client::auth_link::AuthLink;
 use protocol::auth::Secret;
 use protocol::{
-    encode_into, Header, Join, LeaveReason, Message, Packet, Sender, SlotRequest,
-    SoftwareVersion,
+    encode_into, Header, Join, LeaveReason, Message, Packet, Sender, SlotRequest, SoftwareVersion,
 };
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
@@ -45,7 +44,8 @@ fn sealed_join(l: &AuthLink, sid: u64, slot: SlotRequest) -> Vec<u8> {
 
 fn sock() -> UdpSocket {
     let s = UdpSocket::bind("127.0.0.1:0").unwrap();
-    s.set_read_timeout(Some(Duration::from_millis(100))).unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
     s
 }
 
@@ -125,7 +125,10 @@ fn a_join_replayed_after_its_session_ended_gets_nothing_a_fresh_one_joins() {
     attacker.send_to(&join, addr).unwrap();
     let mut fresh_link_for_attacker = link(1);
     let answered = recv_auth(&attacker, &mut fresh_link_for_attacker, 1, welcome);
-    assert!(!answered.iter().any(welcome), "a replayed Join was welcomed");
+    assert!(
+        !answered.iter().any(welcome),
+        "a replayed Join was welcomed"
+    );
     // A fresh Join (new nonce) for the same id is a new session (session-9.2).
     let s2 = sock();
     let mut l2 = link(2);

@@ -259,9 +259,8 @@ impl Session {
             return;
         }
         let joined = self.peers.iter().filter(|p| p.is_some()).count();
-        let text = format!(
-            "session never started: {joined} of 2 users joined within the join timeout"
-        );
+        let text =
+            format!("session never started: {joined} of 2 users joined within the join timeout");
         for i in 0..2 {
             self.send(
                 out,

@@ -54,23 +54,51 @@ pub fn balance(m: &mut DMatrix<f64>) {
     }
 }
 
-/// Eigenvalues of `m` (balanced, then Schur). Falls back to nalgebra's unbalanced
-/// solver if the Schur iteration does not converge; entries are NaN only if both fail.
+/// Most Schur (QR) iterations per attempt. Every iteration here is capped:
+/// nalgebra's `complex_eigenvalues` iterates without a bound, and on a matrix with a
+/// NaN or infinite entry (`--period 1e300`) it never returned (issue #13).
+pub const MAX_SCHUR_ITERATIONS: usize = 100_000;
+
+/// Eigenvalues of `m` (balanced, then Schur). Falls back to the unbalanced matrix if
+/// the Schur iteration does not converge; entries are NaN if both fail, and at once
+/// (no iteration) if `m` has a NaN or infinite entry.
 pub fn eigenvalues(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
+    let nan = || vec![Complex::new(f64::NAN, f64::NAN); m.nrows()];
+    if m.iter().any(|x| !x.is_finite()) {
+        return nan();
+    }
+    let finite = |e: &[Complex<f64>]| e.iter().all(|z| z.re.is_finite() && z.im.is_finite());
     let mut b = m.clone();
     balance(&mut b);
-    if let Some(s) = b.try_schur(f64::EPSILON, 100_000) {
-        let e: Vec<Complex<f64>> = s.complex_eigenvalues().iter().copied().collect();
-        if e.iter().all(|z| z.re.is_finite() && z.im.is_finite()) {
-            return e;
+    for a in [b, m.clone()] {
+        if let Some(s) = a.try_schur(f64::EPSILON, MAX_SCHUR_ITERATIONS) {
+            let e: Vec<Complex<f64>> = s.complex_eigenvalues().iter().copied().collect();
+            if finite(&e) {
+                return e;
+            }
         }
     }
-    m.complex_eigenvalues().iter().copied().collect()
+    nan()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_non_finite_matrix_gives_nan_at_once_not_a_hang() {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let m = DMatrix::from_row_slice(2, 2, &[1.0, bad, 0.5, 2.0]);
+            let e = eigenvalues(&m);
+            assert_eq!(e.len(), 2);
+            assert!(e.iter().all(|z| z.re.is_nan()), "{e:?}");
+        }
+        // A finite matrix still gets its eigenvalues (the guard is not a constant).
+        let m = DMatrix::from_row_slice(2, 2, &[2.0, 0.0, 0.0, 3.0]);
+        let mut e: Vec<f64> = eigenvalues(&m).iter().map(|z| z.re).collect();
+        e.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        assert_eq!(e, vec![2.0, 3.0]);
+    }
 
     #[test]
     fn balancing_keeps_eigenvalues() {

@@ -152,6 +152,50 @@ pub enum ConfigError {
     /// [`MAX_DELAY_TICKS`].
     #[error("delay of {0} ticks is beyond the supported {max} ticks", max = MAX_DELAY_TICKS)]
     DelayTooLong(u64),
+    /// A finite parameter outside its supported range (a sanity bound: beyond it the
+    /// discretisation and the eigenvalue routines lose every digit or overflow).
+    #[error("{name} = {value:e} is outside the supported range {range}")]
+    OutOfRange {
+        /// The parameter and its unit.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// The range, in words ("0 or 1e-9..=1e9").
+        range: &'static str,
+    },
+}
+
+/// Supported period T, s: 10 µs to 10 s (the thesis uses 0.01 s, the default is
+/// 0.001 s). `--period 1e300` made the eigenvalue routine run on NaN forever.
+pub const PERIOD_RANGE_S: (f64, f64) = (1e-5, 10.0);
+
+/// Supported magnitude of a gain or VE parameter (Ke N/m, be N·s/m, k N/m, b N·s/m,
+/// Ks): 0, or 1e-9..=1e9. Below 1e-9 a gain is physically zero (say 0); above 1e9
+/// the characteristic polynomial's coefficients span more than 18 decades and its
+/// roots mean nothing.
+pub const GAIN_RANGE: (f64, f64) = (1e-9, 1e9);
+
+/// Supported magnitude of a force (limit, profile amplitude, ramp slope per s) and of
+/// a profile's frequency (Hz) and phase (rad): 0, or 1e-12..=1e6. The PHANToM's
+/// peak force is 8.5 N.
+pub const FORCE_RANGE: (f64, f64) = (1e-12, 1e6);
+
+/// Checks that `|v|` is 0 or within `(lo, hi)`; `range` is its description.
+fn zero_or_within(
+    v: f64,
+    (lo, hi): (f64, f64),
+    name: &'static str,
+    range: &'static str,
+) -> Result<(), ConfigError> {
+    if v == 0.0 || (lo..=hi).contains(&v.abs()) {
+        Ok(())
+    } else {
+        Err(ConfigError::OutOfRange {
+            name,
+            value: v,
+            range,
+        })
+    }
 }
 
 /// Longest cross-path delay a loop may have, ticks (1 s at 1 kHz, 10 s at the thesis's
@@ -214,6 +258,70 @@ impl LoopConfig {
         fin(self.period_s, "period T")?;
         if self.period_s <= 0.0 {
             return Err(ConfigError::BadPeriod(self.period_s));
+        }
+        if !(PERIOD_RANGE_S.0..=PERIOD_RANGE_S.1).contains(&self.period_s) {
+            return Err(ConfigError::OutOfRange {
+                name: "period T (s)",
+                value: self.period_s,
+                range: "1e-5..=10 s",
+            });
+        }
+        const GAINS: &str = "0 or 1e-9..=1e9";
+        const FORCES: &str = "0 or 1e-12..=1e6 in magnitude";
+        for c in &self.couplings {
+            fin(c.ke, "Ke")?;
+            fin(c.be, "be")?;
+            zero_or_within(c.ke, GAIN_RANGE, "Ke (N/m)", GAINS)?;
+            zero_or_within(c.be, GAIN_RANGE, "be (N·s/m)", GAINS)?;
+        }
+        for (v, name) in [
+            (self.ve.k, "k (N/m)"),
+            (self.ve.b, "b (N·s/m)"),
+            (self.ks, "Ks"),
+        ] {
+            fin(v, name)?;
+            zero_or_within(v, GAIN_RANGE, name, GAINS)?;
+        }
+        if let Some(l) = self.force_limit_n {
+            fin(l, "force limit")?;
+            zero_or_within(l, FORCE_RANGE, "force limit (N)", FORCES)?;
+        }
+        for p in &self.profiles {
+            let check = |v: f64, name: &'static str| {
+                fin(v, name)?;
+                zero_or_within(v, FORCE_RANGE, name, FORCES)
+            };
+            match p {
+                ForceProfile::Step { amplitude_n, .. } => {
+                    check(*amplitude_n, "step amplitude (N)")?
+                }
+                ForceProfile::Ramp { slope_n_per_s, .. } => {
+                    check(*slope_n_per_s, "ramp slope (N/s)")?
+                }
+                ForceProfile::Sine {
+                    amplitude_n,
+                    freq_hz,
+                    phase_rad,
+                } => {
+                    check(*amplitude_n, "sine amplitude (N)")?;
+                    check(*freq_hz, "sine frequency (Hz)")?;
+                    check(*phase_rad, "sine phase (rad)")?;
+                }
+                // Recorded samples are data: a tiny magnitude is just a small force
+                // (sin at a zero crossing gives 1e-16), only the upper bound applies.
+                ForceProfile::Samples(v) => {
+                    for x in v {
+                        fin(*x, "force sample")?;
+                        if x.abs() > FORCE_RANGE.1 {
+                            return Err(ConfigError::OutOfRange {
+                                name: "force sample (N)",
+                                value: *x,
+                                range: "at most 1e6 in magnitude",
+                            });
+                        }
+                    }
+                }
+            }
         }
         for c in &self.couplings {
             fin(c.ke, "Ke")?;

@@ -30,7 +30,24 @@ pub enum PlantError {
     /// A first-order plant with non-positive mass.
     #[error("first-order plant needs m > 0 (got {0})")]
     BadMass(f64),
+    /// A finite number outside [`PLANT_COEFF_RANGE`].
+    #[error(
+        "plant coefficient {0} is outside the supported range: 0 or 1e-12..=1e12 in magnitude"
+    )]
+    CoefficientOutOfRange(String),
+    /// More coefficients than [`MAX_PLANT_COEFFS`] in one polynomial.
+    #[error("a plant polynomial has {0} coefficients; at most {max} are supported", max = MAX_PLANT_COEFFS)]
+    TooManyCoefficients(usize),
 }
+
+/// Supported magnitude of a plant coefficient: 0, or 1e-12..=1e12. `tf:1e308/...`
+/// overflowed the discretisation to NaN (issue #13); the thesis's plants have
+/// coefficients between 1e-3 and 1e5.
+pub const PLANT_COEFF_RANGE: (f64, f64) = (1e-12, 1e12);
+
+/// Most coefficients in one plant polynomial (degree 19): the loop's state grows
+/// with the plant order and the eigenvalue routine is O(n³).
+pub const MAX_PLANT_COEFFS: usize = 20;
 
 /// A device plant chosen by name. See the module docs for the names.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -60,13 +77,23 @@ pub enum PlantSpec {
 }
 
 fn parse_list(s: &str) -> Result<Vec<f64>, PlantError> {
+    let n = s.split(',').count();
+    if n > MAX_PLANT_COEFFS {
+        return Err(PlantError::TooManyCoefficients(n));
+    }
     s.split(',')
         .map(|t| {
             let t = t.trim();
-            t.parse::<f64>()
+            let v = t
+                .parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| PlantError::BadNumber(t.to_string()))
+                .ok_or_else(|| PlantError::BadNumber(t.to_string()))?;
+            let (lo, hi) = PLANT_COEFF_RANGE;
+            if v != 0.0 && !(lo..=hi).contains(&v.abs()) {
+                return Err(PlantError::CoefficientOutOfRange(t.to_string()));
+            }
+            Ok(v)
         })
         .collect()
 }
@@ -197,6 +224,29 @@ mod tests {
         ));
         assert!(PlantSpec::parse("tf:1,2/1").is_err());
         assert!(PlantSpec::parse("tf:nan/1,2").is_err());
+        for bad in [
+            "tf:1e308/1,2,3",
+            "tf:1e-300/1,2",
+            "tf:1/1e300,2",
+            "first-order:1e13,1,1",
+        ] {
+            assert!(
+                matches!(
+                    PlantSpec::parse(bad),
+                    Err(PlantError::CoefficientOutOfRange(_))
+                ),
+                "{bad}"
+            );
+        }
+        assert!(
+            PlantSpec::parse("tf:1e12/1e-12,1,0").is_ok(),
+            "at the limits"
+        );
+        let long = format!("tf:1/{}", vec!["1"; 21].join(","));
+        assert!(matches!(
+            PlantSpec::parse(&long),
+            Err(PlantError::TooManyCoefficients(21))
+        ));
         assert!(PlantSpec::parse("first-order:1,0,1").is_err());
         assert!(PlantSpec::parse("").is_err());
     }

@@ -222,6 +222,33 @@ pub fn expand(
     let jits = opt_list(&f.tick_jitter, "none");
     let ups = opt_list(&f.netem_up, "");
     let downs = opt_list(&f.netem_down, "");
+    // The grid's size before it is built: a file with 10^10 runs used to be expanded
+    // first (and hang) and only then refused.
+    let total = [
+        ds.len(),
+        ks.len(),
+        bs.len(),
+        kes.len(),
+        bes.len(),
+        jits.len(),
+        ups.len(),
+        downs.len(),
+    ]
+    .iter()
+    .try_fold(1usize, |acc, &n| acc.checked_mul(n))
+    .filter(|&n| n <= MAX_SWEEP_RUNS);
+    anyhow::ensure!(
+        total.is_some(),
+        "the sweep grid has more than {MAX_SWEEP_RUNS} runs ({} delays x {} k x {} b x {} Ke x {} be x {} jitters x {} x {} netem specs)",
+        ds.len(),
+        ks.len(),
+        bs.len(),
+        kes.len(),
+        bes.len(),
+        jits.len(),
+        ups.len(),
+        downs.len()
+    );
     let mut runs = Vec::new();
     for &d in &ds {
         anyhow::ensure!(d >= 1.0 && d.fract() == 0.0, "delay {d}: whole ticks >= 1");
@@ -258,13 +285,11 @@ pub fn expand(
             }
         }
     }
-    anyhow::ensure!(
-        runs.len() <= 10_000,
-        "{} runs is more than 10 000",
-        runs.len()
-    );
     Ok(runs)
 }
+
+/// Most runs in one sweep (checked before the grid is expanded).
+pub const MAX_SWEEP_RUNS: usize = 10_000;
 
 #[cfg(test)]
 mod tests {
@@ -287,6 +312,21 @@ mod tests {
         .unwrap();
         let runs = expand(&f, &|_| Ok(60.0)).unwrap();
         assert_eq!(runs.len(), 6);
+        // 10^10 runs: refused before anything is expanded, naming the limit.
+        let huge = SweepFile {
+            k: Some(Axis::parse("0:99999:1").unwrap()),
+            ke: Some(Axis::parse("0:99999:1").unwrap()),
+            ..Default::default()
+        };
+        let e = expand(&huge, &|_| Ok(1.0)).unwrap_err().to_string();
+        assert!(e.contains("more than 10000 runs"), "{e}");
+        // At the limit: accepted.
+        let edge = SweepFile {
+            k: Some(Axis::parse("0:99:1").unwrap()),
+            ke: Some(Axis::parse("0:99:1").unwrap()),
+            ..Default::default()
+        };
+        assert_eq!(expand(&edge, &|_| Ok(1.0)).unwrap().len(), MAX_SWEEP_RUNS);
         assert_eq!(runs[5].be, 13.0);
         assert_eq!(runs[5].delay, 2);
         assert!(toml::from_str::<SweepFile>("bogus = 1").is_err());
