@@ -30,7 +30,9 @@ pub fn spawn(
 ) -> Result<(ServerProc, SocketAddr, Option<String>)> {
     let exe = std::env::current_exe().context("locate own binary")?;
     let out = std::env::temp_dir().join(format!("hapticnet-{tag}-{}", std::process::id()));
-    let mut child = Command::new(exe)
+    let mut cmd = Command::new(exe);
+    super::children::die_with_parent(&mut cmd);
+    let mut child = cmd
         .arg("server")
         .arg(format!("--transport={transport}"))
         .arg("--listen=127.0.0.1:0")

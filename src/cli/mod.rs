@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod check;
 pub mod child_server;
+pub mod children;
 pub mod design;
 pub mod loadgen;
 pub mod loop_args;

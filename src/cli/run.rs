@@ -100,6 +100,27 @@ impl Drop for Kill {
     }
 }
 
+/// Forwards SIGTERM to every child still running and waits for them (at most 5 s
+/// each; then they are killed on drop).
+fn stop_children(children: [&mut Kill; 3]) {
+    for k in children.iter() {
+        if let Some(c) = k.0.as_ref() {
+            super::children::terminate(c);
+        }
+    }
+    for k in children {
+        if let Some(c) = k.0.as_mut() {
+            let t = Instant::now();
+            while c.try_wait().ok().flatten().is_none() && t.elapsed() < Duration::from_secs(5) {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            if c.try_wait().ok().flatten().is_some() {
+                k.0 = None;
+            }
+        }
+    }
+}
+
 fn session_args(a: &RunArgs) -> Result<SessionArgs> {
     let thesis = match a.preset.as_deref() {
         None => false,
@@ -242,6 +263,9 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     });
     std::fs::create_dir_all(&dir).with_context(|| format!("create {}", dir.display()))?;
     let exe = std::env::current_exe().context("locate own binary")?;
+    // Children die with run: SIGINT/SIGTERM are forwarded, kill -9 reaches them by
+    // PR_SET_PDEATHSIG (`children.rs`).
+    super::children::catch_stop_signals();
     // Our own server gets a fresh random secret, passed to the children in the
     // environment (not on their command lines); with --server the operator's
     // HAPTICNET_SECRET, if any, is inherited as it is.
@@ -266,6 +290,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         None => {
             let mut cmd = Command::new(&exe);
             with_secret(&mut cmd);
+            super::children::die_with_parent(&mut cmd);
             let mut child = cmd
                 .arg("server")
                 .args(["--listen", "127.0.0.1:0", "--out"])
@@ -363,6 +388,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     let spawn_client = |u: u8| -> Result<Kill> {
         let mut cmd = Command::new(&exe);
         with_secret(&mut cmd);
+        super::children::die_with_parent(&mut cmd);
         Ok(Kill(Some(
             cmd.arg("client")
                 .args([
@@ -390,9 +416,14 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     let mut failed = Vec::new();
     let ticks = (s.duration / s.period).round() as u64;
     let mut progress = Progress::new(dir.join("user1.csv"), ticks);
+    let mut stopped = None;
     for (name, c) in [("client 1", &mut c1), ("client 2", &mut c2)] {
         let child = c.0.as_mut().expect("spawned");
         loop {
+            if let Some(sig) = super::children::stop_signal() {
+                stopped = Some(sig);
+                break;
+            }
             progress.update();
             if let Some(st) = child.try_wait()? {
                 if !st.success() {
@@ -409,6 +440,10 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         }
     }
     progress.finish();
+    if let Some(sig) = stopped {
+        stop_children([&mut c1, &mut c2, &mut server]);
+        bail!("run stopped by signal {sig}; its server and clients were told to stop (SIGTERM)");
+    }
     if let Some(child) = server.0.as_mut() {
         // SAFETY: plain kill(2) on our own child's pid.
         unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
