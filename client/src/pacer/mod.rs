@@ -67,6 +67,7 @@
 mod rt;
 mod schedule;
 mod stats;
+pub mod tuner;
 
 use std::marker::PhantomData;
 use std::time::{Duration, Instant};
@@ -95,6 +96,9 @@ pub struct PacerConfig {
     /// after the first [`Pacer::wait_next`] call. Two loops given the same origin
     /// run in phase (how both clients of a session align their ticks).
     pub origin: Option<Instant>,
+    /// Adapt the spin margin to the sleep overshoot measured while running
+    /// ([`tuner`]); `spin_margin` is then only the starting value. Default on.
+    pub adaptive: bool,
 }
 
 impl PacerConfig {
@@ -118,7 +122,8 @@ impl PacerConfig {
 }
 
 impl Default for PacerConfig {
-    /// 1 ms period (1 kHz), 300 µs spin margin, no RT priority, no pinning.
+    /// 1 ms period (1 kHz), 300 µs starting spin margin, adaptive, no RT priority,
+    /// no pinning.
     fn default() -> Self {
         Self {
             period: Duration::from_millis(1),
@@ -126,6 +131,7 @@ impl Default for PacerConfig {
             realtime_priority: None,
             pin_core: None,
             origin: None,
+            adaptive: true,
         }
     }
 }
@@ -146,6 +152,8 @@ pub struct Pacer {
     applied: AppliedRt,
     /// Anchored on the first `wait_next` call.
     schedule: Option<DeadlineSchedule>,
+    /// The adaptive spin margin (used when `cfg.adaptive`).
+    tuner: tuner::SpinTuner,
     _not_send: PhantomData<*const ()>,
 }
 
@@ -175,6 +183,7 @@ impl Pacer {
             "pacer ready"
         );
         Pacer {
+            tuner: tuner::SpinTuner::new(cfg.period, cfg.spin_margin),
             cfg,
             applied,
             schedule: None,
@@ -197,9 +206,37 @@ impl Pacer {
         });
         loop {
             match schedule.poll(now) {
-                Poll::Ready(timing) => return timing,
-                Poll::Wait(deadline) => now = sleep_then_spin(deadline, self.cfg.spin_margin),
+                Poll::Ready(timing) => {
+                    self.tuner.tick();
+                    return timing;
+                }
+                Poll::Wait(deadline) => {
+                    let margin = if self.cfg.adaptive {
+                        self.tuner.margin()
+                    } else {
+                        self.cfg.spin_margin
+                    };
+                    let w = sleep_then_spin(deadline, margin);
+                    if self.cfg.adaptive {
+                        if let Some(o) = w.overshoot {
+                            self.tuner.observe(o);
+                        }
+                        if let Some(gap) = w.spin_gap {
+                            self.tuner.observe_spin(gap >= tuner::PREEMPT_GAP);
+                        }
+                    }
+                    now = w.woke;
+                }
             }
+        }
+    }
+
+    /// The spin margin the next wait uses (the adaptive one, or the configured).
+    pub fn spin_margin(&self) -> Duration {
+        if self.cfg.adaptive {
+            self.tuner.margin()
+        } else {
+            self.cfg.spin_margin
         }
     }
 
@@ -220,22 +257,42 @@ impl Pacer {
     }
 }
 
+/// What one [`sleep_then_spin`] saw.
+#[derive(Debug, Clone, Copy)]
+struct Waited {
+    /// The clock reading that first reached the deadline (or the entry time if
+    /// the deadline had already passed).
+    woke: Instant,
+    /// If it slept: how much later than asked the sleep returned.
+    overshoot: Option<Duration>,
+    /// If it spun: the longest gap between two clock reads of the spin.
+    spin_gap: Option<Duration>,
+}
+
 /// Sleeps until `deadline - spin_margin`, then spins until `deadline`.
-/// Returns the clock reading that first reached the deadline (or the entry
-/// time if the deadline had already passed).
-fn sleep_then_spin(deadline: Instant, spin_margin: Duration) -> Instant {
+fn sleep_then_spin(deadline: Instant, spin_margin: Duration) -> Waited {
     let mut now = Instant::now();
+    let mut overshoot = None;
     if let Some(wake) = deadline.checked_sub(spin_margin) {
         if wake > now {
             std::thread::sleep(wake - now);
             now = Instant::now();
+            overshoot = Some(now.saturating_duration_since(wake));
         }
     }
+    let mut spin_gap = None;
     while now < deadline {
         std::hint::spin_loop();
-        now = Instant::now();
+        let t = Instant::now();
+        let gap = t.saturating_duration_since(now);
+        spin_gap = Some(spin_gap.map_or(gap, |g: Duration| g.max(gap)));
+        now = t;
     }
-    now
+    Waited {
+        woke: now,
+        overshoot,
+        spin_gap,
+    }
 }
 
 /// Paces `ticks` deadlines `period` apart with a pure busy-spin loop on the
@@ -318,9 +375,11 @@ mod tests {
     #[test]
     fn sleep_then_spin_never_returns_early() {
         let deadline = Instant::now() + Duration::from_micros(300);
-        assert!(sleep_then_spin(deadline, Duration::from_micros(200)) >= deadline);
+        assert!(sleep_then_spin(deadline, Duration::from_micros(200)).woke >= deadline);
         // Already-passed deadline and a margin larger than the clock's age.
         let past = Instant::now();
-        assert!(sleep_then_spin(past, Duration::from_secs(1_000_000)) >= past);
+        let w = sleep_then_spin(past, Duration::from_secs(1_000_000));
+        assert!(w.woke >= past);
+        assert_eq!(w.overshoot, None, "no sleep, no overshoot sample");
     }
 }
