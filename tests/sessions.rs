@@ -33,6 +33,27 @@ fn join_bytes(sid: u64, slot: SlotRequest) -> Vec<u8> {
     b
 }
 
+/// A server with default flags; HNET_SERVER_BIN measures another build (e.g. the
+/// old one) with the same test.
+fn spawn(out: &std::path::Path) -> (common::Proc, std::net::SocketAddr) {
+    match std::env::var("HNET_SERVER_BIN") {
+        Ok(b) => {
+            let mut c = common::Proc(
+                std::process::Command::new(b)
+                    .args(["server", "--listen", "127.0.0.1:0", "--out"])
+                    .arg(out)
+                    .stdout(std::process::Stdio::piped())
+                    .stderr(std::process::Stdio::piped())
+                    .spawn()
+                    .unwrap(),
+            );
+            let a = common::listening_addr(&mut c.0);
+            (c, a)
+        }
+        Err(_) => spawn_server(out, &[]),
+    }
+}
+
 fn sock() -> UdpSocket {
     let s = UdpSocket::bind("127.0.0.1:0").unwrap();
     s.set_read_timeout(Some(Duration::from_millis(200)))
@@ -83,29 +104,23 @@ fn fds(pid: u32) -> u64 {
 #[test]
 fn a_hundred_half_open_sessions_cost_no_threads_and_under_a_mib_each() {
     let out = tmp("sessions-cost");
-    // HNET_SERVER_BIN: measure another build (e.g. the old one) with the same test.
-    let (mut server, addr) = match std::env::var("HNET_SERVER_BIN") {
-        Ok(b) => {
-            let mut c = common::Proc(
-                std::process::Command::new(b)
-                    .args(["server", "--listen", "127.0.0.1:0", "--out"])
-                    .arg(&out)
-                    .stdout(std::process::Stdio::piped())
-                    .stderr(std::process::Stdio::piped())
-                    .spawn()
-                    .unwrap(),
-            );
-            let a = common::listening_addr(&mut c.0);
-            (c, a)
-        }
-        Err(_) => spawn_server(&out, &[]),
-    };
+    let (mut server, addr) = spawn(&out);
     let pid = server.0.id();
     let s = sock();
     // One session first, so one-time allocations are not counted per session.
-    s.send_to(&join_bytes(1000, SlotRequest::One), addr)
-        .unwrap();
-    recv_until(&s, is_welcome);
+    let join = join_bytes(1000, SlotRequest::One);
+    s.send_to(&join, addr).unwrap();
+    let got = recv_until(&s, is_welcome);
+    if let Some(w) = got.iter().find(|p| is_welcome(p)) {
+        let mut b = vec![0u8; protocol::MAX_PACKET_LEN];
+        let n = encode_into(w, &mut b).unwrap();
+        // Not fixed yet (no address verification): printed so the docs quote it.
+        println!(
+            "Join {} B -> Welcome {n} B (reflection ratio {:.2}, unauthenticated)",
+            join.len(),
+            n as f64 / join.len() as f64
+        );
+    }
     let (rss0, thr0, fd0) = (
         proc_status(pid, "VmRSS:"),
         proc_status(pid, "Threads:"),
@@ -211,5 +226,59 @@ fn the_session_cap_refuses_the_next_session_only() {
         .unwrap();
     assert!(recv_until(&other, is_welcome).iter().any(is_welcome));
     stop_server(&mut server);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// Without a secret, Rejects are rate-limited too: 1000 Joins with a wrong major
+/// version get a few Rejects, not 1000 (the rest are counted as not sent).
+#[test]
+fn rejects_to_unverified_addresses_are_rate_limited() {
+    let out = tmp("sessions-rejects");
+    let (mut server, addr) = spawn(&out);
+    let p = Packet::new(
+        Header {
+            sender: Sender::User1,
+            session_id: 3,
+            tick: 0,
+            seq: 0,
+            config_hash: 0,
+        },
+        Message::Join(Join {
+            requested_slot: SlotRequest::One,
+            token: vec![],
+            client_version: SoftwareVersion {
+                major: 99,
+                ..SoftwareVersion::CURRENT
+            },
+        }),
+    );
+    let mut b = vec![0u8; protocol::MAX_PACKET_LEN];
+    let n = encode_into(&p, &mut b).unwrap();
+    let s = sock();
+    for _ in 0..1000 {
+        s.send_to(&b[..n], addr).unwrap();
+    }
+    let (mut rejects, mut bytes) = (0, 0);
+    let mut buf = [0u8; 2048];
+    s.set_read_timeout(Some(Duration::from_millis(300)))
+        .unwrap();
+    while let Ok(k) = s.recv(&mut buf) {
+        if matches!(decode(&buf[..k]).map(|p| p.message), Ok(Message::Reject(_))) {
+            rejects += 1;
+            bytes += k;
+        }
+    }
+    let err = stop_server(&mut server);
+    println!(
+        "1000 bad Joins ({} B): {rejects} Rejects sent back ({bytes} B, reflection ratio {:.3})",
+        1000 * n,
+        bytes as f64 / (1000 * n) as f64
+    );
+    assert!(
+        rejects >= 1,
+        "no Reject at all: the budget is not a constant 0"
+    );
+    assert!(rejects < 1000, "every bad Join was answered");
+    assert!(err.contains("reject not sent (rate limit)"), "{err}");
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -160,6 +160,10 @@ impl SpentJoins {
     }
 }
 
+/// Counter name: a Reject to an unverified address not sent because the budget
+/// ([`PLAIN_REJECTS_PER_TICK`]) was spent.
+pub const REJECT_NOT_SENT: &str = "reject not sent (rate limit)";
+
 /// Unauthenticated Rejects allowed per 50 ms timer tick.
 const PLAIN_REJECTS_PER_TICK: u32 = 20;
 
@@ -416,16 +420,21 @@ impl Server {
             },
             Message::Reject(Reject { reason, text }),
         );
-        let Some(gate) = &self.gate else {
-            self.out.push(Outgoing { to: from, packet });
-            return;
-        };
+        // A Reject to an address nobody verified (every Reject without a secret, and
+        // with one every Reject not bound to a verified Join) comes out of a small
+        // budget per timer tick: spoofed Joins must not turn the server into a
+        // reflector.
         if nonce_c.is_none() {
             if self.plain_reject_budget == 0 {
+                self.stats.reject(REJECT_NOT_SENT);
                 return;
             }
             self.plain_reject_budget -= 1;
         }
+        let Some(gate) = &self.gate else {
+            self.out.push(Outgoing { to: from, packet });
+            return;
+        };
         let mut buf = vec![0u8; protocol::MAX_PACKET_LEN + TRAILER_MAX];
         let Ok(len) = encode_into(&packet, &mut buf) else {
             return;
