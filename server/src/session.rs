@@ -218,7 +218,7 @@ impl Session {
         let slack = self.clock_slack_ticks?;
         let start = self.start_ms?;
         let period_ms = self.wire.period_s * 1000.0;
-        let elapsed = now_ms.checked_sub(start).unwrap_or(0) as f64;
+        let elapsed = now_ms.saturating_sub(start) as f64;
         // Before the start instant the clock is at tick 0.
         let tick = if period_ms > 0.0 {
             (elapsed / period_ms).floor().min(u64::MAX as f64 / 2.0) as u64

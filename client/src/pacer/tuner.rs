@@ -118,7 +118,7 @@ impl SpinTuner {
     /// One tick passed (slept or not): ages the histogram every [`AGE_TICKS`].
     pub fn tick(&mut self) {
         self.ticks += 1;
-        if self.ticks % AGE_TICKS == 0 {
+        if self.ticks.is_multiple_of(AGE_TICKS) {
             self.spins /= 2;
             self.preempted /= 2;
             self.total = 0;

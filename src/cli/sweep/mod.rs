@@ -217,7 +217,11 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
         dir: rel,
         error: None,
     };
-    let output = std::process::Command::new(exe)
+    let mut cmd = std::process::Command::new(exe);
+    // The run dies with the sweep (its own children die with it in turn). Spawned
+    // from the worker thread that waits for it, which PR_SET_PDEATHSIG follows.
+    crate::cli::children::die_with_parent(&mut cmd);
+    let output = cmd
         .arg("run")
         .args(r.flags())
         .arg("--out")
