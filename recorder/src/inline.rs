@@ -1,39 +1,129 @@
-//! A recording written by its caller, with no thread and no channel: for the server,
-//! which hosts up to `--max-sessions` sessions on one event loop.
+//! Recordings for a server hosting many sessions on one event loop: rows are
+//! formatted by the caller and written by one shared writer thread ([`WriterPool`]),
+//! not by a thread per session.
 //!
 //! Why not [`crate::Recorder`] there: its 65 536-row channel is allocated up front
 //! (65 536 × 168 B ≈ 10.5 MiB per session) and it owns a writer thread and two file
 //! descriptors, which made every half-open session cost 10.5 MiB, a thread and 2 fds
-//! (issue #13). Here a row is formatted into the same [`RowBoundaryFile`] buffer on
-//! `push` and reaches the file at a row boundary at most every
-//! [`crate::FLUSH_INTERVAL_MS`] (a page-cache `write` of about 100 rows per session
-//! and interval at 1 kHz, on the server's loop): one fd, a few KiB of buffers, no
-//! thread. The client's 1 kHz tick thread keeps [`crate::Recorder`], whose `push`
-//! never touches a file.
+//! (issue #13). Why not write on the event loop either: under I/O pressure (other
+//! builds on the machine) a page-cache `write` can block for milliseconds in the
+//! kernel's dirty-page throttling, and the loop would then answer every session late.
+//! (`hapticnet loadgen --sessions 10` on this loaded VM could not separate the
+//! variants: 0.9-11.8 % late replies with the old per-session threads, 2.6-19 % with
+//! writes on the loop or with this pool, in alternating same-minute runs.)
+//!
+//! So [`InlineRecorder::push`] formats the row into the session's own buffer (whole
+//! rows only) and, at most every [`crate::FLUSH_INTERVAL_MS`] or at 256 KiB, hands the
+//! bytes to the pool with `try_send` (never blocks; a full queue drops those rows and
+//! counts them). The pool's one thread writes each chunk at once (whole rows) and
+//! fsyncs a file when its recorder closes. Per session: one fd and a few KiB.
 
-use crate::{CsvRow, RecordError, RecordSummary, RowBoundaryFile};
+use crate::{CsvRow, RecordError, RecordSummary};
 use std::fs::File;
+use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
-/// Bytes the pending buffer starts with (grows as needed; at 1 kHz about 20 KiB
-/// accumulate per flush interval).
-const START_PENDING: usize = 4 * 1024;
+/// Chunks the pool's queue holds (each about 100 rows of one session).
+pub const POOL_QUEUE: usize = 1024;
+/// Bytes a recorder buffers before it hands them to the pool whatever the time.
+const MAX_PENDING: usize = 256 * 1024;
 
-/// A CSV recording written on the caller's thread ([module docs](self)).
+enum Job {
+    Write(Arc<File>, Vec<u8>, PathBuf),
+    Close(Arc<File>, PathBuf),
+}
+
+/// One writer thread shared by every [`InlineRecorder`] made from it; dropping it
+/// writes everything queued, then joins the thread.
+#[derive(Debug)]
+pub struct WriterPool {
+    tx: Option<SyncSender<Job>>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl std::fmt::Debug for Job {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Job::Write(_, b, p) => write!(f, "Write({} B to {})", b.len(), p.display()),
+            Job::Close(_, p) => write!(f, "Close({})", p.display()),
+        }
+    }
+}
+
+impl WriterPool {
+    /// Starts the writer thread.
+    pub fn new() -> std::io::Result<WriterPool> {
+        let (tx, rx) = sync_channel::<Job>(POOL_QUEUE);
+        let thread = std::thread::Builder::new()
+            .name("recorder-pool".into())
+            .spawn(move || drain(rx))?;
+        Ok(WriterPool {
+            tx: Some(tx),
+            thread: Some(thread),
+        })
+    }
+
+    fn sender(&self) -> SyncSender<Job> {
+        self.tx.clone().expect("sender exists until drop")
+    }
+}
+
+impl Drop for WriterPool {
+    fn drop(&mut self) {
+        self.tx.take();
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn drain(rx: Receiver<Job>) {
+    for job in rx {
+        match job {
+            Job::Write(f, bytes, path) => {
+                if let Err(e) = (&*f).write_all(&bytes) {
+                    tracing::error!("recording {}: {e}", path.display());
+                }
+            }
+            Job::Close(f, path) => {
+                if let Err(e) = f.sync_all() {
+                    tracing::error!("recording {}: fsync: {e}", path.display());
+                }
+            }
+        }
+    }
+}
+
+/// A CSV writer into a fresh buffer (one per chunk handed to the pool).
+fn row_writer() -> csv::Writer<Vec<u8>> {
+    csv::WriterBuilder::new()
+        .buffer_capacity(1024)
+        .from_writer(Vec::with_capacity(4096))
+}
+
+/// A CSV recording formatted on the caller's thread and written by a
+/// [`WriterPool`] ([module docs](self)).
 #[derive(Debug)]
 pub struct InlineRecorder<R: CsvRow> {
-    w: Option<csv::Writer<RowBoundaryFile>>,
+    w: csv::Writer<Vec<u8>>,
+    file: Arc<File>,
     path: PathBuf,
+    pool: SyncSender<Job>,
+    /// Rows formatted but not yet handed to the pool.
+    pending_rows: u64,
+    last_send: Instant,
     rows: u64,
     dropped: u64,
-    error: Option<std::io::Error>,
     _row: std::marker::PhantomData<R>,
 }
 
 impl<R: CsvRow> InlineRecorder<R> {
-    /// Creates `path` (and its directory) and writes the header (out at the first
-    /// flush interval or at close).
-    pub fn create(path: &Path) -> Result<InlineRecorder<R>, RecordError> {
+    /// Creates `path` (and its directory); the header goes out with the first chunk.
+    pub fn create(path: &Path, pool: &WriterPool) -> Result<InlineRecorder<R>, RecordError> {
         let io = |source| RecordError::Io {
             path: path.to_path_buf(),
             source,
@@ -42,56 +132,73 @@ impl<R: CsvRow> InlineRecorder<R> {
             std::fs::create_dir_all(dir).map_err(io)?;
         }
         let file = File::create(path).map_err(io)?;
-        let out = RowBoundaryFile::with_capacity(file, START_PENDING);
-        let mut w = csv::WriterBuilder::new()
-            .buffer_capacity(START_PENDING)
-            .from_writer(out);
+        let mut w = row_writer();
         w.write_record(R::header()).map_err(|e| io(e.into()))?;
         w.flush().map_err(io)?;
         Ok(InlineRecorder {
-            w: Some(w),
+            w,
+            file: Arc::new(file),
             path: path.to_path_buf(),
+            pool: pool.sender(),
+            pending_rows: 0,
+            last_send: Instant::now(),
             rows: 0,
             dropped: 0,
-            error: None,
             _row: std::marker::PhantomData,
         })
     }
 
-    /// Formats and buffers one row; after a write error every later row is counted
-    /// as dropped and the error is returned by [`InlineRecorder::close`].
+    /// Formats one row; hands the buffered rows to the pool when the flush interval
+    /// passed or the buffer is large.
     pub fn push(&mut self, row: R) {
-        let Some(w) = self.w.as_mut().filter(|_| self.error.is_none()) else {
-            self.dropped += 1;
-            return;
-        };
-        let r = w
+        let r = self
+            .w
             .write_record(row.fields())
             .map_err(std::io::Error::from)
-            .and_then(|()| w.flush());
-        match r {
-            Ok(()) => self.rows += 1,
-            Err(e) => {
-                self.dropped += 1;
-                self.error = Some(e);
-            }
+            .and_then(|()| self.w.flush());
+        if r.is_err() {
+            self.dropped += 1; // writing into a Vec fails only on a formatting error
+            return;
+        }
+        self.pending_rows += 1;
+        if self.w.get_ref().len() >= MAX_PENDING
+            || self.last_send.elapsed() >= Duration::from_millis(crate::FLUSH_INTERVAL_MS)
+        {
+            self.send();
         }
     }
 
-    /// Writes out what is pending, fsyncs and closes.
-    pub fn close(mut self) -> Result<RecordSummary, RecordError> {
-        let io = |source| RecordError::Io {
-            path: self.path.clone(),
-            source,
+    /// Hands the buffered bytes (whole rows) to the pool; a full queue drops them.
+    fn send(&mut self) {
+        self.last_send = Instant::now();
+        let w = std::mem::replace(&mut self.w, row_writer());
+        let Ok(bytes) = w.into_inner() else {
+            self.dropped += self.pending_rows;
+            self.pending_rows = 0;
+            return;
         };
-        if let Some(e) = self.error.take() {
-            return Err(io(e));
+        if bytes.is_empty() {
+            return;
         }
-        if let Some(mut w) = self.w.take() {
-            w.flush().map_err(io)?;
-            let mut inner = w.into_inner().map_err(|e| io(e.into_error()))?;
-            inner.write_out().map_err(io)?;
-            inner.file.sync_all().map_err(io)?;
+        let job = Job::Write(self.file.clone(), bytes, self.path.clone());
+        match self.pool.try_send(job) {
+            Ok(()) => self.rows += self.pending_rows,
+            Err(_) => self.dropped += self.pending_rows,
+        }
+        self.pending_rows = 0;
+    }
+
+    /// Hands the last rows to the pool and asks it to fsync and close the file.
+    /// The summary counts rows handed to the pool (written in order before the
+    /// fsync) and rows dropped.
+    pub fn close(mut self) -> Result<RecordSummary, RecordError> {
+        self.send();
+        let close = Job::Close(self.file.clone(), self.path.clone());
+        if self.pool.send(close).is_err() {
+            return Err(RecordError::Io {
+                path: self.path.clone(),
+                source: std::io::Error::other("the recorder pool has stopped"),
+            });
         }
         Ok(RecordSummary {
             rows: self.rows,
@@ -106,24 +213,33 @@ mod tests {
     use sim::netloop::record::ServerRow;
 
     #[test]
-    fn inline_rows_round_trip_and_the_open_file_ends_at_a_row() {
+    fn pooled_rows_round_trip_in_order_for_two_files() {
         let dir = std::env::temp_dir().join(format!("hapticnet-inline-{}", std::process::id()));
-        let path = dir.join("server.csv");
-        let mut rec = InlineRecorder::<ServerRow>::create(&path).unwrap();
+        let pool = WriterPool::new().unwrap();
+        let (pa, pb) = (dir.join("a.csv"), dir.join("b.csv"));
+        let mut a = InlineRecorder::<ServerRow>::create(&pa, &pool).unwrap();
+        let mut b = InlineRecorder::<ServerRow>::create(&pb, &pool).unwrap();
         for n in 0..2500u64 {
-            rec.push(ServerRow {
+            let row = ServerRow {
                 tick: n,
                 t_s: n as f64 * 1e-3,
                 ..Default::default()
-            });
+            };
+            a.push(row);
+            if n % 2 == 0 {
+                b.push(row);
+            }
         }
-        let bytes = std::fs::read(&path).unwrap();
-        assert!(bytes.is_empty() || bytes.last() == Some(&b'\n'));
-        let s = rec.close().unwrap();
-        assert_eq!((s.rows, s.dropped), (2500, 0));
-        let back = crate::read_rows(&path, ServerRow::parse).unwrap();
+        let sa = a.close().unwrap();
+        let sb = b.close().unwrap();
+        assert_eq!((sa.rows, sa.dropped), (2500, 0));
+        assert_eq!((sb.rows, sb.dropped), (1250, 0));
+        drop(pool); // writes everything queued
+        let back = crate::read_rows(&pa, ServerRow::parse).unwrap();
         assert_eq!(back.len(), 2500);
         assert!(back.iter().enumerate().all(|(i, r)| r.tick == i as u64));
+        let back = crate::read_rows(&pb, ServerRow::parse).unwrap();
+        assert!(back.iter().enumerate().all(|(i, r)| r.tick == 2 * i as u64));
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -22,7 +22,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 mod inline;
-pub use inline::InlineRecorder;
+pub use inline::{InlineRecorder, WriterPool};
 
 /// Longest time between flushes, ms.
 pub const FLUSH_INTERVAL_MS: u64 = 100;
@@ -59,15 +59,9 @@ impl RowBoundaryFile {
     const MAX_PENDING: usize = 256 * 1024;
 
     fn new(file: File) -> RowBoundaryFile {
-        RowBoundaryFile::with_capacity(file, Self::MAX_PENDING)
-    }
-
-    /// A file whose pending buffer starts at `cap` bytes (it grows up to
-    /// [`Self::MAX_PENDING`] before a write is forced).
-    fn with_capacity(file: File, cap: usize) -> RowBoundaryFile {
         RowBoundaryFile {
             file,
-            pending: Vec::with_capacity(cap),
+            pending: Vec::with_capacity(Self::MAX_PENDING),
             last_write: Instant::now(),
         }
     }

@@ -4,7 +4,7 @@
 use crate::auth_gate::{Admit, Gate, SlotAuth};
 use crate::session::{Outgoing, Session};
 use protocol::{decode, encode_into, Message, Packet, Reject, RejectReason, SessionConfig};
-use recorder::InlineRecorder;
+use recorder::{InlineRecorder, WriterPool};
 use sim::netloop::record::ServerRow;
 use sim::netloop::LoopConfig;
 use std::collections::{BTreeMap, HashMap};
@@ -67,7 +67,8 @@ pub const CLIENT_MAJOR: u16 = 0;
 
 struct Live {
     session: Session,
-    /// The session's `server.csv`, written on this loop (no thread per session).
+    /// The session's `server.csv`, formatted on this loop and written by the
+    /// server's one [`WriterPool`] thread (no thread per session).
     rec: InlineRecorder<ServerRow>,
     /// Keys and replay windows of the two slots (authenticated mode).
     auth: [Option<SlotAuth>; 2],
@@ -114,6 +115,8 @@ struct Server {
     /// ended, newest [`SPENT_JOINS`] of them: a captured Join replayed after its
     /// session ended must not create the session again.
     spent: SpentJoins,
+    /// The one thread that writes every session's recording.
+    pool: WriterPool,
 }
 
 /// How many (session id, client nonce) pairs of ended sessions the server remembers.
@@ -233,6 +236,7 @@ pub(crate) async fn serve_on<D: Datagrams>(
         plain_reject_budget: PLAIN_REJECTS_PER_TICK,
         touched: None,
         spent: SpentJoins::default(),
+        pool: WriterPool::new()?,
     };
     let mut buf = vec![0u8; 2048];
     let mut tx = vec![0u8; protocol::MAX_PACKET_LEN + TRAILER_MAX];
@@ -604,7 +608,7 @@ impl Server {
             }
             let dir = session_dir(&self.opts.out, sid);
             let path = dir.join("server.csv");
-            let rec = match InlineRecorder::<ServerRow>::create(&path) {
+            let rec = match InlineRecorder::<ServerRow>::create(&path, &self.pool) {
                 Ok(r) => r,
                 Err(e) => {
                     tracing::error!("{e}");

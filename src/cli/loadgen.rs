@@ -143,9 +143,21 @@ fn join_all(server: SocketAddr, first_id: u64, n: usize) -> Result<Vec<User>> {
             users.push(u);
         }
     }
+    // Tick 0 is at the Start instant, as for a real client: the server refuses
+    // real-time ticks claimed ahead of its own clock (+20 ms), and the last session's
+    // Start names an instant 50 ms after its Join.
+    let mut start_us = 0u64;
     for u in &users {
-        recv_kind(&u.sock, MessageKind::Start, &mut rx)?;
+        if let Message::Start(st) = recv_kind(&u.sock, MessageKind::Start, &mut rx)?.message {
+            start_us = start_us.max(st.start_unix_us);
+        }
     }
+    let now_us = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as u64);
+    std::thread::sleep(Duration::from_micros(
+        start_us.saturating_sub(now_us).min(1_000_000),
+    ));
     Ok(users)
 }
 
