@@ -696,7 +696,28 @@ fn reject_name(r: RejectReason) -> &'static str {
 
 #[cfg(test)]
 mod tests {
-    use super::session_dir;
+    use super::{session_dir, SpentJoins, SPENT_JOINS};
+
+    #[test]
+    fn spent_joins_remember_the_newest_pairs_only() {
+        let mut s = SpentJoins::default();
+        s.insert((1, [7; 16]));
+        assert!(s.contains(&(1, [7; 16])));
+        assert!(!s.contains(&(1, [8; 16])), "another nonce is a fresh Join");
+        assert!(
+            !s.contains(&(2, [7; 16])),
+            "another session id is a fresh Join"
+        );
+        s.insert((1, [7; 16])); // a duplicate takes no second place
+        for k in 0..SPENT_JOINS as u64 - 1 {
+            s.insert((1000 + k, [0; 16]));
+        }
+        assert!(s.contains(&(1, [7; 16])), "still within the bound");
+        s.insert((99_999, [0; 16]));
+        assert!(!s.contains(&(1, [7; 16])), "the oldest pair is evicted");
+        assert_eq!(s.order.len(), SPENT_JOINS);
+        assert_eq!(s.set.len(), SPENT_JOINS);
+    }
 
     #[test]
     fn a_reused_session_id_never_overwrites_a_recording() {
