@@ -11,7 +11,8 @@
 //!   (an overshoot of a period or more lands in the last). Fixed size: no
 //!   allocation per tick.
 //! * The margin is the upper edge of the bucket holding the [`QUANTILE`] overshoot,
-//!   plus [`GUARD`], at least [`MIN_MARGIN`]. When it reaches the period the pacer
+//!   plus [`GUARD`], at least [`MIN_MARGIN`] and never below the configured margin
+//!   (the tuner adds spinning where the machine needs it, it does not remove it). When it reaches the period the pacer
 //!   does not sleep at all (sleeping cannot meet the deadline on this machine).
 //! * Every [`AGE_TICKS`] ticks all counts are halved, so the estimate follows the
 //!   machine (a load that comes and goes) and old data ages out. With fewer than
@@ -147,7 +148,14 @@ impl SpinTuner {
             }
         }
         let edge = self.bucket_width() * (idx as u32 + 1);
-        let mut m = (edge + GUARD).max(MIN_MARGIN).min(self.period);
+        // Never below the configured margin: the tuner only adds spinning where this
+        // machine's wake-ups need it. (Letting it shrink the margin on a quiet
+        // spell made later load spikes late: real-time runs here held the VE force
+        // on 470-1160 of 3000 ticks against 110-670 with the fixed margin.)
+        let mut m = (edge + GUARD)
+            .max(MIN_MARGIN)
+            .max(self.fallback)
+            .min(self.period);
         if self.contended() {
             m = m.min(self.fallback);
         }
@@ -169,9 +177,15 @@ mod tests {
         for _ in 0..1000 {
             t.observe(US(20));
         }
-        // 20 µs is in bucket 1 (15.625 µs wide): edge 31.25 µs + 30 µs guard.
-        assert!(t.margin() < US(100), "{:?}", t.margin());
-        assert!(t.margin() >= MIN_MARGIN);
+        // 20 µs is in bucket 1 (15.625 µs wide): edge 31.25 µs + 30 µs guard, but
+        // never below the configured 300 µs.
+        assert_eq!(t.margin(), US(300));
+        let mut small = SpinTuner::new(T, US(20));
+        for _ in 0..1000 {
+            small.observe(US(20));
+        }
+        assert!(small.margin() < US(100), "{:?}", small.margin());
+        assert!(small.margin() >= MIN_MARGIN);
         let mut slow = SpinTuner::new(T, US(300));
         for i in 0..1000 {
             slow.observe(if i % 20 == 0 { US(600) } else { US(100) });
@@ -229,6 +243,6 @@ mod tests {
                 US(10)
             });
         }
-        assert!(t.margin() < US(100), "{:?}", t.margin());
+        assert_eq!(t.margin(), US(300), "{:?}", t.margin());
     }
 }
