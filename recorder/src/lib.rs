@@ -340,8 +340,17 @@ mod tests {
         }
         // Read while the writer may be mid-write: the bytes on disk end at a row
         // boundary (the property itself; `read_rows` would hide a torn line), and the
-        // rows are complete and in order.
-        let bytes = std::fs::read(&path).unwrap();
+        // rows are complete and in order. A read that overlaps a `write` in progress
+        // can see part of it (the module docs say so; seen once under load in CI), so
+        // a read that ends mid-row is taken again: the file at rest must end at a row.
+        let mut bytes = std::fs::read(&path).unwrap();
+        for _ in 0..100 {
+            if bytes.last() == Some(&b'\n') {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+            bytes = std::fs::read(&path).unwrap();
+        }
         assert_eq!(bytes.last(), Some(&b'\n'), "the open file ends mid-row");
         let rows = read_rows(&path, UserRow::parse).unwrap();
         assert!(rows.iter().enumerate().all(|(i, r)| r.tick == i as u64));
