@@ -17,13 +17,25 @@
 //! driven by a stale partner. When j's uplinks catch up, downlinks resume (the
 //! client slews back); the peer timeout still ends a session whose user stays
 //! silent. Every change of the degraded state is counted.
+//!
+//! **Hold, then fade.** The VE does not keep integrating against a silent user's last
+//! `Y`: from the VE tick at which user j counts as silent, its `Y_j` goes through the
+//! client's force-watchdog state machine (held, ramped to zero over the default ramp
+//! time at ≤ 0.1 N per tick, slewed back when uplinks return). The row records the
+//! `Y` used and the decision (`FLAG_Y1_STALE`, `FLAG_Y2_STALE`), so the replay runs
+//! the same. Downlinks to the silent user itself are not sent either (a stalled
+//! process's socket buffer would fill with them and drop the closing Leave), and the
+//! peer timeout's Leave goes to both users, so a client that wakes from a long stall
+//! learns that its session ended.
 
 use protocol::{
     Downlink, Header, Leave, LeaveReason, Message, Packet, RejectReason, SessionConfig, Slot,
     SlotRequest, Start, TimingMode, Uplink, NO_TICK,
 };
 use sim::netloop::record::ServerRow;
+use sim::netloop::record::{FLAG_Y1_STALE, FLAG_Y2_STALE};
 use sim::netloop::server_step::{ve_step, VeState};
+use sim::netloop::watchdog::{ForceWatchdog, WatchdogConfig};
 use sim::netloop::LoopConfig;
 use std::net::SocketAddr;
 
@@ -134,13 +146,15 @@ pub struct Session {
     silent: [bool; 2],
     /// Changes of `silent`.
     watchdog_transitions: u64,
+    /// Hold/fade of each user's `Y` while that user is silent.
+    fade: [ForceWatchdog; 2],
 }
 
 impl Session {
     /// A new, empty session with the server's config.
     pub fn new(id: u64, wire: SessionConfig, cfg: LoopConfig, peer_timeout_ms: u64) -> Session {
-        let watchdog_ticks =
-            sim::netloop::watchdog::WatchdogConfig::default_for(cfg.period_s).trip_ticks;
+        let wd = WatchdogConfig::default_for(cfg.period_s);
+        let watchdog_ticks = wd.trip_ticks;
         Session {
             id,
             hash: protocol::config_hash(&wire),
@@ -162,6 +176,7 @@ impl Session {
             watchdog_ticks,
             silent: [false; 2],
             watchdog_transitions: 0,
+            fade: [ForceWatchdog::new(wd), ForceWatchdog::new(wd)],
         }
     }
 
@@ -372,14 +387,6 @@ impl Session {
         let y1 = self.hist[0].at_or_before(m);
         let y2 = self.hist[1].at_or_before(m);
         let yv = |s: Option<Slotted>| s.map(|s| s.y).unwrap_or([0.0; 3]);
-        let (c1, c2, v) = ve_step(
-            &mut self.ve,
-            &self.cfg.ve,
-            self.cfg.period_s,
-            yv(y1),
-            yv(y2),
-        );
-        let held = y1.is_none_or(|s| s.tick != m) || y2.is_none_or(|s| s.tick != m);
         let mut degraded = false;
         if self.wire.timing == TimingMode::Realtime {
             for j in 0..2 {
@@ -392,11 +399,18 @@ impl Session {
                 degraded |= silent;
             }
         }
+        // Hold, then fade, a silent user's Y (bit-exact pass-through otherwise).
+        let y1v = self.fade[0].apply_stale(self.silent[0], yv(y1)).force;
+        let y2v = self.fade[1].apply_stale(self.silent[1], yv(y2)).force;
+        let (c1, c2, v) = ve_step(&mut self.ve, &self.cfg.ve, self.cfg.period_s, y1v, y2v);
+        let held = y1.is_none_or(|s| s.tick != m) || y2.is_none_or(|s| s.tick != m);
+        let stale_flags = if self.silent[0] { FLAG_Y1_STALE } else { 0 }
+            | if self.silent[1] { FLAG_Y2_STALE } else { 0 };
         rows.push(ServerRow {
             tick: m,
             t_s: m as f64 * self.cfg.period_s,
-            y1: yv(y1),
-            y2: yv(y2),
+            y1: y1v,
+            y2: y2v,
             v,
             c1,
             y1_tick: y1.map(|s| s.tick),
@@ -409,14 +423,16 @@ impl Session {
                 sim::netloop::record::FLAG_WATCHDOG
             } else {
                 0
-            },
+            } | stale_flags,
         });
         let d = self.wire.delay_ticks as u64;
         let realtime = self.wire.timing == TimingMode::Realtime;
         for i in 0..2 {
             let j = 1 - i;
-            if self.silent[j] {
-                continue; // withheld: user i's client watchdog ramps its force down
+            if self.silent[j] || self.silent[i] {
+                // Withheld: user i's client watchdog ramps its force down (j silent),
+                // or user i itself is silent and not reading.
+                continue;
             }
             // The downlink of VE tick m is applied at the user's tick m + 1. With
             // tick-domain jitter the sample is chosen by the same function the
@@ -491,15 +507,19 @@ impl Session {
                     self.peer_timeout_ms,
                     self.next_m
                 );
-                self.send(
-                    out,
-                    1 - i,
-                    self.next_m,
-                    Message::Leave(Leave {
-                        reason: LeaveReason::Timeout,
-                        text: text.clone(),
-                    }),
-                );
+                // Both users are told: the silent one may only be stalled, and learns
+                // on waking that its session ended.
+                for k in [1 - i, i] {
+                    self.send(
+                        out,
+                        k,
+                        self.next_m,
+                        Message::Leave(Leave {
+                            reason: LeaveReason::Timeout,
+                            text: text.clone(),
+                        }),
+                    );
+                }
                 self.ended = Some(Ended {
                     reason: LeaveReason::Timeout,
                     text,

@@ -91,3 +91,76 @@ fn lockstep_never_degrades() {
     assert!(rows.iter().all(|r| r.flags & FLAG_WATCHDOG == 0));
     assert_eq!(s.watchdog_transitions(), 0);
 }
+
+#[test]
+fn a_silent_users_y_is_held_then_faded_at_the_step_bound_and_flagged() {
+    use sim::netloop::record::{FLAG_Y1_STALE, FLAG_Y2_STALE};
+    let mut s = session(TimingMode::Realtime);
+    let mut out = Vec::new();
+    let mut rows = Vec::new();
+    s.on_join(a(1), SlotRequest::One, 0, 0, &mut out).unwrap();
+    s.on_join(a(2), SlotRequest::Two, 0, 0, &mut out).unwrap();
+    out.clear();
+    let up2 = Uplink {
+        y: [3.0, 0.0, 0.0],
+        ..Uplink::default()
+    };
+    s.on_uplink(protocol::Slot::Two, 0, &up2, 0, &mut out, &mut rows);
+    for n in 0..200 {
+        s.on_uplink(
+            protocol::Slot::One,
+            n,
+            &Uplink::default(),
+            0,
+            &mut out,
+            &mut rows,
+        );
+    }
+    // Held (3 N) while user 2 is not yet silent, then faded: never more than 0.1 N
+    // per tick, and at zero over the 50 ms default ramp (3 N / 50 ticks = 0.06 N per
+    // tick, within the 0.1 N bound): the 50th faded tick is the first at zero.
+    assert!(rows[..10]
+        .iter()
+        .all(|r| r.y2[0] == 3.0 && r.flags & FLAG_Y2_STALE == 0));
+    assert!(rows[10..].iter().all(|r| r.flags & FLAG_Y2_STALE != 0));
+    assert!(rows.iter().all(|r| r.flags & FLAG_Y1_STALE == 0));
+    for w in rows.windows(2) {
+        assert!((w[1].y2[0] - w[0].y2[0]).abs() <= 0.1 + 1e-12);
+    }
+    let zero_at = rows.iter().position(|r| r.y2[0] == 0.0).unwrap();
+    assert_eq!(zero_at, 10 + 49);
+    // Not a constant: while user 2 is silent the VE is not driven by its last Y.
+    assert!(rows.last().unwrap().y2[0] == 0.0);
+    // The silent user itself gets no downlinks either (its socket would fill up).
+    assert_eq!(downlinks_to(&out, a(2)), 10);
+}
+
+#[test]
+fn the_peer_timeout_tells_both_users() {
+    let mut s = session(TimingMode::Realtime);
+    let mut out = Vec::new();
+    let mut rows = Vec::new();
+    s.on_join(a(1), SlotRequest::One, 0, 0, &mut out).unwrap();
+    s.on_join(a(2), SlotRequest::Two, 0, 0, &mut out).unwrap();
+    s.on_uplink(
+        protocol::Slot::One,
+        0,
+        &Uplink::default(),
+        0,
+        &mut out,
+        &mut rows,
+    );
+    out.clear();
+    // Before the timeout: nobody is told anything.
+    s.on_timer(5_000, &mut out);
+    assert!(out.is_empty() && s.ended().is_none());
+    s.heard(protocol::Slot::One, 20_000);
+    s.on_timer(20_000, &mut out);
+    let leaves: Vec<SocketAddr> = out
+        .iter()
+        .filter(|o| matches!(o.packet.message, Message::Leave(_)))
+        .map(|o| o.to)
+        .collect();
+    assert_eq!(leaves, vec![a(1), a(2)]);
+    assert!(s.ended().is_some());
+}

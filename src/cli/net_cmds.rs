@@ -379,6 +379,10 @@ pub struct ClientArgs {
     /// udp, or quic (needs --server-cert-sha256 or --server-cert).
     #[arg(long, value_enum, default_value_t = TransportArg::Udp)]
     pub transport: TransportArg,
+    /// Real time: end the run early (exit 3) when the server sent nothing for this
+    /// long, ms (the force watchdog has faded the force long before).
+    #[arg(long, default_value_t = 1000)]
+    pub peer_timeout_ms: u64,
     /// QUIC: the server certificate's SHA-256 (hex, as the server prints it).
     #[arg(long, conflicts_with = "server_cert")]
     pub server_cert_sha256: Option<String>,
@@ -490,6 +494,7 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
             max_step_n: a.watchdog_max_step,
         },
         transport: transport(a)?,
+        server_timeout: Duration::from_millis(a.peer_timeout_ms.max(1)),
     };
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()

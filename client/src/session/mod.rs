@@ -20,6 +20,7 @@ use network::run_session;
 use tick_loop::{run_loop, LoopParams};
 
 use crate::auth_link::{AuthLink, Refused};
+use crate::core::{ClientCore, CoreConfig, Plan};
 use crate::pacer::{LatenessStats, Pacer, PacerConfig};
 use protocol::{
     decode, encode_into, Header, Join, Leave, LeaveReason, Message, Packet, SessionConfig,
@@ -28,8 +29,8 @@ use protocol::{
 use recorder::Recorder;
 use sim::netloop::jitter::JitterPolicy;
 use sim::netloop::record::{
-    UserRow, FLAG_CLAMPED, FLAG_C_HELD, FLAG_DEADLINE_MISSED, FLAG_PLAYOUT_LATE, FLAG_SAFETY_STOP,
-    FLAG_WATCHDOG, FLAG_XJ_HELD,
+    UserRow, FLAG_CLAMPED, FLAG_C_HELD, FLAG_DEADLINE_MISSED, FLAG_PLAYOUT_LATE, FLAG_RESYNC,
+    FLAG_SAFETY_STOP, FLAG_SKIPPED, FLAG_STALE, FLAG_WATCHDOG, FLAG_XJ_HELD,
 };
 use sim::netloop::watchdog::{ForceWatchdog, Transition, WatchdogConfig};
 use sim::netloop::{LoopConfig, UserSide};
@@ -76,6 +77,9 @@ pub struct ClientOptions {
     pub po_threshold_j: Option<f64>,
     /// Raw UDP or QUIC datagrams.
     pub transport: Transport,
+    /// Real time: end the run (exit 3) after this long without any datagram from the
+    /// server (the force has faded by the watchdog long before).
+    pub server_timeout: Duration,
 }
 
 /// How the datagrams travel.

@@ -137,6 +137,7 @@ pub(super) async fn run_session(
         watchdog,
         velocity_limit_m_s: opts.velocity_limit_m_s,
         po_threshold_j: opts.po_threshold_j,
+        server_timeout: opts.server_timeout,
     };
     let handle = std::thread::Builder::new()
         .name(format!("haptic-loop-{user}"))

@@ -21,6 +21,8 @@ pub(super) struct LoopParams {
     pub(super) velocity_limit_m_s: f64,
     /// Safety stop when the passivity observer falls below minus this, J.
     pub(super) po_threshold_j: Option<f64>,
+    /// Real time: the server is gone after this long without a datagram from it.
+    pub(super) server_timeout: Duration,
 }
 
 /// Ticks run, how the run ended, whether it completed, the loop's lateness, and the
@@ -52,6 +54,21 @@ pub(super) fn run_loop(
     });
     let mut inbox = Inbox::new();
     let mut watchdog = ForceWatchdog::new(p.watchdog);
+    // The decisions (stall, freshness, liveness) are the sans-IO core's; this thread
+    // reads the clock for it, µs since the loop began.
+    let epoch = Instant::now();
+    let now_us = || u64::try_from(epoch.elapsed().as_micros()).unwrap_or(u64::MAX);
+    let mut core = ClientCore::new(
+        CoreConfig {
+            realtime: p.realtime,
+            trip_us: p.watchdog.trip_ticks.saturating_mul(period_us(period)),
+            trip_ticks: p.watchdog.trip_ticks,
+            server_timeout_us: u64::try_from(p.server_timeout.as_micros()).unwrap_or(u64::MAX),
+        },
+        now_us(),
+    );
+    // What the last run tick used, for the rows of skipped ticks.
+    let mut last_used = (None, None, [0.0; 3]);
     let mut clamped_run = 0u64;
     // The delay this user runs at (the playout delay behind a buffer): a sample of
     // another age is flagged as held.
@@ -72,13 +89,14 @@ pub(super) fn run_loop(
         let mut late_us = 0.0;
         let mut flags = 0u32;
         let mut budget_end = None;
+        let mut resync = false;
         if let Some(pc) = pacer.as_mut() {
             // Tick n belongs to wall-clock deadline origin + n·T. After a stall the
             // pacer skips to the next boundary; the ticks owed in between run back to
-            // back (catch-up), so the tick number keeps matching the wall clock and
-            // the other client, and the simulated device keeps real time. Each owed
-            // tick records its own lateness and the deadline-missed flag.
-            let deadline = p.origin + Duration::from_nanos(period_ns.saturating_mul(n));
+            // back (catch-up) when the stall was shorter than the watchdog trip time,
+            // so the tick number keeps matching the wall clock and the other client.
+            // After a longer one the core resynchronises: the owed ticks are recorded
+            // as skipped (the device held its force) and the due tick runs next.
             if served.is_none_or(|i| n > i) {
                 let tt = pc.wait_next();
                 stats.record_tick(&tt);
@@ -86,7 +104,25 @@ pub(super) fn run_loop(
                 if tt.missed || tt.skipped > 0 {
                     flags |= FLAG_DEADLINE_MISSED;
                 }
+                if let Plan::Resync { to } = core.plan(n, tt.deadline_index, now_us()) {
+                    let to = to.min(p.duration);
+                    for k in n..to {
+                        let dl = p.origin + Duration::from_nanos(period_ns.saturating_mul(k));
+                        let late = Instant::now().saturating_duration_since(dl);
+                        sink.push(skipped_row(&mut me, cfg, k, &watchdog, last_used, late));
+                    }
+                    tracing::warn!(
+                        "user {}: stalled for ticks {n}..{to}: resynchronised to tick {to} (owed ticks skipped, force held, then slewed)",
+                        i + 1
+                    );
+                    n = to;
+                    resync = true;
+                    if n >= p.duration {
+                        break;
+                    }
+                }
             }
+            let deadline = p.origin + Duration::from_nanos(period_ns.saturating_mul(n));
             let late = Instant::now().saturating_duration_since(deadline);
             late_us = late.as_secs_f64() * 1e6;
             if late > period / 2 {
@@ -98,12 +134,21 @@ pub(super) fn run_loop(
         let mut stop = None;
         inbox.release(n);
         while let Ok(ev) = rx.try_recv() {
+            core.heard(now_us());
             if let Some(s) = inbox.apply(ev, n) {
                 stop = Some(s);
             }
         }
         if let Some(s) = stop {
             end = s;
+            break;
+        }
+        if let Some(ms) = core.server_silent(now_us()) {
+            end = format!(
+                "server silent for {ms} ms at tick {n} (timeout {:?})",
+                p.server_timeout
+            );
+            let _ = tx.try_send((n, leave(LeaveReason::Timeout, "server silent")));
             break;
         }
         let x = me.velocity();
@@ -142,6 +187,7 @@ pub(super) fn run_loop(
             };
             match rx.recv_timeout(wait) {
                 Ok(ev) => {
+                    core.heard(now_us());
                     if let Some(s) = inbox.apply(ev, n) {
                         stop = Some(s);
                         break;
@@ -171,10 +217,19 @@ pub(super) fn run_loop(
             flags |= FLAG_C_HELD;
         }
         let c = inbox.c;
-        // The force limiter: after `trip_ticks` without a newer VE force the applied
-        // force ramps to zero (bit-exact pass-through otherwise); the replay runs the
-        // same.
-        let lim = watchdog.apply_tick(inbox.c_tick, c);
+        // The force limiter: when the freshest VE force is older than the trip time
+        // (wall clock in real time) the applied force ramps to zero (bit-exact
+        // pass-through otherwise); after a resync it slews from the held force. The
+        // decisions are recorded, and the replay runs the same.
+        let stale = core.stale(n, inbox.c_tick, now_us());
+        if stale {
+            flags |= FLAG_STALE;
+        }
+        if resync {
+            flags |= FLAG_RESYNC;
+            watchdog.resync();
+        }
+        let lim = watchdog.apply_stale(stale, c);
         if lim.degraded {
             flags |= FLAG_WATCHDOG;
         }
@@ -205,7 +260,9 @@ pub(super) fn run_loop(
             late_us,
             flags,
             po_energy_j: act.po_energy_j,
+            f: act.force_n,
         });
+        last_used = (used_xj_tick, inbox.c_tick, c);
         n += 1;
         // Further safety layers: a velocity limit and the passivity observer.
         let fast = x.iter().any(|v| v.abs() > p.velocity_limit_m_s);
@@ -247,6 +304,44 @@ pub(super) fn run_loop(
         ));
     }
     Ok((n, end, complete, stats, watchdog.transitions()))
+}
+
+/// The period in whole µs (at least 1).
+fn period_us(period: Duration) -> u64 {
+    u64::try_from(period.as_micros()).unwrap_or(u64::MAX).max(1)
+}
+
+/// The row of tick `k`, which the client did not run (it resynchronised after a
+/// stall): the device held the last applied force over it (zero-order hold, as the
+/// amplifier holds its last command), the coupling did not run (its previous output
+/// is recorded), nothing was sent. `last` is the last run tick's `xj_tick`, `c_tick`
+/// and commanded force. The replay does the same for `FLAG_SKIPPED` rows.
+fn skipped_row(
+    me: &mut UserSide,
+    cfg: &LoopConfig,
+    k: u64,
+    watchdog: &ForceWatchdog,
+    last: (Option<u64>, Option<u64>, [f64; 3]),
+    late: Duration,
+) -> UserRow {
+    let x = me.velocity();
+    let act = me.actuate(cfg, k, watchdog.output());
+    let cs = *me.coupling_state();
+    UserRow {
+        tick: k,
+        t_s: k as f64 * cfg.period_s,
+        r: act.r,
+        x,
+        o: cs.o_prev,
+        y: cs.y_prev,
+        c: last.2,
+        xj_tick: last.0,
+        c_tick: last.1,
+        late_us: late.as_secs_f64() * 1e6,
+        flags: FLAG_SKIPPED | FLAG_DEADLINE_MISSED | act.flags,
+        po_energy_j: act.po_energy_j,
+        f: act.force_n,
+    }
 }
 
 /// Logs a watchdog state change (rare: not on the per-tick path).

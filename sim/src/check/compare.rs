@@ -99,6 +99,7 @@ pub fn check_replay_with_watchdog(
                     ("O", r.o[a], m.o[a]),
                     ("Y", r.y[a], m.y[a]),
                     ("C", r.c[a], m.c[a]),
+                    ("F", r.f[a], m.f[a]),
                 ] {
                     acc.cmp(rv, mv, || format!("{name} tick {n} {col}_{}", sfx[a]));
                 }

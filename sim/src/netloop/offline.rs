@@ -147,6 +147,7 @@ impl LoopState {
         u.late_us = 0.0;
         u.flags = a1.flags;
         u.po_energy_j = a1.po_energy_j;
+        u.f = a1.force_n;
         let u = &mut out.user2;
         u.tick = n;
         u.t_s = t_s;
@@ -160,6 +161,7 @@ impl LoopState {
         u.late_us = 0.0;
         u.flags = a2.flags;
         u.po_energy_j = a2.po_energy_j;
+        u.f = a2.force_n;
         let sv = &mut out.server;
         sv.tick = n;
         sv.t_s = t_s;

@@ -24,6 +24,25 @@ pub const FLAG_WATCHDOG: u32 = 1 << 6;
 /// was used (real-time playout policy).
 pub const FLAG_PLAYOUT_LATE: u32 = 1 << 7;
 
+/// User row: the client did not run this tick (it was stalled for longer than the
+/// watchdog trip time and resynchronised to the wall-clock tick instead of running
+/// the owed ticks against stale forces). The device held the last applied force
+/// over it (zero-order hold), the coupling was not stepped (`O`, `Y` are the held
+/// previous values) and no uplink was sent.
+pub const FLAG_SKIPPED: u32 = 1 << 8;
+/// User row: the first tick run after skipped ones (the discontinuity); the watchdog
+/// slews from the held force toward the commanded one at the step bound.
+pub const FLAG_RESYNC: u32 = 1 << 9;
+/// User row: the freshest VE force was older than the watchdog trip time at this
+/// tick (real time: measured on the wall clock). The watchdog's input, recorded so
+/// that the replay makes the same decision.
+pub const FLAG_STALE: u32 = 1 << 10;
+/// Server row: user 1's uplinks were older than the watchdog trip time at this VE
+/// tick: its `Y_1` is held, then faded to zero (same rule as the client's watchdog).
+pub const FLAG_Y1_STALE: u32 = 1 << 11;
+/// Server row: as [`FLAG_Y1_STALE`] for user 2.
+pub const FLAG_Y2_STALE: u32 = 1 << 12;
+
 /// One user's view of one tick. Forces in N, velocities in m/s.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct UserRow {
@@ -53,6 +72,10 @@ pub struct UserRow {
     /// user's device into the rest of the loop up to and including this tick,
     /// `T·Σ C·X`, J. Negative means the rest of the loop has produced energy.
     pub po_energy_j: f64,
+    /// Force actually applied to the device over this tick, after the watchdog, the
+    /// ramp and the clamp: `Ks·(R − C_limited)` clamped, N (columns `F_x`, `F_y`,
+    /// `F_z`, after `po_energy_j`).
+    pub f: [f64; 3],
 }
 
 /// The server's view of one VE tick.
@@ -96,7 +119,10 @@ fn header(axis_columns: &[&str], tail: &[&str]) -> Vec<String> {
 
 /// Column names of `user1.csv` / `user2.csv`.
 pub fn user_header() -> Vec<String> {
-    header(&USER_AXIS_COLUMNS, &["late_us", "flags", "po_energy_j"])
+    header(
+        &USER_AXIS_COLUMNS,
+        &["late_us", "flags", "po_energy_j", "F_x", "F_y", "F_z"],
+    )
 }
 
 /// Column names of `server.csv`.
@@ -159,7 +185,7 @@ impl<'a> In<'a> {
     }
 }
 
-const USER_COLUMNS: usize = 2 + 3 * USER_AXIS_COLUMNS.len() + 3;
+const USER_COLUMNS: usize = 2 + 3 * USER_AXIS_COLUMNS.len() + 3 + 3;
 const SERVER_COLUMNS: usize = 2 + 3 * SERVER_AXIS_COLUMNS.len() + 1;
 
 impl UserRow {
@@ -178,6 +204,9 @@ impl UserRow {
         o.f(self.late_us);
         o.u(self.flags as u64);
         o.f(self.po_energy_j);
+        for v in self.f {
+            o.f(v);
+        }
         o.0
     }
 
@@ -203,6 +232,9 @@ impl UserRow {
         r.late_us = i.f()?;
         r.flags = u32::try_from(i.u()?).map_err(|_| "flags out of range".to_string())?;
         r.po_energy_j = i.f()?;
+        for a in 0..3 {
+            r.f[a] = i.f()?;
+        }
         Ok(r)
     }
 }
@@ -266,6 +298,7 @@ mod tests {
             late_us: 12.5,
             flags: 3,
             po_energy_j: -0.0645,
+            f: [0.5, -8.5, 1e-300],
         };
         let fields = row.fields();
         let refs: Vec<&str> = fields.iter().map(|s| s.as_str()).collect();

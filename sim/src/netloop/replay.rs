@@ -6,9 +6,12 @@
 
 use super::config::{ConfigError, LoopConfig};
 use super::offline::Trajectory;
-use super::record::{ServerRow, UserRow};
+use super::record::{
+    ServerRow, UserRow, FLAG_RESYNC, FLAG_SKIPPED, FLAG_STALE, FLAG_Y1_STALE, FLAG_Y2_STALE,
+};
 use super::server_step::{ve_step, VeState};
 use super::user::UserSide;
+use super::watchdog::{ForceWatchdog, WatchdogConfig};
 
 /// What one user used at one tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -17,6 +20,11 @@ pub struct UserTickSchedule {
     pub xj_tick: Option<u64>,
     /// Server tick of the `C_i` applied (None: none yet, zeros).
     pub c_tick: Option<u64>,
+    /// The recorded flags that drive the replay: [`FLAG_SKIPPED`] (the client did not
+    /// run the tick: the device held the last applied force, the coupling held),
+    /// [`FLAG_RESYNC`] (the watchdog slews from the held force) and [`FLAG_STALE`]
+    /// (the watchdog's wall-clock trip decision). 0 in the nominal schedule.
+    pub flags: u32,
 }
 
 /// What the server used at one VE tick.
@@ -26,6 +34,8 @@ pub struct ServerTickSchedule {
     pub y1_tick: Option<u64>,
     /// Client tick of `Y_2` used.
     pub y2_tick: Option<u64>,
+    /// The recorded hold/fade decisions: [`FLAG_Y1_STALE`], [`FLAG_Y2_STALE`].
+    pub flags: u32,
 }
 
 /// A complete schedule for `n` ticks.
@@ -46,11 +56,13 @@ impl Schedule {
                 s.users[i].push(UserTickSchedule {
                     xj_tick: n.checked_sub(cfg.delays[i] as u64),
                     c_tick: Some(n),
+                    flags: 0,
                 });
             }
             s.server.push(ServerTickSchedule {
                 y1_tick: Some(n),
                 y2_tick: Some(n),
+                flags: 0,
             });
         }
         s
@@ -63,6 +75,7 @@ impl Schedule {
                 .map(|r| UserTickSchedule {
                     xj_tick: r.xj_tick,
                     c_tick: r.c_tick,
+                    flags: r.flags & (FLAG_SKIPPED | FLAG_RESYNC | FLAG_STALE),
                 })
                 .collect()
         };
@@ -73,6 +86,7 @@ impl Schedule {
                 .map(|r| ServerTickSchedule {
                     y1_tick: r.y1_tick,
                     y2_tick: r.y2_tick,
+                    flags: r.flags & (FLAG_Y1_STALE | FLAG_Y2_STALE),
                 })
                 .collect(),
         }
@@ -121,17 +135,22 @@ pub fn replay(cfg: &LoopConfig, sched: &Schedule) -> Result<Trajectory, ReplayEr
     replay_with_watchdog(cfg, sched, None)
 }
 
-/// [`replay`] of a run whose clients limited the force with a
-/// [`ForceWatchdog`](super::watchdog::ForceWatchdog) of settings `wd`: the same state
-/// machine runs on the recorded schedule (fresh = the recorded `c_tick` moved
-/// forward), so a run in which it acted still replays exactly.
+/// [`replay`] of a run whose clients limited the force with a [`ForceWatchdog`] of
+/// settings `wd`: the same state machine runs on the recorded schedule, fed the
+/// recorded decisions (`FLAG_STALE`, `FLAG_RESYNC`), so a run in which it acted still
+/// replays exactly. Skipped ticks (`FLAG_SKIPPED`) hold the last applied force on the
+/// device and the coupling's previous output. The server's hold/fade of a silent
+/// user's `Y` (`FLAG_Y1_STALE`, `FLAG_Y2_STALE`) runs the same state machine at the
+/// default ramp and step bound; without those flags it passes `Y` through bit for bit.
 pub fn replay_with_watchdog(
     cfg: &LoopConfig,
     sched: &Schedule,
-    wd: Option<super::watchdog::WatchdogConfig>,
+    wd: Option<WatchdogConfig>,
 ) -> Result<Trajectory, ReplayError> {
     cfg.validate()?;
-    let mut wds = wd.map(|w| [0, 1].map(|_| super::watchdog::ForceWatchdog::new(w)));
+    let mut wds = wd.map(|w| [0, 1].map(|_| ForceWatchdog::new(w)));
+    let mut fades = [0, 1].map(|_| ForceWatchdog::new(WatchdogConfig::default_for(cfg.period_s)));
+    let mut held_force = [[0.0; 3]; 2];
     let ticks = sched.users[0].len();
     if sched.users[1].len() != ticks || sched.server.len() != ticks {
         return Err(ReplayError::Length(
@@ -156,6 +175,12 @@ pub fn replay_with_watchdog(
         let mut y = [[0.0; 3]; 2];
         for i in 0..2 {
             let j = 1 - i;
+            if sched.users[i][idx].flags & FLAG_SKIPPED != 0 {
+                let cs = users[i].coupling_state();
+                (o[i], y[i]) = (cs.o_prev, cs.y_prev);
+                hy[i].push(y[i]);
+                continue;
+            }
             let xj = fetch(&hx[j], sched.users[i][idx].xj_tick, "user", n)?;
             let (oi, yi) = users[i].couple(cfg, x[i], xj);
             o[i] = oi;
@@ -165,6 +190,12 @@ pub fn replay_with_watchdog(
         let ss = sched.server[idx];
         let y1 = fetch(&hy[0], ss.y1_tick, "server", n)?;
         let y2 = fetch(&hy[1], ss.y2_tick, "server", n)?;
+        let y1 = fades[0]
+            .apply_stale(ss.flags & FLAG_Y1_STALE != 0, y1)
+            .force;
+        let y2 = fades[1]
+            .apply_stale(ss.flags & FLAG_Y2_STALE != 0, y2)
+            .force;
         let (c1, _c2, v) = ve_step(&mut ve, &cfg.ve, t, y1, y2);
         hc1.push(c1);
         tr.server.push(ServerRow {
@@ -176,7 +207,7 @@ pub fn replay_with_watchdog(
             c1,
             y1_tick: ss.y1_tick,
             y2_tick: ss.y2_tick,
-            flags: 0,
+            flags: ss.flags,
         });
         for i in 0..2 {
             let us = sched.users[i][idx];
@@ -186,10 +217,20 @@ pub fn replay_with_watchdog(
                     *v = -*v;
                 }
             }
-            let force = match wds.as_mut() {
-                Some(w) => w[i].apply_tick(us.c_tick, c).force,
-                None => c,
+            let force = if us.flags & FLAG_SKIPPED != 0 {
+                held_force[i]
+            } else {
+                match wds.as_mut() {
+                    Some(w) => {
+                        if us.flags & FLAG_RESYNC != 0 {
+                            w[i].resync();
+                        }
+                        w[i].apply_stale(us.flags & FLAG_STALE != 0, c).force
+                    }
+                    None => c,
+                }
             };
+            held_force[i] = force;
             let act = users[i].actuate(cfg, n, force);
             let row = UserRow {
                 tick: n,
@@ -202,8 +243,9 @@ pub fn replay_with_watchdog(
                 xj_tick: us.xj_tick,
                 c_tick: us.c_tick,
                 late_us: 0.0,
-                flags: act.flags,
+                flags: act.flags | us.flags,
                 po_energy_j: act.po_energy_j,
+                f: act.force_n,
             };
             if i == 0 {
                 tr.user1.push(row);

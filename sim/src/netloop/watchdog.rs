@@ -37,8 +37,10 @@ pub struct WatchdogConfig {
 
 /// Default trip time: 50 ms without data.
 pub const DEFAULT_TRIP_MS: f64 = 50.0;
-/// Default ramp time to zero: 100 ms.
-pub const DEFAULT_RAMP_MS: f64 = 100.0;
+/// Default ramp time to zero: 50 ms, so that trip plus ramp stay within 100 ms of the
+/// last fresh datum for any force up to 5 N (at the 0.1 N step bound). It was 100 ms,
+/// and a killed partner's force reached zero only 150 ms after its last datum.
+pub const DEFAULT_RAMP_MS: f64 = 50.0;
 /// Default largest force step per tick, N.
 pub const DEFAULT_MAX_STEP_N: f64 = 0.1;
 
@@ -63,7 +65,7 @@ impl WatchdogConfig {
         }
     }
 
-    /// The defaults (50 ms, 100 ms, 0.1 N) at period `period_s`.
+    /// The defaults (50 ms, 50 ms, 0.1 N) at period `period_s`.
     pub fn default_for(period_s: f64) -> WatchdogConfig {
         Self::from_ms(
             period_s,
@@ -135,6 +137,22 @@ impl ForceWatchdog {
         }
     }
 
+    /// Resynchronisation after a stall of the loop itself: the output is still the
+    /// force the device held through the stall, and from now on it moves toward the
+    /// commanded force (or toward zero, if stale) at no more than `max_step_n` per
+    /// tick, as after a trip. Counted as a state change.
+    pub fn resync(&mut self) {
+        self.engaged = true;
+        self.tripped = false;
+        self.step = [self.cfg.max_step_n; 3];
+        self.transitions += 1;
+    }
+
+    /// The force output of the last tick, N (what the device holds until the next).
+    pub fn output(&self) -> [f64; 3] {
+        self.out
+    }
+
     /// State changes so far.
     pub fn transitions(&self) -> u64 {
         self.transitions
@@ -156,7 +174,8 @@ impl ForceWatchdog {
     }
 
     /// One tick: `fresh` when new data arrived, `c` the commanded (possibly held)
-    /// force. Returns the force to apply.
+    /// force. Trips after `trip_ticks` ticks without fresh data (a count of ticks: the
+    /// server's VE ticks and lockstep). Returns the force to apply.
     pub fn apply(&mut self, fresh: bool, c: [f64; 3]) -> Limited {
         self.stale = if fresh {
             0
@@ -164,6 +183,15 @@ impl ForceWatchdog {
             self.stale.saturating_add(1)
         };
         let trip = self.stale >= self.cfg.trip_ticks;
+        self.apply_stale(trip, c)
+    }
+
+    /// One tick whose trip decision was made outside: `stale` when the freshest data
+    /// is older than the trip time (the real-time client measures that age on the
+    /// wall clock and records the decision in its row, `FLAG_STALE`, so the replay
+    /// feeds the same decision back here). `c` is the commanded force, N.
+    pub fn apply_stale(&mut self, stale: bool, c: [f64; 3]) -> Limited {
+        let trip = stale;
         if !self.engaged && !trip {
             self.out = c;
             return Limited {
@@ -289,11 +317,40 @@ mod tests {
     }
 
     #[test]
+    fn an_outside_stale_decision_ramps_and_resync_slews_from_the_held_output() {
+        let mut w = ForceWatchdog::new(cfg());
+        // Not stale: bit-exact pass-through.
+        assert_eq!(w.apply_stale(false, [3.0, 0.0, 0.0]).force, [3.0, 0.0, 0.0]);
+        // Stale from outside (wall clock): trips at once, ramps at 3 N / 10 ticks.
+        let l = w.apply_stale(true, [3.0, 0.0, 0.0]);
+        assert_eq!(l.transition, Some(Transition::Tripped));
+        assert!((l.force[0] - 2.7).abs() < 1e-12);
+        // Back and recovered.
+        for _ in 0..20 {
+            w.apply_stale(false, [3.0, 0.0, 0.0]);
+        }
+        assert_eq!(w.output(), [3.0, 0.0, 0.0]);
+        // After a resync a jump of the commanded force is slewed at 0.5 N per tick,
+        // starting from the held output (3 N), not passed through.
+        w.resync();
+        let l = w.apply_stale(false, [-5.0, 0.0, 0.0]);
+        assert_eq!(l.force, [2.5, 0.0, 0.0]);
+        assert!(l.degraded);
+        // Without the resync the same jump passes straight through.
+        let mut v = ForceWatchdog::new(cfg());
+        v.apply_stale(false, [3.0, 0.0, 0.0]);
+        assert_eq!(
+            v.apply_stale(false, [-5.0, 0.0, 0.0]).force,
+            [-5.0, 0.0, 0.0]
+        );
+    }
+
+    #[test]
     fn from_ms_rounds_up_to_whole_ticks() {
         let c = WatchdogConfig::default_for(0.001);
-        assert_eq!((c.trip_ticks, c.ramp_ticks), (50, 100));
+        assert_eq!((c.trip_ticks, c.ramp_ticks), (50, 50));
         let c = WatchdogConfig::default_for(0.01);
-        assert_eq!((c.trip_ticks, c.ramp_ticks), (5, 10));
+        assert_eq!((c.trip_ticks, c.ramp_ticks), (5, 5));
         assert_eq!(
             WatchdogConfig::from_ms(0.001, 0.0, 0.0, f64::NAN).trip_ticks,
             1

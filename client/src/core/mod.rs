@@ -1,0 +1,135 @@
+//! The client's per-tick decisions as a sans-IO state machine: owed ticks after a
+//! stall (catch up or resynchronise), the wall-clock freshness that feeds the force
+//! watchdog, and the server's liveness. Every call takes `now_us` (µs on any
+//! monotonic clock, chosen by the caller) and tick numbers; nothing here reads a
+//! clock, sleeps or touches a socket. The tick thread is the shell that reads the
+//! clock and acts on the answers (`session::tick_loop`).
+//!
+//! **Stall policy.** A stall shorter than the watchdog trip time is caught up: the
+//! owed ticks run back to back, so tick n stays wall time n·T. A longer one is not
+//! replayed against stale forces: the client resynchronises to the tick that is due
+//! now, and the ticks in between are recorded as skipped (`FLAG_SKIPPED`: the device
+//! held the last applied force, as a real amplifier holds its last command; the
+//! coupling did not run; no uplink was sent). The first tick after them is flagged
+//! `FLAG_RESYNC`, and the watchdog slews from the held force at its step bound.
+//!
+//! **Freshness.** In real time the watchdog trips when the freshest VE force (one of a
+//! later VE tick than any before) was first seen more than `trip_us` ago, on the wall
+//! clock: 300 owed ticks run in 1 ms are 1 ms, not 300 ms. (The watchdog counted ticks
+//! before, and a client stopped for 300 ms ran its trip-ramp-recover cycle in 0.2 ms.)
+//! In lockstep there is no wall time in the model: the age is counted in ticks, so a
+//! lockstep run stays bit-identical to the offline model. The decision is recorded
+//! (`FLAG_STALE`), so the replay needs no clock.
+//!
+//! **Liveness.** In real time a server heard from (any datagram) more than
+//! `server_timeout_us` ago is gone: the run ends early (exit 3). Time the client
+//! itself spent stopped is not the server's silence: a resync restarts the count.
+
+/// Settings of the core.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CoreConfig {
+    /// Real time (wall-clock ages, resync, liveness) or lockstep (tick ages only).
+    pub realtime: bool,
+    /// Watchdog trip time, µs (real time).
+    pub trip_us: u64,
+    /// Watchdog trip time in ticks (lockstep age; the resync threshold).
+    pub trip_ticks: u64,
+    /// The server is gone after this long without a datagram from it, µs.
+    pub server_timeout_us: u64,
+}
+
+/// What to do with the ticks owed after a wait.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Plan {
+    /// Run tick n now (and any owed ones after it, back to back).
+    Run,
+    /// Skip ticks n..`to` (record them as skipped) and run tick `to`, flagged
+    /// `FLAG_RESYNC`.
+    Resync {
+        /// The tick due now.
+        to: u64,
+    },
+}
+
+/// The client's decision state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClientCore {
+    cfg: CoreConfig,
+    /// Newest VE tick whose force has been seen.
+    last_c_tick: Option<u64>,
+    /// When (µs) and at which local tick it was first seen.
+    fresh_at_us: u64,
+    fresh_tick: u64,
+    /// When the server was last heard from, or the client last resumed, µs.
+    heard_at_us: u64,
+    resyncs: u64,
+}
+
+impl ClientCore {
+    /// A core whose run starts at `now_us` (the start counts as fresh and as heard).
+    pub fn new(cfg: CoreConfig, now_us: u64) -> ClientCore {
+        ClientCore {
+            cfg,
+            last_c_tick: None,
+            fresh_at_us: now_us,
+            fresh_tick: 0,
+            heard_at_us: now_us,
+            resyncs: 0,
+        }
+    }
+
+    /// Resynchronisations so far.
+    pub fn resyncs(&self) -> u64 {
+        self.resyncs
+    }
+
+    /// After a wait: `n` is the next tick to run, `due` the tick whose deadline the
+    /// wall clock has reached (≥ n in a catch-up). Resynchronises when the owed span
+    /// is at least the trip time (real time only).
+    pub fn plan(&mut self, n: u64, due: u64, now_us: u64) -> Plan {
+        if self.cfg.realtime && due > n && due - n >= self.cfg.trip_ticks {
+            self.resyncs += 1;
+            // The stall was ours: the server's silence counts from now.
+            self.heard_at_us = self.heard_at_us.max(now_us);
+            Plan::Resync { to: due }
+        } else {
+            Plan::Run
+        }
+    }
+
+    /// A datagram from the server (downlink or leave) reached the loop at `now_us`.
+    pub fn heard(&mut self, now_us: u64) {
+        self.heard_at_us = self.heard_at_us.max(now_us);
+    }
+
+    /// Tick `n` applies the VE force of VE tick `c_tick` (None: none yet). Returns
+    /// whether the watchdog input is stale: real time, the freshest force was first
+    /// seen `trip_us` or more ago; lockstep, `trip_ticks` or more ticks ago.
+    pub fn stale(&mut self, n: u64, c_tick: Option<u64>, now_us: u64) -> bool {
+        let fresh = match (c_tick, self.last_c_tick) {
+            (Some(t), Some(last)) => t > last,
+            (Some(_), None) => true,
+            (None, _) => false,
+        };
+        if fresh {
+            self.last_c_tick = c_tick;
+            self.fresh_at_us = now_us;
+            self.fresh_tick = n;
+        }
+        if self.cfg.realtime {
+            now_us.saturating_sub(self.fresh_at_us) >= self.cfg.trip_us
+        } else {
+            n.saturating_sub(self.fresh_tick) >= self.cfg.trip_ticks
+        }
+    }
+
+    /// Real time: the server has been silent for longer than the timeout at `now_us`;
+    /// returns how long, ms. Always None in lockstep (its data timeout applies).
+    pub fn server_silent(&self, now_us: u64) -> Option<u64> {
+        let quiet = now_us.saturating_sub(self.heard_at_us);
+        (self.cfg.realtime && quiet > self.cfg.server_timeout_us).then_some(quiet / 1000)
+    }
+}
+
+#[cfg(test)]
+mod tests;
