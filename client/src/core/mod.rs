@@ -11,7 +11,7 @@
 //! now, and the ticks in between are recorded as skipped (`FLAG_SKIPPED`: the device
 //! held the last applied force, as a real amplifier holds its last command; the
 //! coupling did not run; no uplink was sent). The first tick after them is flagged
-//! `FLAG_RESYNC`, and the watchdog slews from the held force at its step bound.
+//! `FLAG_RESYNC`, and the watchdog returns from the held force at its step bound.
 //!
 //! **Freshness.** In real time the watchdog trips when the freshest VE force (one of a
 //! later VE tick than any before) was first seen more than `trip_us` ago, on the wall
@@ -21,9 +21,31 @@
 //! lockstep run stays bit-identical to the offline model. The decision is recorded
 //! (`FLAG_STALE`), so the replay needs no clock.
 //!
+//! **Discontinuities.** In real time a VE force at least [`REBASE_GAP_TICKS`] VE ticks
+//! newer than the last one applied is not the loop's own tick-to-tick evolution but
+//! a backlog arriving at once (a stalled server's burst, the first force arriving
+//! late): the watchdog rebases (flagged `FLAG_RESYNC`), so the output continues from
+//! the force the device holds and the gap closes at the step bound. (Passed through,
+//! a stalled server's burst stepped the force at the hand by 6.6 N in one tick.)
+//!
 //! **Liveness.** In real time a server heard from (any datagram) more than
 //! `server_timeout_us` ago is gone: the run ends early (exit 3). Time the client
 //! itself spent stopped is not the server's silence: a resync restarts the count.
+
+/// A VE force this many VE ticks (or more) newer than the last one applied is a
+/// discontinuity, not the loop's own evolution (see the module docs). Real-time
+/// runs hold a force for 1 to 3 ticks now and then (late datagrams); 10 ms is well
+/// above that and well below the watchdog trip time.
+pub const REBASE_GAP_TICKS: u64 = 10;
+
+/// The watchdog's inputs at one tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Freshness {
+    /// The freshest VE force is older than the trip time (`FLAG_STALE`).
+    pub stale: bool,
+    /// A discontinuity: rebase the watchdog's output (`FLAG_RESYNC`).
+    pub rebase: bool,
+}
 
 /// Settings of the core.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -102,25 +124,37 @@ impl ClientCore {
         self.heard_at_us = self.heard_at_us.max(now_us);
     }
 
-    /// Tick `n` applies the VE force of VE tick `c_tick` (None: none yet). Returns
-    /// whether the watchdog input is stale: real time, the freshest force was first
-    /// seen `trip_us` or more ago; lockstep, `trip_ticks` or more ticks ago.
-    pub fn stale(&mut self, n: u64, c_tick: Option<u64>, now_us: u64) -> bool {
-        let fresh = match (c_tick, self.last_c_tick) {
-            (Some(t), Some(last)) => t > last,
-            (Some(_), None) => true,
-            (None, _) => false,
+    /// Tick `n` applies the VE force of VE tick `c_tick` (None: none yet). Stale:
+    /// real time, the freshest force was first seen `trip_us` or more ago; lockstep,
+    /// `trip_ticks` or more ticks ago. Rebase (real time): the force is
+    /// [`REBASE_GAP_TICKS`] or more VE ticks newer than the last one applied.
+    pub fn freshness(&mut self, n: u64, c_tick: Option<u64>, now_us: u64) -> Freshness {
+        let gap = match (c_tick, self.last_c_tick) {
+            (Some(t), Some(last)) if t > last => Some(t - last),
+            (Some(t), None) => Some(t.saturating_add(1)),
+            _ => None,
         };
-        if fresh {
+        if gap.is_some() {
             self.last_c_tick = c_tick;
             self.fresh_at_us = now_us;
             self.fresh_tick = n;
         }
         if self.cfg.realtime {
-            now_us.saturating_sub(self.fresh_at_us) >= self.cfg.trip_us
+            Freshness {
+                stale: now_us.saturating_sub(self.fresh_at_us) >= self.cfg.trip_us,
+                rebase: gap.is_some_and(|g| g >= REBASE_GAP_TICKS),
+            }
         } else {
-            n.saturating_sub(self.fresh_tick) >= self.cfg.trip_ticks
+            Freshness {
+                stale: n.saturating_sub(self.fresh_tick) >= self.cfg.trip_ticks,
+                rebase: false,
+            }
         }
+    }
+
+    /// [`ClientCore::freshness`]'s stale decision alone.
+    pub fn stale(&mut self, n: u64, c_tick: Option<u64>, now_us: u64) -> bool {
+        self.freshness(n, c_tick, now_us).stale
     }
 
     /// Real time: the server has been silent for longer than the timeout at `now_us`;

@@ -112,7 +112,7 @@ pub(super) fn run_loop(
                         sink.push(skipped_row(&mut me, cfg, k, &watchdog, last_used, late));
                     }
                     tracing::warn!(
-                        "user {}: stalled for ticks {n}..{to}: resynchronised to tick {to} (owed ticks skipped, force held, then slewed)",
+                        "user {}: stalled for ticks {n}..{to}: resynchronised to tick {to} (owed ticks skipped, force held, then returned at the step bound)",
                         i + 1
                     );
                     n = to;
@@ -219,13 +219,14 @@ pub(super) fn run_loop(
         let c = inbox.c;
         // The force limiter: when the freshest VE force is older than the trip time
         // (wall clock in real time) the applied force ramps to zero (bit-exact
-        // pass-through otherwise); after a resync it slews from the held force. The
+        // pass-through otherwise); after a resync it returns from the held force. The
         // decisions are recorded, and the replay runs the same.
-        let stale = core.stale(n, inbox.c_tick, now_us());
+        let fresh = core.freshness(n, inbox.c_tick, now_us());
+        let stale = fresh.stale;
         if stale {
             flags |= FLAG_STALE;
         }
-        if resync {
+        if resync || fresh.rebase {
             flags |= FLAG_RESYNC;
             watchdog.resync();
         }
@@ -352,7 +353,7 @@ fn log_transition(user: usize, n: u64, tr: Transition) {
             "user {user}: no VE data: watchdog tripped at tick {n}, force ramping to zero (session degraded)"
         ),
         Transition::Resuming => {
-            tracing::warn!("user {user}: VE data back at tick {n}, force slewing back")
+            tracing::warn!("user {user}: VE data back at tick {n}, force returning at the step bound")
         }
         Transition::Recovered => {
             tracing::info!("user {user}: watchdog recovered at tick {n}, session no longer degraded")

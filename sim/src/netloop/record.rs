@@ -30,8 +30,10 @@ pub const FLAG_PLAYOUT_LATE: u32 = 1 << 7;
 /// over it (zero-order hold), the coupling was not stepped (`O`, `Y` are the held
 /// previous values) and no uplink was sent.
 pub const FLAG_SKIPPED: u32 = 1 << 8;
-/// User row: the first tick run after skipped ones (the discontinuity); the watchdog
-/// slews from the held force toward the commanded one at the step bound.
+/// User row: a discontinuity at which the watchdog rebased (its output continues
+/// from the force the device holds and the gap to the commanded force closes at the
+/// step bound): the first tick run after skipped ones, or (real time) a VE force at
+/// least 10 VE ticks newer than the last one applied (a backlog arriving at once).
 pub const FLAG_RESYNC: u32 = 1 << 9;
 /// User row: the freshest VE force was older than the watchdog trip time at this
 /// tick (real time: measured on the wall clock). The watchdog's input, recorded so

@@ -1,7 +1,8 @@
 //! The force watchdog: after `trip_ticks` ticks without fresh data, the commanded
 //! force ramps to zero over `ramp_ticks` ticks, never moving more than `max_step_n`
-//! per tick on any axis; when fresh data returns, the force slews back to the
-//! commanded one at `max_step_n` per tick and then passes through unchanged.
+//! per tick on any axis; when fresh data returns, the output follows the commanded
+//! force plus an offset (the gap at the return) that closes at `max_step_n` per
+//! tick, and then passes the commanded force through unchanged.
 //!
 //! **Fresh** means that a VE force *newer than the last one applied* arrived
 //! ([`ForceWatchdog::apply_tick`]): the tick `c_tick` whose `C` is applied moved
@@ -81,7 +82,7 @@ impl WatchdogConfig {
 pub enum Transition {
     /// Tripped: ramping to zero from this tick.
     Tripped,
-    /// Fresh data again: slewing back to the commanded force.
+    /// Fresh data again: returning to the commanded force (the gap closing).
     Resuming,
     /// Caught up: passing the commanded force through again.
     Recovered,
@@ -96,6 +97,8 @@ pub struct ForceWatchdog {
     stale: u64,
     out: [f64; 3],
     step: [f64; 3],
+    /// While returning: output minus commanded force, closing at `max_step_n`.
+    offset: [f64; 3],
     engaged: bool,
     tripped: bool,
     transitions: u64,
@@ -106,7 +109,7 @@ pub struct ForceWatchdog {
 pub struct Limited {
     /// The force to apply, N.
     pub force: [f64; 3],
-    /// True while degraded (tripped, ramping, or slewing back).
+    /// True while degraded (tripped, ramping, or returning).
     pub degraded: bool,
     /// The state change at this tick, if any.
     pub transition: Option<Transition>,
@@ -131,6 +134,7 @@ impl ForceWatchdog {
             stale: 0,
             out: [0.0; 3],
             step: [0.0; 3],
+            offset: [0.0; 3],
             engaged: false,
             tripped: false,
             transitions: 0,
@@ -142,9 +146,11 @@ impl ForceWatchdog {
     /// commanded force (or toward zero, if stale) at no more than `max_step_n` per
     /// tick, as after a trip. Counted as a state change.
     pub fn resync(&mut self) {
+        // As after a trip: a stale next tick keeps ramping to zero, a fresh one
+        // returns bumplessly from the held output.
         self.engaged = true;
-        self.tripped = false;
-        self.step = [self.cfg.max_step_n; 3];
+        self.tripped = true;
+        self.set_ramp_step();
         self.transitions += 1;
     }
 
@@ -204,23 +210,34 @@ impl ForceWatchdog {
         if trip && !self.tripped {
             self.tripped = true;
             self.engaged = true;
-            let r = self.cfg.ramp_ticks as f64;
-            for a in 0..3 {
-                self.step[a] = (self.out[a].abs() / r).min(self.cfg.max_step_n);
-            }
+            self.set_ramp_step();
             transition = Some(Transition::Tripped);
         } else if !trip && self.tripped {
+            // Bumpless return: the output keeps following the commanded force's own
+            // changes, and only the gap between the two closes at the step bound. (A
+            // rate limit toward the commanded force, the first version, sits inside
+            // the closed loop: after a 300 ms stall at Ke = 1050 N/m it could not
+            // keep up with the loop, which then oscillated to the passivity stop.)
             self.tripped = false;
-            self.step = [self.cfg.max_step_n; 3];
+            for a in 0..3 {
+                self.offset[a] = self.out[a] - c[a];
+            }
             transition = Some(Transition::Resuming);
         }
-        for a in 0..3 {
-            let target = if self.tripped { 0.0 } else { c[a] };
-            self.out[a] = toward(self.out[a], target, self.step[a]);
-        }
-        if !self.tripped && self.out == c {
-            self.engaged = false;
-            transition = Some(Transition::Recovered);
+        if self.tripped {
+            for a in 0..3 {
+                self.out[a] = toward(self.out[a], 0.0, self.step[a]);
+            }
+        } else {
+            for a in 0..3 {
+                self.offset[a] = toward(self.offset[a], 0.0, self.cfg.max_step_n);
+                self.out[a] = c[a] + self.offset[a];
+            }
+            if self.offset == [0.0; 3] {
+                self.out = c;
+                self.engaged = false;
+                transition = Some(Transition::Recovered);
+            }
         }
         if transition.is_some() {
             self.transitions += 1;
@@ -229,6 +246,15 @@ impl ForceWatchdog {
             force: self.out,
             degraded: self.engaged,
             transition,
+        }
+    }
+
+    /// The ramp step per axis from the current output: to zero over `ramp_ticks`, at
+    /// most `max_step_n`.
+    fn set_ramp_step(&mut self) {
+        let r = self.cfg.ramp_ticks as f64;
+        for a in 0..3 {
+            self.step[a] = (self.out[a].abs() / r).min(self.cfg.max_step_n);
         }
     }
 }
@@ -281,7 +307,7 @@ mod tests {
             w2.apply(false, [2.0, -8.0, 0.0]);
         }
         assert!((w2.out[0] - 1.8).abs() < 1e-12 && (w2.out[1] + 7.5).abs() < 1e-12);
-        // Fresh data again: slews back at <= 0.5 N per tick, then passes through.
+        // Fresh data again: the gap closes at <= 0.5 N per tick, then passes through.
         let mut l = w.apply(true, [1.0, 1.0, 1.0]);
         assert_eq!(l.transition, Some(Transition::Resuming));
         assert_eq!(l.force, [0.5, 0.5, 0.5]);
@@ -317,7 +343,7 @@ mod tests {
     }
 
     #[test]
-    fn an_outside_stale_decision_ramps_and_resync_slews_from_the_held_output() {
+    fn an_outside_stale_decision_ramps_and_resync_returns_from_the_held_output() {
         let mut w = ForceWatchdog::new(cfg());
         // Not stale: bit-exact pass-through.
         assert_eq!(w.apply_stale(false, [3.0, 0.0, 0.0]).force, [3.0, 0.0, 0.0]);
@@ -330,12 +356,21 @@ mod tests {
             w.apply_stale(false, [3.0, 0.0, 0.0]);
         }
         assert_eq!(w.output(), [3.0, 0.0, 0.0]);
-        // After a resync a jump of the commanded force is slewed at 0.5 N per tick,
-        // starting from the held output (3 N), not passed through.
+        // After a resync a jump of the commanded force is not passed through: the
+        // output starts from the held force (3 N) and the 8 N gap closes at 0.5 N per
+        // tick ...
         w.resync();
         let l = w.apply_stale(false, [-5.0, 0.0, 0.0]);
         assert_eq!(l.force, [2.5, 0.0, 0.0]);
         assert!(l.degraded);
+        // ... while the commanded force's own changes pass through (no rate limit
+        // inside the loop): c moves by -1 N, the output by -1 N - 0.5 N.
+        let l = w.apply_stale(false, [-6.0, 0.0, 0.0]);
+        assert!((l.force[0] - 1.0).abs() < 1e-12, "{:?}", l.force);
+        for _ in 0..20 {
+            w.apply_stale(false, [-6.0, 0.0, 0.0]);
+        }
+        assert_eq!(w.output(), [-6.0, 0.0, 0.0]);
         // Without the resync the same jump passes straight through.
         let mut v = ForceWatchdog::new(cfg());
         v.apply_stale(false, [3.0, 0.0, 0.0]);

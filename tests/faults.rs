@@ -1,0 +1,466 @@
+//! Fault tests on the real processes at the main job's settings (real time, 1 kHz,
+//! `run`'s designed coupling Ke = 1050 N/m, be = 30 N·s/m, k = 10 N/m) and at the
+//! thesis coupling (Ke = 1, be = 17): a client or the server is stopped (SIGSTOP,
+//! then SIGCONT) or killed (SIGKILL) mid-run. Everything asserted is read from the
+//! recordings, the exit codes and `session.json`: the largest step of the force
+//! applied at each hand (`F_x`), the fade to zero force within a number of ticks of
+//! the last fresh datum, complete and parseable rows, the replay check. No wall-time
+//! assertions: a stop is far from any threshold (300 ms against a 50 ms trip and a
+//! 1 s peer timeout, 1.5 s beyond it), and the waits are hang guards.
+//!
+//! `cargo test --release --test faults -- --ignored --nocapture fault_table` runs
+//! every fault of `docs/security.md`'s table, with and without a secret, at both
+//! couplings, and prints the table rows.
+mod common;
+use common::{bin, spawn_server, wait_exit, Proc};
+
+use sim::netloop::record::{
+    UserRow, FLAG_RESYNC, FLAG_SKIPPED, FLAG_STALE, FLAG_WATCHDOG, FLAG_Y1_STALE, FLAG_Y2_STALE,
+};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The force watchdog's step bound, N per tick.
+const STEP_BOUND_N: f64 = 0.1;
+/// Trip plus ramp at the defaults, ticks at 1 kHz (50 ms + 50 ms).
+const FADE_TICKS: u64 = 100;
+
+/// A fault to inject.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Fault {
+    /// SIGSTOP user 2's client for this long, then SIGCONT.
+    StallClient(u64),
+    /// SIGSTOP the server for this long, then SIGCONT.
+    StallServer(u64),
+    /// SIGKILL user 2's client.
+    KillClient,
+    /// SIGKILL the server.
+    KillServer,
+    /// SIGTERM the server.
+    TermServer,
+}
+
+/// A coupling to run at.
+#[derive(Debug, Clone, Copy)]
+struct Coupling {
+    ke: f64,
+    be: f64,
+}
+
+/// `run`'s designed coupling for k = 10, d = 1, T = 1 ms.
+const DEFAULT: Coupling = Coupling {
+    ke: 1050.0,
+    be: 30.0,
+};
+/// The thesis's coupling.
+const THESIS: Coupling = Coupling { ke: 1.0, be: 17.0 };
+
+/// What one faulted run left behind.
+#[derive(Debug)]
+struct Outcome {
+    dir: PathBuf,
+    rows: [Vec<UserRow>; 2],
+    /// Exit codes of user 1 and user 2 (None: killed by the test).
+    exits: [Option<i32>; 2],
+    /// The server's exit code (None: killed by the test or still running when the
+    /// clients ended, then stopped with SIGTERM by the harness).
+    server_exit: Option<i32>,
+    session: Option<serde_json::Value>,
+    /// `hapticnet check`'s output (with the server's recording copied in).
+    check: String,
+    /// Wall time from the fault to the end of the last client, ms (a measurement).
+    wall_ms: u128,
+}
+
+fn send(pid: u32, sig: i32) {
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(pid as i32, sig) };
+}
+
+fn lines(p: &Path) -> usize {
+    std::fs::read_to_string(p).map_or(0, |t| t.lines().count())
+}
+
+/// Runs a 3 s real-time session with `fault` injected once user 2 has recorded 500
+/// rows.
+fn faulted_run(name: &str, fault: Fault, c: Coupling, secret: bool) -> Outcome {
+    let dir = common::tmp(&format!("faults-{name}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let ke = c.ke.to_string();
+    let be = c.be.to_string();
+    let mut sargs = vec![
+        "--mode",
+        "realtime",
+        "--duration",
+        "3",
+        "--k",
+        "10",
+        "--ke",
+        &ke,
+        "--be",
+        &be,
+    ];
+    let mut secret_args: Vec<&str> = Vec::new();
+    if secret {
+        secret_args = vec!["--secret", "fault-test"];
+        sargs.extend_from_slice(&secret_args);
+    }
+    let (mut server, addr) = spawn_server(&dir.join("server"), &sargs);
+    let addr = addr.to_string();
+    let client = |u: &str| {
+        Proc(
+            Command::new(bin())
+                .args(["client", "--server", &addr, "--user", u])
+                .args(&secret_args)
+                .arg("--out")
+                .arg(&dir)
+                .stdout(std::fs::File::create(dir.join(format!("client{u}.out"))).unwrap())
+                .stderr(std::fs::File::create(dir.join(format!("client{u}.err"))).unwrap())
+                .spawn()
+                .unwrap(),
+        )
+    };
+    let mut cs = [client("1"), client("2")];
+    let limit = Instant::now() + Duration::from_secs(30);
+    while lines(&dir.join("user2.csv")) < 500 {
+        assert!(Instant::now() < limit, "{name}: run never started");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let t0 = Instant::now();
+    let mut server_killed = false;
+    let mut killed = [false; 2];
+    match fault {
+        Fault::StallClient(ms) => {
+            send(cs[1].0.id(), libc::SIGSTOP);
+            std::thread::sleep(Duration::from_millis(ms));
+            send(cs[1].0.id(), libc::SIGCONT);
+        }
+        Fault::StallServer(ms) => {
+            send(server.0.id(), libc::SIGSTOP);
+            std::thread::sleep(Duration::from_millis(ms));
+            send(server.0.id(), libc::SIGCONT);
+        }
+        Fault::KillClient => {
+            send(cs[1].0.id(), libc::SIGKILL);
+            killed[1] = true;
+        }
+        Fault::KillServer => {
+            send(server.0.id(), libc::SIGKILL);
+            server_killed = true;
+        }
+        Fault::TermServer => send(server.0.id(), libc::SIGTERM),
+    }
+    let mut exits = [None, None];
+    for (k, c) in cs.iter_mut().enumerate() {
+        let st = wait_exit(&mut c.0, 30).unwrap_or_else(|| panic!("{name}: client hangs"));
+        exits[k] = if killed[k] { None } else { st.code() };
+    }
+    let wall_ms = t0.elapsed().as_millis();
+    let server_exit = if server_killed {
+        None
+    } else {
+        // The session has ended; SIGTERM flushes the server's recordings.
+        if server.0.try_wait().unwrap().is_none() {
+            std::thread::sleep(Duration::from_millis(200));
+            send(server.0.id(), libc::SIGTERM);
+        }
+        wait_exit(&mut server.0, 30)
+            .unwrap_or_else(|| panic!("{name}: server hangs"))
+            .code()
+    };
+    let read = |u: usize| {
+        recorder::read_rows(&dir.join(format!("user{u}.csv")), UserRow::parse)
+            .unwrap_or_else(|e| panic!("{name}: user{u}.csv unreadable: {e}"))
+    };
+    let rows = [read(1), read(2)];
+    let sdir = dir.join("server").join("session-1");
+    let session = std::fs::read_to_string(sdir.join("session.json"))
+        .ok()
+        .map(|t| serde_json::from_str(&t).unwrap());
+    let _ = std::fs::copy(sdir.join("server.csv"), dir.join("server.csv"));
+    let out = Command::new(bin()).arg("check").arg(&dir).output().unwrap();
+    let check =
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    Outcome {
+        dir,
+        rows,
+        exits,
+        server_exit,
+        session,
+        check,
+        wall_ms,
+    }
+}
+
+/// Rows are ticks 0, 1, 2, … without a gap or a repeat.
+fn contiguous(rows: &[UserRow]) -> bool {
+    rows.iter().enumerate().all(|(k, r)| r.tick == k as u64)
+}
+
+/// Largest per-tick change of the force applied at the hand, N (x axis).
+fn max_step(rows: &[UserRow]) -> f64 {
+    rows.windows(2)
+        .map(|w| (w[1].f[0] - w[0].f[0]).abs())
+        .fold(0.0, f64::max)
+}
+
+/// A VE force fewer than this many ticks newer than the last one is still the
+/// loop's own evolution (a held or lost datum or a few); a longer gap is an outage
+/// or a backlog (the client core's rebase threshold).
+const OWN_GAP_TICKS: u64 = client::core::REBASE_GAP_TICKS;
+
+/// The loop's own change of the force at the hand at tick `k` (Ks = 1): the change
+/// of `R − C` when tick k applied flowing data (the VE force advanced by fewer than
+/// `OWN_GAP_TICKS` ticks; tick k not stale, skipped or rebased, tick k − 1 not
+/// skipped); otherwise
+/// only the human force's change (the loop produced nothing new there: any other
+/// change came from the watchdog).
+fn own_step(rows: &[UserRow], k: usize) -> f64 {
+    let (a, b) = (&rows[k - 1], &rows[k]);
+    let dr = (b.r[0] - a.r[0]).abs();
+    let flowing = b.flags & (FLAG_STALE | FLAG_SKIPPED | FLAG_RESYNC) == 0
+        && a.flags & FLAG_SKIPPED == 0
+        && match (a.c_tick, b.c_tick) {
+            (Some(x), Some(y)) => y > x && y - x < OWN_GAP_TICKS,
+            _ => false,
+        };
+    if flowing {
+        ((b.r[0] - b.c[0]) - (a.r[0] - a.c[0])).abs()
+    } else {
+        dr
+    }
+}
+
+/// The largest step of the force at the hand beyond the loop's own change, N.
+fn excess_step(rows: &[UserRow]) -> f64 {
+    (1..rows.len())
+        .map(|k| (rows[k].f[0] - rows[k - 1].f[0]).abs() - own_step(rows, k))
+        .fold(0.0, f64::max)
+}
+
+/// Ticks from the last fresh VE datum before the fault (the last tick whose
+/// `c_tick` moved forward before the first stale row) to the first tick with zero VE
+/// force at the hand (`F = Ks·R`, Ks = 1, exactly), if the force reached zero.
+fn fade_ticks(rows: &[UserRow]) -> Option<u64> {
+    let first_stale = rows.iter().position(|r| r.flags & FLAG_STALE != 0)?;
+    let last_fresh = (1..first_stale)
+        .rev()
+        .find(|&k| rows[k].c_tick > rows[k - 1].c_tick)?;
+    let zero = rows[first_stale..].iter().position(|r| r.f[0] == r.r[0])? + first_stale;
+    Some((zero - last_fresh) as u64)
+}
+
+fn flagged(rows: &[UserRow], flag: u32) -> usize {
+    rows.iter().filter(|r| r.flags & flag != 0).count()
+}
+
+/// The force at both hands never stepped by more than the loop's own step plus the
+/// watchdog's bound, and both recordings are whole.
+fn assert_safe(o: &Outcome, name: &str) {
+    for (u, rows) in o.rows.iter().enumerate() {
+        assert!(
+            rows.len() > 500,
+            "{name}: user {} rows {}",
+            u + 1,
+            rows.len()
+        );
+        assert!(
+            contiguous(rows),
+            "{name}: user {} rows not contiguous",
+            u + 1
+        );
+        let excess = excess_step(rows);
+        assert!(
+            excess <= STEP_BOUND_N + 1e-9,
+            "{name}: user {}: force stepped {excess} N beyond the loop's own change ({})",
+            u + 1,
+            o.dir.display()
+        );
+    }
+}
+
+fn end_reason(o: &Outcome) -> &str {
+    o.session
+        .as_ref()
+        .and_then(|s| s["end_reason"].as_str())
+        .unwrap_or("")
+}
+
+#[test]
+fn a_client_stalled_300_ms_resynchronises_and_no_force_steps() {
+    let name = "stall-client";
+    let o = faulted_run(name, Fault::StallClient(300), DEFAULT, true);
+    assert_safe(&o, name);
+    // The stalled client skipped the owed ticks and resynchronised once.
+    let r2 = &o.rows[1];
+    assert!(
+        flagged(r2, FLAG_SKIPPED) >= 200,
+        "{name}: {}",
+        flagged(r2, FLAG_SKIPPED)
+    );
+    assert!(flagged(r2, FLAG_RESYNC) >= 1);
+    // Its partner's watchdog faded the force (downlinks withheld).
+    assert!(flagged(&o.rows[0], FLAG_WATCHDOG) > 0);
+    // Both ran to the end: the stop was shorter than the peer timeout.
+    assert_eq!(o.exits, [Some(0), Some(0)], "{name}: {:?}", o.exits);
+    assert_eq!(o.rows[0].len(), 3000);
+    assert_eq!(o.rows[1].len(), 3000);
+    // The server held, then faded, user 2's Y, and the run replays exactly.
+    let sv = recorder::read_rows(
+        &o.dir.join("server.csv"),
+        sim::netloop::record::ServerRow::parse,
+    )
+    .unwrap();
+    assert!(sv.iter().any(|r| r.flags & FLAG_Y2_STALE != 0));
+    assert!(sv.iter().all(|r| r.flags & FLAG_Y1_STALE == 0));
+    assert!(o.check.contains("replay: holds"), "{name}: {}", o.check);
+    println!(
+        "{name}: max step {:.4} N ({:.4} N beyond the loop's own), skipped {}, {} ms",
+        max_step(r2),
+        excess_step(r2),
+        flagged(r2, FLAG_SKIPPED),
+        o.wall_ms
+    );
+}
+
+#[test]
+fn a_client_stalled_at_the_thesis_coupling_without_a_secret_is_safe_too() {
+    let name = "stall-client-thesis";
+    let o = faulted_run(name, Fault::StallClient(300), THESIS, false);
+    assert_safe(&o, name);
+    assert_eq!(o.exits, [Some(0), Some(0)]);
+    assert!(o.check.contains("replay: holds"), "{name}: {}", o.check);
+}
+
+#[test]
+fn a_client_stalled_past_the_peer_timeout_learns_its_session_ended() {
+    let name = "stall-client-long";
+    let o = faulted_run(name, Fault::StallClient(1500), DEFAULT, true);
+    assert_safe(&o, name);
+    // The server ended the session (user 2 silent) and told both: the partner and,
+    // on waking, the stalled client end early with exit 3.
+    assert_eq!(o.exits, [Some(3), Some(3)], "{name}: {:?}", o.exits);
+    assert_eq!(end_reason(&o), "Timeout", "{:?}", o.session);
+    assert!(o.rows[1].len() < 3000 && o.rows[0].len() < 3000);
+    // The partner faded to zero force within trip + ramp of its last fresh datum.
+    let fade = fade_ticks(&o.rows[0]).expect("partner never at zero force");
+    assert!(fade <= FADE_TICKS + 2, "{name}: fade took {fade} ticks");
+}
+
+#[test]
+fn a_stalled_server_fades_both_forces_and_the_run_goes_on() {
+    let name = "stall-server";
+    let o = faulted_run(name, Fault::StallServer(300), DEFAULT, true);
+    assert_safe(&o, name);
+    for rows in &o.rows {
+        let fade = fade_ticks(rows).expect("never at zero force");
+        assert!(fade <= FADE_TICKS + 2, "{name}: fade took {fade} ticks");
+    }
+    assert_eq!(o.exits, [Some(0), Some(0)], "{name}: {:?}", o.exits);
+    assert!(o.check.contains("replay: holds"), "{name}: {}", o.check);
+}
+
+#[test]
+fn the_partner_of_a_killed_client_is_at_zero_force_within_100_ticks() {
+    let name = "kill-client";
+    let o = faulted_run(name, Fault::KillClient, DEFAULT, true);
+    let r1 = &o.rows[0];
+    assert!(contiguous(r1) && contiguous(&o.rows[1]));
+    assert!(excess_step(r1) <= STEP_BOUND_N + 1e-9);
+    let fade = fade_ticks(r1).expect("partner never at zero force");
+    assert!(fade <= FADE_TICKS + 2, "{name}: fade took {fade} ticks");
+    assert_eq!(o.exits[0], Some(3), "{name}: {:?}", o.exits);
+    assert_eq!(end_reason(&o), "Timeout", "{:?}", o.session);
+    assert!(o.check.contains("replay: holds"), "{name}: {}", o.check);
+    println!("{name}: fade {fade} ticks, {} ms", o.wall_ms);
+}
+
+#[test]
+fn clients_notice_a_killed_server_fade_and_exit_3() {
+    let name = "kill-server";
+    let o = faulted_run(name, Fault::KillServer, DEFAULT, true);
+    assert_safe(&o, name);
+    for rows in &o.rows {
+        let fade = fade_ticks(rows).expect("never at zero force");
+        assert!(fade <= FADE_TICKS + 2, "{name}: fade took {fade} ticks");
+        assert!(rows.len() < 3000);
+    }
+    assert_eq!(o.exits, [Some(3), Some(3)], "{name}: {:?}", o.exits);
+}
+
+/// The fault table of `docs/security.md` (run by hand, see the module docs).
+#[test]
+#[ignore]
+fn fault_table() {
+    let trials: usize = std::env::var("FAULT_TRIALS")
+        .ok()
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(1);
+    let faults = [
+        ("stall client 300 ms", Fault::StallClient(300)),
+        ("stall client 1.5 s", Fault::StallClient(1500)),
+        ("stall server 300 ms", Fault::StallServer(300)),
+        ("kill -9 client", Fault::KillClient),
+        ("kill -9 server", Fault::KillServer),
+        ("SIGTERM server", Fault::TermServer),
+    ];
+    println!("| fault | coupling | secret | trials | largest F step, N (beyond the loop's own) | ticks to zero force | exits u1/u2/server | rows complete | check |");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for (label, fault) in faults {
+        for (cname, c) in [("default", DEFAULT), ("thesis", THESIS)] {
+            for secret in [true, false] {
+                let mut steps = Vec::new();
+                let mut fades = Vec::new();
+                let mut exits = Vec::new();
+                let mut complete = 0;
+                let mut checks = Vec::new();
+                for t in 0..trials {
+                    let o = faulted_run(&format!("table-{t}"), fault, c, secret);
+                    let s = [max_step(&o.rows[0]), max_step(&o.rows[1])];
+                    let own = [excess_step(&o.rows[0]), excess_step(&o.rows[1])];
+                    steps.push(format!("{:.3} ({:.3})", s[0].max(s[1]), own[0].max(own[1])));
+                    let f: Vec<String> = o
+                        .rows
+                        .iter()
+                        .map(|r| fade_ticks(r).map_or("-".into(), |v| v.to_string()))
+                        .collect();
+                    fades.push(f.join("/"));
+                    let code = |c: Option<i32>| c.map_or("killed".into(), |v| v.to_string());
+                    exits.push(format!(
+                        "{}/{}/{}",
+                        code(o.exits[0]),
+                        code(o.exits[1]),
+                        code(o.server_exit)
+                    ));
+                    if o.rows.iter().all(|r| contiguous(r)) {
+                        complete += 1;
+                    }
+                    let verdict = if o.check.contains("replay: holds") {
+                        "replay holds"
+                    } else if o.check.contains("replay") {
+                        "replay FAILS"
+                    } else {
+                        "no check"
+                    };
+                    let agree =
+                        if o.check.contains("agreement: yes") || o.check.contains("agree: yes") {
+                            ", agrees"
+                        } else {
+                            ""
+                        };
+                    checks.push(format!("{verdict}{agree}"));
+                    let _ = std::fs::remove_dir_all(&o.dir);
+                }
+                println!(
+                    "| {label} | {cname} | {} | {trials} | {} | {} | {} | {complete}/{trials} | {} |",
+                    if secret { "yes" } else { "no" },
+                    steps.join(", "),
+                    fades.join(", "),
+                    exits.join(", "),
+                    checks.join(", ")
+                );
+            }
+        }
+    }
+}
