@@ -18,7 +18,7 @@ use sim::netloop::record::{
     UserRow, FLAG_RESYNC, FLAG_SKIPPED, FLAG_STALE, FLAG_WATCHDOG, FLAG_Y1_STALE, FLAG_Y2_STALE,
 };
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 /// The force watchdog's step bound, N per tick.
@@ -443,12 +443,13 @@ fn fault_table() {
                     } else {
                         "no check"
                     };
-                    let agree =
-                        if o.check.contains("agreement: yes") || o.check.contains("agree: yes") {
-                            ", agrees"
-                        } else {
-                            ""
-                        };
+                    let agree = if o.check.contains("observation agree") {
+                        ", agrees"
+                    } else if o.check.contains("DISAGREE") {
+                        ", DISAGREES"
+                    } else {
+                        ", undecided"
+                    };
                     checks.push(format!("{verdict}{agree}"));
                     let _ = std::fs::remove_dir_all(&o.dir);
                 }

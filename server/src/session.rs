@@ -15,13 +15,13 @@
 //! row is flagged `FLAG_WATCHDOG` and the downlink to the other user is withheld, so
 //! that user's client watchdog ramps its force to zero instead of rendering a spring
 //! driven by a stale partner. When j's uplinks catch up, downlinks resume (the
-//! client slews back); the peer timeout still ends a session whose user stays
+//! client returns bumplessly); the peer timeout still ends a session whose user stays
 //! silent. Every change of the degraded state is counted.
 //!
 //! **Hold, then fade.** The VE does not keep integrating against a silent user's last
 //! `Y`: from the VE tick at which user j counts as silent, its `Y_j` goes through the
 //! client's force-watchdog state machine (held, ramped to zero over the default ramp
-//! time at ≤ 0.1 N per tick, slewed back when uplinks return). The row records the
+//! time at ≤ 0.1 N per tick, returned bumplessly when uplinks return). The row records the
 //! `Y` used and the decision (`FLAG_Y1_STALE`, `FLAG_Y2_STALE`), so the replay runs
 //! the same. Downlinks to the silent user itself are not sent either (a stalled
 //! process's socket buffer would fill with them and drop the closing Leave), and the

@@ -52,7 +52,7 @@ fn staleness_is_wall_time_in_real_time_not_a_count_of_ticks() {
     assert!(!c.stale(0, Some(0), 0));
     // 300 owed ticks run within 1 ms without new data: 1 ms old, not stale.
     for n in 1..=300 {
-        assert!(!c.stale(n, Some(0), 1 * MS), "tick {n}");
+        assert!(!c.stale(n, Some(0), MS), "tick {n}");
     }
     // The same data 50 ms later on the wall clock: stale, whatever the tick.
     assert!(c.stale(301, Some(0), 50 * MS));

@@ -65,7 +65,9 @@ pub(super) fn run_loop(
             trip_ticks: p.watchdog.trip_ticks,
             server_timeout_us: u64::try_from(p.server_timeout.as_micros()).unwrap_or(u64::MAX),
         },
-        now_us(),
+        // The run begins at tick 0's deadline (Start + 50 ms), not when this thread
+        // started: data are not "missing" before it.
+        u64::try_from(p.origin.saturating_duration_since(epoch).as_micros()).unwrap_or(0),
     );
     // What the last run tick used, for the rows of skipped ticks.
     let mut last_used = (None, None, [0.0; 3]);

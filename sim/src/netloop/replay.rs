@@ -256,3 +256,77 @@ pub fn replay_with_watchdog(
     }
     Ok(tr)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::{Axis, PlantSpec};
+
+    fn cfg() -> LoopConfig {
+        LoopConfig::symmetric(
+            PlantSpec::Thesis(Axis::X),
+            0.001,
+            1,
+            1050.0,
+            30.0,
+            10.0,
+            0.0,
+            1.0,
+        )
+    }
+
+    /// User 1 skipped ticks 100..150 (a client stall) and resynchronised at 150.
+    fn stalled() -> Schedule {
+        let mut s = Schedule::nominal(&cfg(), 400);
+        for n in 100..150 {
+            let u = &mut s.users[0][n];
+            u.flags = FLAG_SKIPPED;
+            (u.c_tick, u.xj_tick) = (Some(99), Some(98));
+            s.server[n].y1_tick = Some(99);
+            s.users[1][n + 1].xj_tick = Some(99);
+        }
+        s.users[0][150].flags = FLAG_RESYNC;
+        s
+    }
+
+    #[test]
+    fn skipped_ticks_hold_the_force_and_the_coupling_and_resync_returns_bumplessly() {
+        let wd = WatchdogConfig::default_for(0.001);
+        let tr = replay_with_watchdog(&cfg(), &stalled(), Some(wd)).unwrap();
+        let u = &tr.user1;
+        for n in 100..150 {
+            // Ks·(R − C) with C held: the device kept the last applied force.
+            assert_eq!(u[n].f, u[99].f, "tick {n}");
+            assert_eq!(u[n].y, u[99].y);
+        }
+        // The first tick run again moves the force by at most 0.1 N beyond the
+        // commanded force's own change...
+        assert!((u[150].f[0] - u[149].f[0]).abs() <= 0.1 + 1e-12);
+        // ... although the commanded force itself jumped (the VE ran on).
+        let jump = (u[150].c[0] - u[149].c[0]).abs();
+        assert!(jump > 0.1, "{jump}");
+        // The flags decide: without them the same ticks are ordinary and differ.
+        let mut plain = stalled();
+        for n in 100..=150 {
+            plain.users[0][n].flags = 0;
+        }
+        let tp = replay_with_watchdog(&cfg(), &plain, Some(wd)).unwrap();
+        assert_ne!(tp.user1[120].f, u[120].f);
+    }
+
+    #[test]
+    fn the_servers_stale_flags_fade_y_and_nothing_else_does() {
+        let mut s = Schedule::nominal(&cfg(), 300);
+        for n in 50..300 {
+            s.server[n].flags = FLAG_Y2_STALE;
+        }
+        let tr = replay(&cfg(), &s).unwrap();
+        let off = replay(&cfg(), &Schedule::nominal(&cfg(), 300)).unwrap();
+        assert_eq!(tr.server[49], off.server[49]);
+        for w in tr.server[50..].windows(2) {
+            assert!((w[1].y2[0] - w[0].y2[0]).abs() <= 0.1 + 1e-12);
+        }
+        assert_eq!(tr.server[299].y2, [0.0; 3]);
+        assert_ne!(off.server[299].y2, [0.0; 3]);
+    }
+}
