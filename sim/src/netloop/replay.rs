@@ -275,15 +275,16 @@ mod tests {
         )
     }
 
-    /// User 1 skipped ticks 100..150 (a client stall) and resynchronised at 150.
+    /// User 1 skipped ticks 5..150 (a client stall in the start transient) and
+    /// resynchronised at 150.
     fn stalled() -> Schedule {
         let mut s = Schedule::nominal(&cfg(), 400);
-        for n in 100..150 {
+        for n in 5..150 {
             let u = &mut s.users[0][n];
             u.flags = FLAG_SKIPPED;
-            (u.c_tick, u.xj_tick) = (Some(99), Some(98));
-            s.server[n].y1_tick = Some(99);
-            s.users[1][n + 1].xj_tick = Some(99);
+            (u.c_tick, u.xj_tick) = (Some(4), Some(3));
+            s.server[n].y1_tick = Some(4);
+            s.users[1][n + 1].xj_tick = Some(4);
         }
         s.users[0][150].flags = FLAG_RESYNC;
         s
@@ -294,10 +295,10 @@ mod tests {
         let wd = WatchdogConfig::default_for(0.001);
         let tr = replay_with_watchdog(&cfg(), &stalled(), Some(wd)).unwrap();
         let u = &tr.user1;
-        for n in 100..150 {
+        for n in 5..150 {
             // Ks·(R − C) with C held: the device kept the last applied force.
-            assert_eq!(u[n].f, u[99].f, "tick {n}");
-            assert_eq!(u[n].y, u[99].y);
+            assert_eq!(u[n].f, u[4].f, "tick {n}");
+            assert_eq!(u[n].y, u[4].y);
         }
         // The first tick run again moves the force by at most 0.1 N beyond the
         // commanded force's own change...
@@ -307,11 +308,12 @@ mod tests {
         assert!(jump > 0.1, "{jump}");
         // The flags decide: without them the same ticks are ordinary and differ.
         let mut plain = stalled();
-        for n in 100..=150 {
+        for n in 5..=150 {
             plain.users[0][n].flags = 0;
         }
         let tp = replay_with_watchdog(&cfg(), &plain, Some(wd)).unwrap();
-        assert_ne!(tp.user1[120].f, u[120].f);
+        assert_ne!(tp.user1[120].y, u[120].y);
+        assert_ne!(tp.user1[150].f, u[150].f);
     }
 
     #[test]
