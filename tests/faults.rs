@@ -206,8 +206,8 @@ fn max_step(rows: &[UserRow]) -> f64 {
 }
 
 /// A VE force fewer than this many ticks newer than the last one is still the
-/// loop's own evolution (a held or lost datum or a few); a longer gap is an outage
-/// or a backlog (the client core's rebase threshold).
+/// loop's own evolution (one VE tick per tick); a longer gap skipped VE ticks (a
+/// held tick, a loss, an outage, a backlog: the client core's rebase threshold).
 const OWN_GAP_TICKS: u64 = client::core::REBASE_GAP_TICKS;
 
 /// The loop's own change of the force at the hand at tick `k` (Ks = 1): the change

@@ -22,21 +22,23 @@
 //! (`FLAG_STALE`), so the replay needs no clock.
 //!
 //! **Discontinuities.** In real time a VE force at least [`REBASE_GAP_TICKS`] VE ticks
-//! newer than the last one applied is not the loop's own tick-to-tick evolution but
-//! a backlog arriving at once (a stalled server's burst, the first force arriving
-//! late): the watchdog rebases (flagged `FLAG_RESYNC`), so the output continues from
-//! the force the device holds and the gap closes at the step bound. (Passed through,
-//! a stalled server's burst stepped the force at the hand by 6.6 N in one tick.)
+//! newer than the last one applied is not the loop's own tick-to-tick evolution: the
+//! VE ticks in between were never applied (a held tick, a lost datagram, a stalled
+//! server's burst, the first force arriving late). The watchdog rebases (flagged
+//! `FLAG_RESYNC`): the output continues from the force the device holds and the gap
+//! closes at the step bound. (Passed through, a stalled server's burst stepped the
+//! force at the hand by 6.6 N in one tick; with a threshold of 10 VE ticks, bursts of
+//! 3 to 6 ticks still stepped it by up to 3.5 N.)
 //!
 //! **Liveness.** In real time a server heard from (any datagram) more than
 //! `server_timeout_us` ago is gone: the run ends early (exit 3). Time the client
 //! itself spent stopped is not the server's silence: a resync restarts the count.
 
 /// A VE force this many VE ticks (or more) newer than the last one applied is a
-/// discontinuity, not the loop's own evolution (see the module docs). Real-time
-/// runs hold a force for 1 to 3 ticks now and then (late datagrams); 10 ms is well
-/// above that and well below the watchdog trip time.
-pub const REBASE_GAP_TICKS: u64 = 10;
+/// discontinuity, not the loop's own evolution (see the module docs): 2, i.e. any VE
+/// tick skipped. Held ticks in a normal run (about 30 in 5000 here) then close a gap
+/// of a few hundredths of a newton over a tick or two instead of stepping by it.
+pub const REBASE_GAP_TICKS: u64 = 2;
 
 /// The watchdog's inputs at one tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -120,15 +120,17 @@ fn lockstep_has_no_wall_clock_liveness() {
 }
 
 #[test]
-fn a_backlog_or_a_late_first_force_is_a_discontinuity_a_held_tick_is_not() {
+fn a_skipped_ve_tick_or_a_late_first_force_is_a_discontinuity_flowing_data_is_not() {
     let mut c = rt();
     // The first force arriving at tick 32 for VE tick 32: 33 VE ticks at once.
     assert!(!c.freshness(31, None, 31 * MS).rebase);
     assert!(c.freshness(32, Some(32), 32 * MS).rebase);
-    // Flowing data, with a held tick or a few (late datagrams): not a rebase.
+    // Flowing data (one VE tick per tick), and a held tick: not a rebase.
     assert!(!c.freshness(33, Some(33), 33 * MS).rebase);
-    assert!(!c.freshness(36, Some(36), 36 * MS).rebase);
-    assert!(!c.freshness(37, Some(36), 37 * MS).rebase);
+    assert!(!c.freshness(34, Some(34), 34 * MS).rebase);
+    assert!(!c.freshness(35, Some(34), 35 * MS).rebase);
+    // The force after the held tick skips VE tick 35: a rebase.
+    assert!(c.freshness(36, Some(36), 36 * MS).rebase);
     // A stalled server's burst: VE tick 36 -> 46 at once.
     let f = c.freshness(46, Some(46), 46 * MS);
     assert!(f.rebase && !f.stale);

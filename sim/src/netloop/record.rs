@@ -33,7 +33,8 @@ pub const FLAG_SKIPPED: u32 = 1 << 8;
 /// User row: a discontinuity at which the watchdog rebased (its output continues
 /// from the force the device holds and the gap to the commanded force closes at the
 /// step bound): the first tick run after skipped ones, or (real time) a VE force at
-/// least 10 VE ticks newer than the last one applied (a backlog arriving at once).
+/// least 2 VE ticks newer than the last one applied (VE ticks never applied: a held
+/// tick, a loss, a backlog arriving at once).
 pub const FLAG_RESYNC: u32 = 1 << 9;
 /// User row: the freshest VE force was older than the watchdog trip time at this
 /// tick (real time: measured on the wall clock). The watchdog's input, recorded so
