@@ -23,8 +23,15 @@ use std::time::{Duration, Instant};
 
 /// The force watchdog's step bound, N per tick.
 const STEP_BOUND_N: f64 = 0.1;
-/// Trip plus ramp at the defaults, ticks at 1 kHz (50 ms + 50 ms).
-const FADE_TICKS: u64 = 100;
+/// The ramp at the defaults, ticks at 1 kHz (50 ms): the force is at zero at most
+/// this many ticks after the first stale tick (50 steps of |F|/50; rounding can leave
+/// a last sliver). A count of ticks, deterministic.
+const RAMP_TICKS: u64 = 50;
+/// Trip plus ramp (50 ms + 50 ms) plus slack, ticks: from the last fresh datum to zero
+/// force. The trip is a wall-clock decision, so a loop running late (catching up
+/// owed ticks on this shared VM) counts a few more ticks than 100 (measured 94–107,
+/// `docs/security.md`); the slack keeps this a check of the mechanism, not of timing.
+const FADE_TICKS: u64 = 100 + 20;
 
 /// A fault to inject.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -251,6 +258,23 @@ fn fade_ticks(rows: &[UserRow]) -> Option<u64> {
     Some((zero - last_fresh) as u64)
 }
 
+/// Ticks from the first stale row to the first row with zero VE force at the hand.
+fn ramp_ticks(rows: &[UserRow]) -> Option<u64> {
+    let first_stale = rows.iter().position(|r| r.flags & FLAG_STALE != 0)?;
+    let zero = rows[first_stale..].iter().position(|r| r.f[0] == r.r[0])?;
+    Some(zero as u64)
+}
+
+/// The fade: zero VE force within the ramp of the first stale tick, and within
+/// trip + ramp (+ slack) of the last fresh datum.
+fn assert_fades(rows: &[UserRow], name: &str) -> u64 {
+    let fade = fade_ticks(rows).unwrap_or_else(|| panic!("{name}: never at zero force"));
+    let ramp = ramp_ticks(rows).unwrap();
+    assert!(ramp <= RAMP_TICKS, "{name}: ramp took {ramp} ticks");
+    assert!(fade <= FADE_TICKS, "{name}: fade took {fade} ticks");
+    fade
+}
+
 fn flagged(rows: &[UserRow], flag: u32) -> usize {
     rows.iter().filter(|r| r.flags & flag != 0).count()
 }
@@ -344,8 +368,7 @@ fn a_client_stalled_past_the_peer_timeout_learns_its_session_ended() {
     assert_eq!(end_reason(&o), "Timeout", "{:?}", o.session);
     assert!(o.rows[1].len() < 3000 && o.rows[0].len() < 3000);
     // The partner faded to zero force within trip + ramp of its last fresh datum.
-    let fade = fade_ticks(&o.rows[0]).expect("partner never at zero force");
-    assert!(fade <= FADE_TICKS + 2, "{name}: fade took {fade} ticks");
+    assert_fades(&o.rows[0], name);
 }
 
 #[test]
@@ -354,22 +377,20 @@ fn a_stalled_server_fades_both_forces_and_the_run_goes_on() {
     let o = faulted_run(name, Fault::StallServer(300), DEFAULT, true);
     assert_safe(&o, name);
     for rows in &o.rows {
-        let fade = fade_ticks(rows).expect("never at zero force");
-        assert!(fade <= FADE_TICKS + 2, "{name}: fade took {fade} ticks");
+        assert_fades(rows, name);
     }
     assert_eq!(o.exits, [Some(0), Some(0)], "{name}: {:?}", o.exits);
     assert!(o.check.contains("replay: holds"), "{name}: {}", o.check);
 }
 
 #[test]
-fn the_partner_of_a_killed_client_is_at_zero_force_within_100_ticks() {
+fn the_partner_of_a_killed_client_fades_to_zero_force_within_trip_and_ramp() {
     let name = "kill-client";
     let o = faulted_run(name, Fault::KillClient, DEFAULT, true);
     let r1 = &o.rows[0];
     assert!(contiguous(r1) && contiguous(&o.rows[1]));
     assert!(excess_step(r1) <= STEP_BOUND_N + 1e-9);
-    let fade = fade_ticks(r1).expect("partner never at zero force");
-    assert!(fade <= FADE_TICKS + 2, "{name}: fade took {fade} ticks");
+    let fade = assert_fades(r1, name);
     assert_eq!(o.exits[0], Some(3), "{name}: {:?}", o.exits);
     assert_eq!(end_reason(&o), "Timeout", "{:?}", o.session);
     assert!(o.check.contains("replay: holds"), "{name}: {}", o.check);
@@ -382,8 +403,7 @@ fn clients_notice_a_killed_server_fade_and_exit_3() {
     let o = faulted_run(name, Fault::KillServer, DEFAULT, true);
     assert_safe(&o, name);
     for rows in &o.rows {
-        let fade = fade_ticks(rows).expect("never at zero force");
-        assert!(fade <= FADE_TICKS + 2, "{name}: fade took {fade} ticks");
+        assert_fades(rows, name);
         assert!(rows.len() < 3000);
     }
     assert_eq!(o.exits, [Some(3), Some(3)], "{name}: {:?}", o.exits);
