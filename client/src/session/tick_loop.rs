@@ -228,9 +228,12 @@ pub(super) fn run_loop(
         if stale {
             flags |= FLAG_STALE;
         }
-        if resync || fresh.rebase {
+        if resync {
             flags |= FLAG_RESYNC;
             watchdog.resync();
+        } else if fresh.rebase {
+            flags |= FLAG_RESYNC;
+            watchdog.rebase();
         }
         let lim = watchdog.apply_stale(stale, c);
         if lim.degraded {

@@ -222,8 +222,16 @@ pub fn replay_with_watchdog(
             } else {
                 match wds.as_mut() {
                     Some(w) => {
+                        // After skipped ticks: the client's own stall (resync);
+                        // otherwise a skipped VE tick or a burst (rebase).
+                        let after_skip =
+                            idx > 0 && sched.users[i][idx - 1].flags & FLAG_SKIPPED != 0;
                         if us.flags & FLAG_RESYNC != 0 {
-                            w[i].resync();
+                            if after_skip {
+                                w[i].resync();
+                            } else {
+                                w[i].rebase();
+                            }
                         }
                         w[i].apply_stale(us.flags & FLAG_STALE != 0, c).force
                     }

@@ -12,16 +12,21 @@
 //! `c_tick == n`; a real-time run with `--netem-up "delay 3ms"` then tripped at tick
 //! 49 and held the force at zero for the rest of the run.)
 //!
-//! Sans-IO and allocation-free: it counts ticks, reads no clock. While it has never
-//! tripped, its output is its input bit for bit, so runs without outages (every
-//! lockstep run) are untouched. The client applies it before step 6, and the replay
-//! runs the same state machine from the recorded schedule, so a run in which it
-//! acted still replays exactly.
+//! Sans-IO and allocation-free: it counts ticks or takes the stale decision from
+//! outside ([`ForceWatchdog::apply_stale`]: the real-time client decides on the wall
+//! clock, in `client::core`, and records the decision as `FLAG_STALE`); it reads no
+//! clock. [`ForceWatchdog::resync`] rebases it at a discontinuity (`FLAG_RESYNC`).
+//! While it has never tripped, its output is its input bit for bit, so runs without
+//! outages (every lockstep run) are untouched. The client applies it before step 6,
+//! and the replay runs the same state machine on the recorded decisions, so a run in
+//! which it acted still replays exactly. The server runs the same state machine on a
+//! silent user's `Y` (hold, then fade).
 //!
 //! **Recovery policy: resume.** The session is *degraded* (rows flagged
 //! [`FLAG_WATCHDOG`](super::record::FLAG_WATCHDOG)) from the trip until the output
 //! has caught up with the commanded force again; then the flag clears. The session
-//! is ended only by the server's peer timeout (`--peer-timeout-ms`), not here.
+//! is ended by the server's peer timeout (`--peer-timeout-ms`) or, in real time, by
+//! the client's own server timeout, not here.
 
 use serde::{Deserialize, Serialize};
 
@@ -99,6 +104,10 @@ pub struct ForceWatchdog {
     step: [f64; 3],
     /// While returning: output minus commanded force, closing at `max_step_n`.
     offset: [f64; 3],
+    /// A [`ForceWatchdog::rebase`] waits for the next tick.
+    rebase_pending: bool,
+    /// Engaged by a trip or a resync (degraded, counted), not only by a rebase.
+    loud: bool,
     engaged: bool,
     tripped: bool,
     transitions: u64,
@@ -135,6 +144,8 @@ impl ForceWatchdog {
             out: [0.0; 3],
             step: [0.0; 3],
             offset: [0.0; 3],
+            rebase_pending: false,
+            loud: false,
             engaged: false,
             tripped: false,
             transitions: 0,
@@ -150,8 +161,18 @@ impl ForceWatchdog {
         // returns bumplessly from the held output.
         self.engaged = true;
         self.tripped = true;
+        self.loud = true;
         self.set_ramp_step();
         self.transitions += 1;
+    }
+
+    /// A discontinuity of the commanded force that is not an outage (VE ticks that
+    /// were never applied: a held tick, a loss, a burst): at the next tick the output
+    /// continues from the current one and the gap closes at `max_step_n` per tick,
+    /// while the commanded force's own changes pass through. Not a degradation: not
+    /// flagged, not counted. Ignored while tripped (the return does the same).
+    pub fn rebase(&mut self) {
+        self.rebase_pending = true;
     }
 
     /// The force output of the last tick, N (what the device holds until the next).
@@ -198,6 +219,12 @@ impl ForceWatchdog {
     /// feeds the same decision back here). `c` is the commanded force, N.
     pub fn apply_stale(&mut self, stale: bool, c: [f64; 3]) -> Limited {
         let trip = stale;
+        if std::mem::take(&mut self.rebase_pending) && !trip && !self.tripped {
+            for a in 0..3 {
+                self.offset[a] = self.out[a] - c[a];
+            }
+            self.engaged = true;
+        }
         if !self.engaged && !trip {
             self.out = c;
             return Limited {
@@ -210,6 +237,7 @@ impl ForceWatchdog {
         if trip && !self.tripped {
             self.tripped = true;
             self.engaged = true;
+            self.loud = true;
             self.set_ramp_step();
             transition = Some(Transition::Tripped);
         } else if !trip && self.tripped {
@@ -236,7 +264,9 @@ impl ForceWatchdog {
             if self.offset == [0.0; 3] {
                 self.out = c;
                 self.engaged = false;
-                transition = Some(Transition::Recovered);
+                if std::mem::take(&mut self.loud) {
+                    transition = Some(Transition::Recovered);
+                }
             }
         }
         if transition.is_some() {
@@ -244,7 +274,7 @@ impl ForceWatchdog {
         }
         Limited {
             force: self.out,
-            degraded: self.engaged,
+            degraded: self.engaged && self.loud,
             transition,
         }
     }
@@ -378,6 +408,27 @@ mod tests {
             v.apply_stale(false, [-5.0, 0.0, 0.0]).force,
             [-5.0, 0.0, 0.0]
         );
+    }
+
+    #[test]
+    fn a_rebase_closes_the_gap_quietly() {
+        let mut w = ForceWatchdog::new(cfg());
+        w.apply_stale(false, [1.0, 0.0, 0.0]);
+        w.rebase();
+        // A 2 N jump after a skipped VE tick: continues from 1 N, gap closing at
+        // 0.5 N per tick, not degraded, no state change.
+        let l = w.apply_stale(false, [3.0, 0.0, 0.0]);
+        assert_eq!(l.force, [1.5, 0.0, 0.0]);
+        assert!(!l.degraded && l.transition.is_none());
+        for _ in 0..3 {
+            assert!(w.apply_stale(false, [3.0, 0.0, 0.0]).transition.is_none());
+        }
+        assert_eq!(w.output(), [3.0, 0.0, 0.0]);
+        assert_eq!(w.transitions(), 0);
+        // Without the rebase the jump passes through.
+        let mut v = ForceWatchdog::new(cfg());
+        v.apply_stale(false, [1.0, 0.0, 0.0]);
+        assert_eq!(v.apply_stale(false, [3.0, 0.0, 0.0]).force, [3.0, 0.0, 0.0]);
     }
 
     #[test]
