@@ -1,7 +1,8 @@
 //! The force watchdog: after `trip_ticks` ticks without fresh data, the commanded
 //! force ramps to zero over `ramp_ticks` ticks, never moving more than `max_step_n`
-//! per tick on any axis; when fresh data returns, the force slews back to the
-//! commanded one at `max_step_n` per tick and then passes through unchanged.
+//! per tick on any axis; when fresh data returns, the output follows the commanded
+//! force plus an offset (the gap at the return) that closes at `max_step_n` per
+//! tick, and then passes the commanded force through unchanged.
 //!
 //! **Fresh** means that a VE force *newer than the last one applied* arrived
 //! ([`ForceWatchdog::apply_tick`]): the tick `c_tick` whose `C` is applied moved
@@ -11,16 +12,21 @@
 //! `c_tick == n`; a real-time run with `--netem-up "delay 3ms"` then tripped at tick
 //! 49 and held the force at zero for the rest of the run.)
 //!
-//! Sans-IO and allocation-free: it counts ticks, reads no clock. While it has never
-//! tripped, its output is its input bit for bit, so runs without outages (every
-//! lockstep run) are untouched. The client applies it before step 6, and the replay
-//! runs the same state machine from the recorded schedule, so a run in which it
-//! acted still replays exactly.
+//! Sans-IO and allocation-free: it counts ticks or takes the stale decision from
+//! outside ([`ForceWatchdog::apply_stale`]: the real-time client decides on the wall
+//! clock, in `client::core`, and records the decision as `FLAG_STALE`); it reads no
+//! clock. [`ForceWatchdog::resync`] rebases it at a discontinuity (`FLAG_RESYNC`).
+//! While it has never tripped, its output is its input bit for bit, so runs without
+//! outages (every lockstep run) are untouched. The client applies it before step 6,
+//! and the replay runs the same state machine on the recorded decisions, so a run in
+//! which it acted still replays exactly. The server runs the same state machine on a
+//! silent user's `Y` (hold, then fade).
 //!
 //! **Recovery policy: resume.** The session is *degraded* (rows flagged
 //! [`FLAG_WATCHDOG`](super::record::FLAG_WATCHDOG)) from the trip until the output
 //! has caught up with the commanded force again; then the flag clears. The session
-//! is ended only by the server's peer timeout (`--peer-timeout-ms`), not here.
+//! is ended by the server's peer timeout (`--peer-timeout-ms`) or, in real time, by
+//! the client's own server timeout, not here.
 
 use serde::{Deserialize, Serialize};
 
@@ -37,8 +43,10 @@ pub struct WatchdogConfig {
 
 /// Default trip time: 50 ms without data.
 pub const DEFAULT_TRIP_MS: f64 = 50.0;
-/// Default ramp time to zero: 100 ms.
-pub const DEFAULT_RAMP_MS: f64 = 100.0;
+/// Default ramp time to zero: 50 ms, so that trip plus ramp stay within 100 ms of the
+/// last fresh datum for any force up to 5 N (at the 0.1 N step bound). It was 100 ms,
+/// and a killed partner's force reached zero only 150 ms after its last datum.
+pub const DEFAULT_RAMP_MS: f64 = 50.0;
 /// Default largest force step per tick, N.
 pub const DEFAULT_MAX_STEP_N: f64 = 0.1;
 
@@ -63,7 +71,7 @@ impl WatchdogConfig {
         }
     }
 
-    /// The defaults (50 ms, 100 ms, 0.1 N) at period `period_s`.
+    /// The defaults (50 ms, 50 ms, 0.1 N) at period `period_s`.
     pub fn default_for(period_s: f64) -> WatchdogConfig {
         Self::from_ms(
             period_s,
@@ -79,7 +87,7 @@ impl WatchdogConfig {
 pub enum Transition {
     /// Tripped: ramping to zero from this tick.
     Tripped,
-    /// Fresh data again: slewing back to the commanded force.
+    /// Fresh data again: returning to the commanded force (the gap closing).
     Resuming,
     /// Caught up: passing the commanded force through again.
     Recovered,
@@ -94,6 +102,12 @@ pub struct ForceWatchdog {
     stale: u64,
     out: [f64; 3],
     step: [f64; 3],
+    /// While returning: output minus commanded force, closing at `max_step_n`.
+    offset: [f64; 3],
+    /// A [`ForceWatchdog::rebase`] waits for the next tick.
+    rebase_pending: bool,
+    /// Engaged by a trip or a resync (degraded, counted), not only by a rebase.
+    loud: bool,
     engaged: bool,
     tripped: bool,
     transitions: u64,
@@ -104,7 +118,7 @@ pub struct ForceWatchdog {
 pub struct Limited {
     /// The force to apply, N.
     pub force: [f64; 3],
-    /// True while degraded (tripped, ramping, or slewing back).
+    /// True while degraded (tripped, ramping, or returning).
     pub degraded: bool,
     /// The state change at this tick, if any.
     pub transition: Option<Transition>,
@@ -129,10 +143,41 @@ impl ForceWatchdog {
             stale: 0,
             out: [0.0; 3],
             step: [0.0; 3],
+            offset: [0.0; 3],
+            rebase_pending: false,
+            loud: false,
             engaged: false,
             tripped: false,
             transitions: 0,
         }
+    }
+
+    /// Resynchronisation after a stall of the loop itself: the output is still the
+    /// force the device held through the stall, and from now on it moves toward the
+    /// commanded force (or toward zero, if stale) at no more than `max_step_n` per
+    /// tick, as after a trip. Counted as a state change.
+    pub fn resync(&mut self) {
+        // As after a trip: a stale next tick keeps ramping to zero, a fresh one
+        // returns bumplessly from the held output.
+        self.engaged = true;
+        self.tripped = true;
+        self.loud = true;
+        self.set_ramp_step();
+        self.transitions += 1;
+    }
+
+    /// A discontinuity of the commanded force that is not an outage (VE ticks that
+    /// were never applied: a held tick, a loss, a burst): at the next tick the output
+    /// continues from the current one and the gap closes at `max_step_n` per tick,
+    /// while the commanded force's own changes pass through. Not a degradation: not
+    /// flagged, not counted. Ignored while tripped (the return does the same).
+    pub fn rebase(&mut self) {
+        self.rebase_pending = true;
+    }
+
+    /// The force output of the last tick, N (what the device holds until the next).
+    pub fn output(&self) -> [f64; 3] {
+        self.out
     }
 
     /// State changes so far.
@@ -156,7 +201,8 @@ impl ForceWatchdog {
     }
 
     /// One tick: `fresh` when new data arrived, `c` the commanded (possibly held)
-    /// force. Returns the force to apply.
+    /// force. Trips after `trip_ticks` ticks without fresh data (a count of ticks: the
+    /// server's VE ticks and lockstep). Returns the force to apply.
     pub fn apply(&mut self, fresh: bool, c: [f64; 3]) -> Limited {
         self.stale = if fresh {
             0
@@ -164,6 +210,21 @@ impl ForceWatchdog {
             self.stale.saturating_add(1)
         };
         let trip = self.stale >= self.cfg.trip_ticks;
+        self.apply_stale(trip, c)
+    }
+
+    /// One tick whose trip decision was made outside: `stale` when the freshest data
+    /// is older than the trip time (the real-time client measures that age on the
+    /// wall clock and records the decision in its row, `FLAG_STALE`, so the replay
+    /// feeds the same decision back here). `c` is the commanded force, N.
+    pub fn apply_stale(&mut self, stale: bool, c: [f64; 3]) -> Limited {
+        let trip = stale;
+        if std::mem::take(&mut self.rebase_pending) && !trip && !self.tripped {
+            for a in 0..3 {
+                self.offset[a] = self.out[a] - c[a];
+            }
+            self.engaged = true;
+        }
         if !self.engaged && !trip {
             self.out = c;
             return Limited {
@@ -176,31 +237,54 @@ impl ForceWatchdog {
         if trip && !self.tripped {
             self.tripped = true;
             self.engaged = true;
-            let r = self.cfg.ramp_ticks as f64;
-            for a in 0..3 {
-                self.step[a] = (self.out[a].abs() / r).min(self.cfg.max_step_n);
-            }
+            self.loud = true;
+            self.set_ramp_step();
             transition = Some(Transition::Tripped);
         } else if !trip && self.tripped {
+            // Bumpless return: the output keeps following the commanded force's own
+            // changes, and only the gap between the two closes at the step bound. (A
+            // rate limit toward the commanded force, the first version, sits inside
+            // the closed loop: after a 300 ms stall at Ke = 1050 N/m it could not
+            // keep up with the loop, which then oscillated to the passivity stop.)
             self.tripped = false;
-            self.step = [self.cfg.max_step_n; 3];
+            for a in 0..3 {
+                self.offset[a] = self.out[a] - c[a];
+            }
             transition = Some(Transition::Resuming);
         }
-        for a in 0..3 {
-            let target = if self.tripped { 0.0 } else { c[a] };
-            self.out[a] = toward(self.out[a], target, self.step[a]);
-        }
-        if !self.tripped && self.out == c {
-            self.engaged = false;
-            transition = Some(Transition::Recovered);
+        if self.tripped {
+            for a in 0..3 {
+                self.out[a] = toward(self.out[a], 0.0, self.step[a]);
+            }
+        } else {
+            for a in 0..3 {
+                self.offset[a] = toward(self.offset[a], 0.0, self.cfg.max_step_n);
+                self.out[a] = c[a] + self.offset[a];
+            }
+            if self.offset == [0.0; 3] {
+                self.out = c;
+                self.engaged = false;
+                if std::mem::take(&mut self.loud) {
+                    transition = Some(Transition::Recovered);
+                }
+            }
         }
         if transition.is_some() {
             self.transitions += 1;
         }
         Limited {
             force: self.out,
-            degraded: self.engaged,
+            degraded: self.engaged && self.loud,
             transition,
+        }
+    }
+
+    /// The ramp step per axis from the current output: to zero over `ramp_ticks`, at
+    /// most `max_step_n`.
+    fn set_ramp_step(&mut self) {
+        let r = self.cfg.ramp_ticks as f64;
+        for a in 0..3 {
+            self.step[a] = (self.out[a].abs() / r).min(self.cfg.max_step_n);
         }
     }
 }
@@ -253,7 +337,7 @@ mod tests {
             w2.apply(false, [2.0, -8.0, 0.0]);
         }
         assert!((w2.out[0] - 1.8).abs() < 1e-12 && (w2.out[1] + 7.5).abs() < 1e-12);
-        // Fresh data again: slews back at <= 0.5 N per tick, then passes through.
+        // Fresh data again: the gap closes at <= 0.5 N per tick, then passes through.
         let mut l = w.apply(true, [1.0, 1.0, 1.0]);
         assert_eq!(l.transition, Some(Transition::Resuming));
         assert_eq!(l.force, [0.5, 0.5, 0.5]);
@@ -289,11 +373,70 @@ mod tests {
     }
 
     #[test]
+    fn an_outside_stale_decision_ramps_and_resync_returns_from_the_held_output() {
+        let mut w = ForceWatchdog::new(cfg());
+        // Not stale: bit-exact pass-through.
+        assert_eq!(w.apply_stale(false, [3.0, 0.0, 0.0]).force, [3.0, 0.0, 0.0]);
+        // Stale from outside (wall clock): trips at once, ramps at 3 N / 10 ticks.
+        let l = w.apply_stale(true, [3.0, 0.0, 0.0]);
+        assert_eq!(l.transition, Some(Transition::Tripped));
+        assert!((l.force[0] - 2.7).abs() < 1e-12);
+        // Back and recovered.
+        for _ in 0..20 {
+            w.apply_stale(false, [3.0, 0.0, 0.0]);
+        }
+        assert_eq!(w.output(), [3.0, 0.0, 0.0]);
+        // After a resync a jump of the commanded force is not passed through: the
+        // output starts from the held force (3 N) and the 8 N gap closes at 0.5 N per
+        // tick ...
+        w.resync();
+        let l = w.apply_stale(false, [-5.0, 0.0, 0.0]);
+        assert_eq!(l.force, [2.5, 0.0, 0.0]);
+        assert!(l.degraded);
+        // ... while the commanded force's own changes pass through (no rate limit
+        // inside the loop): c moves by -1 N, the output by -1 N - 0.5 N.
+        let l = w.apply_stale(false, [-6.0, 0.0, 0.0]);
+        assert!((l.force[0] - 1.0).abs() < 1e-12, "{:?}", l.force);
+        for _ in 0..20 {
+            w.apply_stale(false, [-6.0, 0.0, 0.0]);
+        }
+        assert_eq!(w.output(), [-6.0, 0.0, 0.0]);
+        // Without the resync the same jump passes straight through.
+        let mut v = ForceWatchdog::new(cfg());
+        v.apply_stale(false, [3.0, 0.0, 0.0]);
+        assert_eq!(
+            v.apply_stale(false, [-5.0, 0.0, 0.0]).force,
+            [-5.0, 0.0, 0.0]
+        );
+    }
+
+    #[test]
+    fn a_rebase_closes_the_gap_quietly() {
+        let mut w = ForceWatchdog::new(cfg());
+        w.apply_stale(false, [1.0, 0.0, 0.0]);
+        w.rebase();
+        // A 2 N jump after a skipped VE tick: continues from 1 N, gap closing at
+        // 0.5 N per tick, not degraded, no state change.
+        let l = w.apply_stale(false, [3.0, 0.0, 0.0]);
+        assert_eq!(l.force, [1.5, 0.0, 0.0]);
+        assert!(!l.degraded && l.transition.is_none());
+        for _ in 0..3 {
+            assert!(w.apply_stale(false, [3.0, 0.0, 0.0]).transition.is_none());
+        }
+        assert_eq!(w.output(), [3.0, 0.0, 0.0]);
+        assert_eq!(w.transitions(), 0);
+        // Without the rebase the jump passes through.
+        let mut v = ForceWatchdog::new(cfg());
+        v.apply_stale(false, [1.0, 0.0, 0.0]);
+        assert_eq!(v.apply_stale(false, [3.0, 0.0, 0.0]).force, [3.0, 0.0, 0.0]);
+    }
+
+    #[test]
     fn from_ms_rounds_up_to_whole_ticks() {
         let c = WatchdogConfig::default_for(0.001);
-        assert_eq!((c.trip_ticks, c.ramp_ticks), (50, 100));
+        assert_eq!((c.trip_ticks, c.ramp_ticks), (50, 50));
         let c = WatchdogConfig::default_for(0.01);
-        assert_eq!((c.trip_ticks, c.ramp_ticks), (5, 10));
+        assert_eq!((c.trip_ticks, c.ramp_ticks), (5, 5));
         assert_eq!(
             WatchdogConfig::from_ms(0.001, 0.0, 0.0, f64::NAN).trip_ticks,
             1
