@@ -111,7 +111,7 @@ fn realtime_through_netem_delay_3ms() {
         "{text}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert_ran_3_to_5_ticks_late_without_watchdog(&dir);
+    assert_ran_3_ticks_late_without_watchdog_hold(&dir);
     let log = std::fs::read_to_string(dir.join("netem-user1.log")).unwrap();
     assert!(log.lines().count() > 100, "every impaired packet is logged");
 }
@@ -164,7 +164,7 @@ fn realtime_through_the_netem_proxy_delay_3ms() {
         "{text}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert_ran_3_to_5_ticks_late_without_watchdog(&run);
+    assert_ran_3_ticks_late_without_watchdog_hold(&run);
 }
 
 /// At 1 kHz with 3 ms added to the uplinks, the remote velocity is at least 3 ticks old
@@ -174,7 +174,7 @@ fn realtime_through_the_netem_proxy_delay_3ms() {
 /// rest of the run (> 95 % of ticks flagged). Only the lower age bound is asserted: it is
 /// the proxy's own delay; an upper bound, or no trip at all, would assert on the VM's
 /// scheduling (a 50 ms stall here legitimately trips the watchdog).
-fn assert_ran_3_to_5_ticks_late_without_watchdog(dir: &std::path::Path) {
+fn assert_ran_3_ticks_late_without_watchdog_hold(dir: &std::path::Path) {
     let ticks = column(&dir.join("user1.csv"), "tick");
     let src = column(&dir.join("user1.csv"), "xj_tick_x");
     let mut ages: Vec<u64> = ticks
