@@ -1,8 +1,12 @@
-//! Post-run checks: replay a recording against the model, and classify what was
-//! observed against the prediction.
+//! Post-run checks: replay a recording against the model, decide whether the run is
+//! complete, classify what was observed, and judge it against the prediction.
 
+pub mod agreement;
 pub mod classify;
 pub mod compare;
+pub mod completeness;
 
+pub use agreement::{judge, CheckStatus, Judgement};
 pub use classify::{classify, Classification, ClassifyInput, Observed};
 pub use compare::{check_replay, check_replay_with_watchdog, ReplayReport};
+pub use completeness::{assess, Completeness, CompletenessInput, FileTicks, ServerEnd};

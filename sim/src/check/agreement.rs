@@ -1,0 +1,157 @@
+//! The agreement rule and the outcome of a check, with its exit code.
+//!
+//! Per active axis the predicted verdict is compared with the observed class:
+//! stable + converging and unstable + diverging agree; stable + diverging and
+//! unstable + converging disagree; a marginal prediction or an undecided
+//! observation is *undecided* (never agreement). The run agrees only when every
+//! active axis agrees; it disagrees when any axis disagrees.
+//!
+//! The outcome, in order of precedence: the replay fails (the recording is not what
+//! the model computes), the run is incomplete, the verdicts disagree, undecided,
+//! agree. [`CheckStatus::exit_code`] gives each its own exit code.
+
+use super::classify::Observed;
+use crate::stability::Verdict;
+use serde::{Deserialize, Serialize};
+
+/// The outcome of a check (or of `run`), each with its own exit code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CheckStatus {
+    /// Complete, the replay holds, every active axis agrees: exit 0.
+    Agree,
+    /// The replay does not reproduce the recording: exit 1.
+    ReplayFails,
+    /// Some axis's observation contradicts its prediction: exit 1.
+    Disagree,
+    /// A marginal prediction or an undecided observation on some axis: exit 3.
+    Undecided,
+    /// The run did not record its planned length or did not end normally: exit 4.
+    Incomplete,
+    /// (`run` only) a spawned process ended with an error or was killed: exit 5.
+    ProcessFailed,
+}
+
+impl CheckStatus {
+    /// The process exit code (2 is every command's code for an error).
+    pub fn exit_code(self) -> u8 {
+        match self {
+            CheckStatus::Agree => 0,
+            CheckStatus::ReplayFails | CheckStatus::Disagree => 1,
+            CheckStatus::Undecided => 3,
+            CheckStatus::Incomplete => 4,
+            CheckStatus::ProcessFailed => 5,
+        }
+    }
+}
+
+impl std::fmt::Display for CheckStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            CheckStatus::Agree => "agree",
+            CheckStatus::ReplayFails => "replay fails",
+            CheckStatus::Disagree => "disagree",
+            CheckStatus::Undecided => "undecided",
+            CheckStatus::Incomplete => "incomplete",
+            CheckStatus::ProcessFailed => "process failed",
+        })
+    }
+}
+
+/// Agreement of one axis: Some(true) agree, Some(false) disagree, None undecided.
+pub fn axis_agrees(predicted: Verdict, observed: Observed) -> Option<bool> {
+    match (predicted, observed) {
+        (Verdict::Marginal, _) | (_, Observed::Undecided) => None,
+        (Verdict::Stable, Observed::Converging) | (Verdict::Unstable, Observed::Diverging) => {
+            Some(true)
+        }
+        (Verdict::Stable, Observed::Diverging) | (Verdict::Unstable, Observed::Converging) => {
+            Some(false)
+        }
+    }
+}
+
+/// The judgement of a whole run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Judgement {
+    /// Whether prediction and observation agree over all active axes (None:
+    /// undecided on some axis and no axis disagrees).
+    pub agree: Option<bool>,
+    /// The outcome (see module docs).
+    pub status: CheckStatus,
+}
+
+/// Judges a run from its per-axis (prediction, observation) pairs, the replay and
+/// the completeness verdict.
+pub fn judge(axes: &[(Verdict, Observed)], replay_holds: bool, complete: bool) -> Judgement {
+    let per: Vec<Option<bool>> = axes.iter().map(|&(p, o)| axis_agrees(p, o)).collect();
+    let agree = if axes.is_empty() || per.iter().any(|a| a.is_none()) {
+        if per.contains(&Some(false)) {
+            Some(false)
+        } else {
+            None
+        }
+    } else {
+        Some(per.iter().all(|a| *a == Some(true)))
+    };
+    let status = if !replay_holds {
+        CheckStatus::ReplayFails
+    } else if !complete {
+        CheckStatus::Incomplete
+    } else {
+        match agree {
+            Some(false) => CheckStatus::Disagree,
+            None => CheckStatus::Undecided,
+            Some(true) => CheckStatus::Agree,
+        }
+    };
+    Judgement { agree, status }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use Observed::*;
+    use Verdict::*;
+
+    #[test]
+    fn axis_rule_covers_every_pair() {
+        assert_eq!(axis_agrees(Stable, Converging), Some(true));
+        assert_eq!(axis_agrees(Unstable, Diverging), Some(true));
+        assert_eq!(axis_agrees(Stable, Diverging), Some(false));
+        assert_eq!(axis_agrees(Unstable, Converging), Some(false));
+        assert_eq!(axis_agrees(Stable, Undecided), None);
+        assert_eq!(axis_agrees(Marginal, Converging), None);
+        assert_eq!(axis_agrees(Marginal, Diverging), None);
+    }
+
+    #[test]
+    fn every_status_is_reachable_with_its_code() {
+        let ok = [(Stable, Converging)];
+        assert_eq!(judge(&ok, true, true).status, CheckStatus::Agree);
+        assert_eq!(judge(&ok, true, true).status.exit_code(), 0);
+        assert_eq!(judge(&ok, false, true).status, CheckStatus::ReplayFails);
+        assert_eq!(judge(&ok, false, false).status.exit_code(), 1);
+        assert_eq!(judge(&ok, true, false).status, CheckStatus::Incomplete);
+        assert_eq!(judge(&ok, true, false).status.exit_code(), 4);
+        let bad = [(Stable, Diverging)];
+        assert_eq!(judge(&bad, true, true).status, CheckStatus::Disagree);
+        assert_eq!(judge(&bad, true, true).agree, Some(false));
+        let und = [(Marginal, Converging)];
+        assert_eq!(judge(&und, true, true).status, CheckStatus::Undecided);
+        assert_eq!(judge(&und, true, true).status.exit_code(), 3);
+        assert_eq!(judge(&[], true, true).status, CheckStatus::Undecided);
+    }
+
+    #[test]
+    fn all_axes_must_agree_and_one_disagreeing_axis_disagrees() {
+        let x_ok_y_bad = [(Stable, Converging), (Stable, Diverging)];
+        assert_eq!(judge(&x_ok_y_bad, true, true).agree, Some(false));
+        let x_ok_y_und = [(Stable, Converging), (Stable, Undecided)];
+        assert_eq!(judge(&x_ok_y_und, true, true).agree, None);
+        let und_and_bad = [(Stable, Undecided), (Unstable, Converging)];
+        assert_eq!(judge(&und_and_bad, true, true).agree, Some(false));
+        let all = [(Stable, Converging), (Unstable, Diverging)];
+        assert_eq!(judge(&all, true, true).agree, Some(true));
+    }
+}
