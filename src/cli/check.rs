@@ -3,8 +3,8 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use sim::check::{classify, ClassifyInput, Observed};
-use sim::netloop::record::{ServerRow, UserRow, FLAG_CLAMPED};
+use sim::check::{classify, CheckStatus, ClassifyInput, Completeness, ServerEnd};
+use sim::netloop::record::{ServerRow, UserRow, FLAG_CLAMPED, FLAG_SAFETY_STOP};
 use sim::netloop::LoopConfig;
 use sim::plant::Axis;
 use sim::predict::predict;
@@ -24,17 +24,28 @@ pub struct CheckArgs {
 /// The outcome, as written to check.json.
 #[derive(Debug, serde::Serialize)]
 pub struct CheckOutcome {
+    /// Whether the run recorded its planned length and ended normally.
+    pub complete: bool,
+    /// The completeness verdict with its reasons.
+    pub completeness: Completeness,
+    /// The outcome (agree, replay fails, disagree, undecided, incomplete).
+    pub status: CheckStatus,
+    /// The exit code of `check` for this outcome.
+    pub exit_code: u8,
+    /// Per active axis: prediction and observation.
+    pub axes: Vec<AxisOutcome>,
     /// Replay comparison.
     pub replay: sim::check::ReplayReport,
-    /// Prediction verdict.
+    /// Prediction verdict (first active axis).
     pub predicted: Verdict,
-    /// ρ.
+    /// ρ (first active axis).
     pub max_root_modulus: f64,
     /// Predicted time constant, s.
     pub time_constant_s: f64,
-    /// Observation.
+    /// Observation (first active axis; every axis in `axes`).
     pub observed: sim::check::Classification,
-    /// Whether prediction and observation agree (None: undecided).
+    /// Whether prediction and observation agree on every active axis (None:
+    /// undecided).
     pub agree: Option<bool>,
     /// Readable summary.
     pub summary: String,
@@ -43,6 +54,23 @@ pub struct CheckOutcome {
     /// Per user: how many ticks used a remote velocity `d` ticks old (key: `d`, or
     /// "none" before the first sample), and how many applied a held VE force.
     pub effective_delay: Vec<EffectiveDelay>,
+}
+
+/// One axis: what was predicted and what was observed.
+#[derive(Debug, serde::Serialize)]
+pub struct AxisOutcome {
+    /// `x`, `y` or `z`.
+    pub axis: String,
+    /// Predicted verdict at the effective delay.
+    pub predicted: Verdict,
+    /// ρ, per tick.
+    pub max_root_modulus: f64,
+    /// Predicted time constant, s.
+    pub time_constant_s: f64,
+    /// The observed class with its evidence.
+    pub observed: sim::check::Classification,
+    /// This axis's agreement (None: undecided).
+    pub agree: Option<bool>,
 }
 
 /// The delays a user's loop actually ran with.
@@ -120,6 +148,37 @@ impl EffectiveDelay {
     }
 }
 
+/// Reads one recorded file; a missing or unreadable file is no rows plus a reason.
+fn read_or_reason<T>(
+    dir: &Path,
+    name: &str,
+    parse: fn(&[&str]) -> Result<T, String>,
+    problems: &mut Vec<String>,
+) -> Vec<T> {
+    match recorder::read_rows(&dir.join(name), parse) {
+        Ok(v) => v,
+        Err(e) => {
+            problems.push(format!("{name}: unreadable ({e})"));
+            Vec::new()
+        }
+    }
+}
+
+/// The server's `session.json` in the run directory: its end reason and text.
+fn server_end(dir: &Path, problems: &mut Vec<String>) -> Option<ServerEnd> {
+    let text = std::fs::read_to_string(dir.join("session.json")).ok()?;
+    match serde_json::from_str::<serde_json::Value>(&text) {
+        Ok(v) => Some(ServerEnd {
+            reason: v["end_reason"].as_str().unwrap_or("").to_string(),
+            text: v["end_text"].as_str().unwrap_or("").to_string(),
+        }),
+        Err(e) => {
+            problems.push(format!("session.json is not JSON ({e})"));
+            None
+        }
+    }
+}
+
 /// Checks a run directory.
 pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
     let man = std::fs::read_to_string(dir.join("manifest.json"))
@@ -127,12 +186,42 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
     let man: serde_json::Value = serde_json::from_str(&man).context("manifest.json is not JSON")?;
     let cfg: LoopConfig =
         serde_json::from_value(man["config"].clone()).context("manifest.json: bad config")?;
-    let u1 =
-        recorder::read_rows(&dir.join("user1.csv"), UserRow::parse).map_err(anyhow::Error::msg)?;
-    let u2 =
-        recorder::read_rows(&dir.join("user2.csv"), UserRow::parse).map_err(anyhow::Error::msg)?;
-    let sv = recorder::read_rows(&dir.join("server.csv"), ServerRow::parse)
-        .map_err(anyhow::Error::msg)?;
+    let mut problems = Vec::new();
+    let u1 = read_or_reason(dir, "user1.csv", UserRow::parse, &mut problems);
+    let u2 = read_or_reason(dir, "user2.csv", UserRow::parse, &mut problems);
+    let sv = read_or_reason(dir, "server.csv", ServerRow::parse, &mut problems);
+    let end = server_end(dir, &mut problems);
+    let ticks = |r: &[UserRow]| r.iter().map(|r| r.tick).collect::<Vec<u64>>();
+    let (t1, t2) = (ticks(&u1), ticks(&u2));
+    let ts: Vec<u64> = sv.iter().map(|r| r.tick).collect();
+    let mut completeness = sim::check::assess(&sim::check::CompletenessInput {
+        planned_ticks: man["duration_ticks"].as_u64(),
+        files: vec![
+            sim::check::FileTicks {
+                name: "user1.csv",
+                ticks: &t1,
+            },
+            sim::check::FileTicks {
+                name: "user2.csv",
+                ticks: &t2,
+            },
+            sim::check::FileTicks {
+                name: "server.csv",
+                ticks: &ts,
+            },
+        ],
+        server_end: end,
+        safety_stop_tick: u1
+            .iter()
+            .chain(&u2)
+            .filter(|r| r.flags & FLAG_SAFETY_STOP != 0)
+            .map(|r| r.tick)
+            .min(),
+    });
+    if !problems.is_empty() {
+        completeness.complete = false;
+        completeness.reasons.extend(problems);
+    }
     // Runs recorded with the force watchdog name its settings in the manifest.
     let wd = serde_json::from_value(man["watchdog"].clone()).ok();
     let replay = sim::check::check_replay_with_watchdog(&cfg, wd, &u1, &u2, &sv, tolerance)?;
@@ -155,50 +244,107 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
             }
         }
     };
-    let p = predict(&pcfg, Axis::X)?;
     let effective_delay = vec![EffectiveDelay::of(1, &u1), EffectiveDelay::of(2, &u2)];
     let mut jitter_note = jitter_note;
-    if let Some(m) = effective_delay[0].modal_age() {
-        if m != pcfg.delays[0] as u64 || effective_delay[0].c_held_ticks * 2 > u1.len() as u64 {
-            jitter_note.push_str(&format!(
-                "\n            note: the run did not run the predicted loop: remote velocity \
-                 mostly {m} ticks old (predicted d = {}), VE force held on {} of {} ticks; \
-                 the prediction is for the nominal loop",
-                pcfg.delays[0],
-                effective_delay[0].c_held_ticks,
-                u1.len()
-            ));
-        }
+    // Name the loop that ran when it is not the predicted one: a modal remote-velocity
+    // age other than the predicted d, or the VE force held on more than 1 % of ticks,
+    // for either user.
+    let differs: Vec<&EffectiveDelay> = effective_delay
+        .iter()
+        .filter(|e| {
+            e.modal_age()
+                .is_some_and(|m| m != pcfg.delays[e.user - 1] as u64)
+                || e.c_held_ticks * 100 > e.ticks
+        })
+        .collect();
+    if !differs.is_empty() {
+        let ran: Vec<String> = effective_delay
+            .iter()
+            .map(|e| {
+                format!(
+                    "user {} remote velocity mostly {} ticks old (predicted d = {}), VE force \
+                     held on {} of {} ticks",
+                    e.user,
+                    e.modal_age().map_or("-".to_string(), |m| m.to_string()),
+                    pcfg.delays[e.user - 1],
+                    e.c_held_ticks,
+                    e.ticks
+                )
+            })
+            .collect();
+        jitter_note.push_str(&format!(
+            "\n            note: the loop that ran is not the predicted one: {}; the \
+             prediction is for the nominal loop",
+            ran.join("; ")
+        ));
     }
-    let c1: Vec<f64> = u1.iter().map(|r| r.c[0]).collect();
+    let settled = sim::check::classify::input_settled_tick(&cfg.profiles);
     let clamped: Vec<bool> = u1
         .iter()
         .zip(&u2)
         .map(|(a, b)| (a.flags | b.flags) & FLAG_CLAMPED != 0)
         .collect();
-    let observed = classify(ClassifyInput {
-        c1: &c1,
-        clamped: &clamped,
-        period_s: cfg.period_s,
-        steady_state_n: p.c1_steady_state,
-        dominant_freq_rad_s: p.dominant_pole.freq_rad_s,
-        predicted_time_constant_s: p.dominant_pole.time_constant_s,
-    });
-    let agree = match (p.verdict, observed.observed) {
-        (_, Observed::Undecided) => None,
-        (Verdict::Stable, Observed::Converging) => Some(true),
-        (Verdict::Unstable, Observed::Diverging) => Some(true),
-        (Verdict::Marginal, _) => None,
-        _ => Some(false),
-    };
+    let mut axes = Vec::new();
+    for axis in Axis::ALL.into_iter().filter(|a| cfg.axes[a.index()]) {
+        let p = predict(&pcfg, axis)?;
+        let c: Vec<f64> = u1.iter().map(|r| r.c[axis.index()]).collect();
+        let observed = classify(ClassifyInput {
+            c1: &c,
+            clamped: &clamped[..c.len().min(clamped.len())],
+            period_s: cfg.period_s,
+            steady_state_n: p.c1_steady_state,
+            dominant_freq_rad_s: p.dominant_pole.freq_rad_s,
+            predicted_time_constant_s: p.dominant_pole.time_constant_s,
+            input_settled_tick: settled,
+        });
+        axes.push(AxisOutcome {
+            axis: axis.suffix().to_string(),
+            predicted: p.verdict,
+            max_root_modulus: p.max_root_modulus,
+            time_constant_s: p.dominant_pole.time_constant_s,
+            agree: sim::check::agreement::axis_agrees(p.verdict, observed.observed),
+            observed,
+        });
+    }
+    anyhow::ensure!(!axes.is_empty(), "manifest.json: no active axis");
+    let pairs: Vec<_> = axes
+        .iter()
+        .map(|a| (a.predicted, a.observed.observed))
+        .collect();
+    let j = sim::check::judge(&pairs, replay.holds, completeness.complete);
+    let one = axes.len() == 1;
+    let mut pred_lines = Vec::new();
+    let mut obs_lines = Vec::new();
+    for a in &axes {
+        let tag = if one {
+            String::new()
+        } else {
+            format!(" {}", a.axis)
+        };
+        pred_lines.push(format!(
+            "prediction{tag}: {} (rho = {:.8}, time constant {:.3} s)",
+            a.predicted, a.max_root_modulus, a.time_constant_s
+        ));
+        obs_lines.push(format!(
+            "observed{tag}: {} ({})",
+            a.observed.observed, a.observed.note
+        ));
+    }
     let summary = format!(
         "delays: {}\n        {}\n\
+         complete: {}\n\
          replay: {} ({} ticks, {} of {} values differ, max rel error {:.2e}{})\n\
-         prediction: {} (rho = {:.8}, time constant {:.3} s){}\n\
-         observed: {} ({})\n\
-         agreement: {}",
+         {}{}\n\
+         {}\n\
+         agreement: {}\n\
+         outcome: {} (exit {})",
         effective_delay[0].line(),
         effective_delay[1].line(),
+        if completeness.complete {
+            "yes".to_string()
+        } else {
+            format!("NO: {}", completeness.reasons.join("; "))
+        },
         if replay.holds { "holds" } else { "FAILS" },
         replay.ticks,
         replay.values_differing,
@@ -209,18 +355,18 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         } else {
             format!(", worst at {}", replay.worst)
         },
-        p.verdict,
-        p.max_root_modulus,
-        p.dominant_pole.time_constant_s,
+        pred_lines.join("\n"),
         jitter_note,
-        observed.observed,
-        observed.note,
-        match agree {
+        obs_lines.join("\n"),
+        match j.agree {
             Some(true) => "prediction and observation agree".to_string(),
             Some(false) => "prediction and observation DISAGREE".to_string(),
-            None => "undecided".to_string(),
-        }
+            None => "undecided (a marginal prediction or an undecided observation)".to_string(),
+        },
+        j.status,
+        j.status.exit_code()
     );
+    let a0 = &axes[0];
     let title = format!(
         "{} run: k = {} N/m, Ke = {} N/m, be = {} N·s/m, d = {}; predicted {}, observed {}",
         if u1.iter().any(|r| r.late_us != 0.0) {
@@ -232,24 +378,36 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         cfg.couplings[0].ke,
         cfg.couplings[0].be,
         cfg.delays[0],
-        p.verdict,
-        observed.observed
+        a0.predicted,
+        a0.observed.observed
     );
-    let plots = super::run_plot::write(dir, &u1, &u2, 0, p.c1_steady_state, &title)?;
+    let steady = predict(&pcfg, Axis::X).ok().and_then(|p| p.c1_steady_state);
+    let plots = if u1.len() >= 2 && u2.len() >= 2 {
+        super::run_plot::write(dir, &u1, &u2, 0, steady, &title)?
+    } else {
+        Vec::new()
+    };
     Ok(CheckOutcome {
+        complete: completeness.complete,
+        completeness,
+        status: j.status,
+        exit_code: j.status.exit_code(),
         effective_delay,
         plots,
         replay,
-        predicted: p.verdict,
-        max_root_modulus: p.max_root_modulus,
-        time_constant_s: p.dominant_pole.time_constant_s,
-        observed,
-        agree,
+        predicted: a0.predicted,
+        max_root_modulus: a0.max_root_modulus,
+        time_constant_s: a0.time_constant_s,
+        observed: a0.observed.clone(),
+        agree: j.agree,
         summary,
+        axes,
     })
 }
 
-/// Runs `check`; exit code 1 when the replay fails or the verdicts disagree.
+/// Runs `check`; the exit code is the outcome's ([`CheckStatus::exit_code`]): 0
+/// agree, 1 replay fails or disagree, 3 undecided or marginal, 4 incomplete (2 is
+/// an error: unreadable manifest, bad arguments).
 pub fn run(a: &CheckArgs) -> Result<std::process::ExitCode> {
     let o = check_dir(&a.run_dir, a.tolerance)?;
     println!("{}", o.summary);
@@ -260,9 +418,5 @@ pub fn run(a: &CheckArgs) -> Result<std::process::ExitCode> {
         a.run_dir.join("check.json"),
         serde_json::to_string_pretty(&o)?,
     )?;
-    Ok(if o.replay.holds && o.agree != Some(false) {
-        std::process::ExitCode::SUCCESS
-    } else {
-        std::process::ExitCode::from(1)
-    })
+    Ok(std::process::ExitCode::from(o.exit_code))
 }

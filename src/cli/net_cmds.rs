@@ -202,32 +202,20 @@ pub struct ServerArgs {
     pub key: Option<PathBuf>,
 }
 
-/// The stability guard: the prediction for the session config at its effective
-/// delay; an error unless it is stable or `allow` is set. Returns the note recorded
+/// The stability guard ([`sim::check::stability_guard`]): the prediction for every
+/// active axis of the session config at its effective delay; an error unless every
+/// axis is stable or `allow` is set. Returns the note recorded
 /// in each session's `session.json`.
 pub fn stability_guard(s: &SessionArgs, allow: bool) -> Result<String> {
-    let pcfg = s.loop_config()?.prediction_config();
-    let p = sim::predict::predict(&pcfg, sim::plant::Axis::X)?;
-    let what = format!(
-        "predicted {} at d = {} (rho = {:.8}{})",
-        p.verdict,
-        pcfg.delays[0],
-        p.max_root_modulus,
-        p.jury
-            .reason
-            .as_deref()
-            .map_or(String::new(), |r| format!("; Jury: {r}"))
-    );
-    if p.verdict == sim::stability::Verdict::Stable {
-        return Ok(what);
+    // The decision lives in sim (every active axis); this shell only logs it.
+    let note = sim::check::stability_guard(&s.loop_config()?, allow)?;
+    if note.unstable {
+        tracing::warn!(
+            "hosting an UNSTABLE session config (--allow-unstable): {}",
+            note.text
+        );
     }
-    anyhow::ensure!(
-        allow,
-        "refusing the session config: {what}. A person would hold a device driven by an \
-         unstable loop; pass --allow-unstable to run it as an experiment (the recording is marked)"
-    );
-    tracing::warn!("hosting an UNSTABLE session config (--allow-unstable): {what}");
-    Ok(format!("{what}; hosted with --allow-unstable"))
+    Ok(note.text)
 }
 
 /// Runs `server` until SIGINT/SIGTERM.

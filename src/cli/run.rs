@@ -2,6 +2,7 @@
 //! separate processes, records the run, checks it against the prediction.
 
 use super::net_cmds::SessionArgs;
+use sim::check::CheckStatus;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::io::{BufRead, BufReader};
@@ -168,6 +169,40 @@ fn session_args(a: &RunArgs) -> Result<SessionArgs> {
     Ok(s)
 }
 
+/// `--server ADDR` runs that server's config: a loop flag given with it would be
+/// silently ignored, so the combination is refused.
+fn refuse_loop_flags_with_server(a: &RunArgs) -> Result<()> {
+    let Some(addr) = a.server else {
+        return Ok(());
+    };
+    let given: Vec<&str> = [
+        ("--preset", a.preset.is_some()),
+        ("--mode", a.mode.is_some()),
+        ("--duration", a.duration.is_some()),
+        ("--k", a.k.is_some()),
+        ("--b", a.b.is_some()),
+        ("--ke", a.ke.is_some()),
+        ("--be", a.be.is_some()),
+        ("--delay", a.delay.is_some()),
+        ("--period", a.period.is_some()),
+        ("--plant", a.plant.is_some()),
+        ("--tick-jitter", a.jitter.tick_jitter.is_some()),
+        ("--playout", a.jitter.playout.is_some()),
+    ]
+    .into_iter()
+    .filter_map(|(f, on)| on.then_some(f))
+    .collect();
+    anyhow::ensure!(
+        given.is_empty(),
+        "--server {addr} runs that server's own config; {} would be ignored. Drop {}, or \
+         start the server with them (`hapticnet server ... {}`)",
+        given.join(", "),
+        if given.len() == 1 { "it" } else { "them" },
+        given.join(" ")
+    );
+    Ok(())
+}
+
 /// A progress bar fed by the rows user 1 has recorded (the file is written in whole
 /// rows at least every 100 ms; only the new bytes are read each time).
 struct Progress {
@@ -227,6 +262,7 @@ impl Progress {
 
 /// Runs the main job.
 pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
+    refuse_loop_flags_with_server(a)?;
     let s = session_args(a)?;
     s.wire()?; // validate before spawning anything
     if a.server.is_none() {
@@ -240,6 +276,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             .unwrap_or(0);
         PathBuf::from(format!("runs/{t}"))
     });
+    ensure_fresh_dir(&dir)?;
     std::fs::create_dir_all(&dir).with_context(|| format!("create {}", dir.display()))?;
     let exe = std::env::current_exe().context("locate own binary")?;
     // Our own server gets a fresh random secret, passed to the children in the
@@ -410,19 +447,50 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     }
     progress.finish();
     if let Some(child) = server.0.as_mut() {
-        // SAFETY: plain kill(2) on our own child's pid.
-        unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
-        let t = Instant::now();
-        while child.try_wait()?.is_none() && t.elapsed() < Duration::from_secs(5) {
-            std::thread::sleep(Duration::from_millis(20));
+        // A server that is gone before we stop it ended early or was killed.
+        if let Some(st) = child.try_wait()? {
+            failed.push(format!("the server ended before the run did ({st})"));
+        } else {
+            // SAFETY: plain kill(2) on our own child's pid.
+            unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+            let t = Instant::now();
+            let st = loop {
+                if let Some(st) = child.try_wait()? {
+                    break Some(st);
+                }
+                if t.elapsed() > Duration::from_secs(5) {
+                    break None;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            };
+            match st {
+                Some(st) if st.success() => {}
+                Some(st) => failed.push(format!("the server exited with {st}")),
+                None => failed.push("the server did not stop within 5 s; killed".into()),
+            }
         }
         server.0 = None;
-        let src = dir.join("server").join("session-1").join("server.csv");
-        std::fs::copy(&src, dir.join("server.csv"))
-            .with_context(|| format!("copy {}", src.display()))?;
+        // The spawned server records this run (a fresh --out) as session 1.
+        if let Err(e) = copy_session_files(&dir.join("server").join("session-1"), &dir) {
+            failed.push(format!("{e:#}"));
+        }
     }
     if !failed.is_empty() {
-        bail!("run failed: {}", failed.join("; "));
+        // Still check what was recorded, so the report says what is missing; the exit
+        // code says a process failed.
+        eprintln!("run failed: {}", failed.join("; "));
+        match super::check::check_dir(&dir, 1e-12) {
+            Ok(o) => {
+                let _ = std::fs::write(dir.join("check.json"), serde_json::to_string_pretty(&o)?);
+                println!("{}", o.summary);
+            }
+            Err(e) => eprintln!("check: {e:#}"),
+        }
+        println!("outcome: run failed (exit {})", CheckStatus::ProcessFailed.exit_code());
+        println!("recorded in {}", dir.display());
+        return Ok(std::process::ExitCode::from(
+            CheckStatus::ProcessFailed.exit_code(),
+        ));
     }
     if a.server.is_some() {
         match &a.server_out {
@@ -450,11 +518,46 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         println!("plot: {}", p.display());
     }
     println!("recorded in {}", dir.display());
-    Ok(if outcome.replay.holds && outcome.agree != Some(false) {
-        std::process::ExitCode::SUCCESS
-    } else {
-        std::process::ExitCode::from(1)
-    })
+    Ok(std::process::ExitCode::from(outcome.exit_code))
+}
+
+/// Copies a server session's `server.csv` and `session.json` (its end reason) from
+/// `sdir` into the run directory.
+fn copy_session_files(sdir: &std::path::Path, dir: &std::path::Path) -> Result<()> {
+    for f in ["server.csv", "session.json"] {
+        let src = sdir.join(f);
+        std::fs::copy(&src, dir.join(f)).with_context(|| format!("copy {}", src.display()))?;
+    }
+    Ok(())
+}
+
+/// Files whose presence means a directory already holds a recording.
+const RECORDING_FILES: [&str; 8] = [
+    "manifest.json",
+    "user1.csv",
+    "user2.csv",
+    "server.csv",
+    "session.json",
+    "check.json",
+    "server",
+    "plot.png",
+];
+
+/// Refuses an output directory that already holds a recording: its files would be
+/// mixed with (or, for the server's `session-1`, shadow) this run's.
+pub fn ensure_fresh_dir(dir: &std::path::Path) -> Result<()> {
+    let stale: Vec<&str> = RECORDING_FILES
+        .iter()
+        .copied()
+        .filter(|f| dir.join(f).exists())
+        .collect();
+    anyhow::ensure!(
+        stale.is_empty(),
+        "{} already holds a recording ({}); choose a fresh --out directory",
+        dir.display(),
+        stale.join(", ")
+    );
+    Ok(())
 }
 
 /// Waits (at most 10 s) for a running server to close its recording of session `sid`
@@ -476,8 +579,5 @@ fn copy_server_recording(
         );
         std::thread::sleep(Duration::from_millis(50));
     }
-    let src = sdir.join("server.csv");
-    std::fs::copy(&src, dir.join("server.csv"))
-        .with_context(|| format!("copy {}", src.display()))?;
-    Ok(())
+    copy_session_files(&sdir, dir)
 }

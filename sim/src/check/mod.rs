@@ -5,8 +5,10 @@ pub mod agreement;
 pub mod classify;
 pub mod compare;
 pub mod completeness;
+pub mod guard;
 
 pub use agreement::{judge, CheckStatus, Judgement};
 pub use classify::{classify, Classification, ClassifyInput, Observed};
 pub use compare::{check_replay, check_replay_with_watchdog, ReplayReport};
 pub use completeness::{assess, Completeness, CompletenessInput, FileTicks, ServerEnd};
+pub use guard::{stability_guard, GuardError, GuardNote};
