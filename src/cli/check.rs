@@ -115,6 +115,22 @@ impl EffectiveDelay {
         }
     }
 
+    /// The mean remote-velocity age over the ticks that had a sample, ticks.
+    fn mean_age(&self) -> f64 {
+        let (mut sum, mut n) = (0.0, 0u64);
+        for (k, v) in &self.xj_age_ticks {
+            if let Ok(a) = k.parse::<u64>() {
+                sum += (a * v) as f64;
+                n += v;
+            }
+        }
+        if n == 0 {
+            f64::NAN
+        } else {
+            sum / n as f64
+        }
+    }
+
     /// The most common remote-velocity age, ticks.
     fn modal_age(&self) -> Option<u64> {
         self.xj_age_ticks
@@ -246,15 +262,19 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
     };
     let effective_delay = vec![EffectiveDelay::of(1, &u1), EffectiveDelay::of(2, &u2)];
     let mut jitter_note = jitter_note;
-    // Name the loop that ran when it is not the predicted one: a modal remote-velocity
-    // age other than the predicted d, or the VE force held on more than 1 % of ticks,
-    // for either user.
+    // Name the loop that ran when it is not the predicted one: for either user, fewer
+    // than 99 % of ticks used the remote velocity at the predicted d, or the VE force
+    // was held on more than 1 % of ticks.
     let differs: Vec<&EffectiveDelay> = effective_delay
         .iter()
         .filter(|e| {
-            e.modal_age()
-                .is_some_and(|m| m != pcfg.delays[e.user - 1] as u64)
-                || e.c_held_ticks * 100 > e.ticks
+            let at_d = e
+                .xj_age_ticks
+                .get(&pcfg.delays[e.user - 1].to_string())
+                .copied()
+                .unwrap_or(0);
+            let with_sample = e.ticks - e.xj_age_ticks.get("none").copied().unwrap_or(0);
+            at_d * 100 < with_sample * 99 || e.c_held_ticks * 100 > e.ticks
         })
         .collect();
     if !differs.is_empty() {
@@ -262,10 +282,11 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
             .iter()
             .map(|e| {
                 format!(
-                    "user {} remote velocity mostly {} ticks old (predicted d = {}), VE force \
-                     held on {} of {} ticks",
+                    "user {} remote velocity mostly {} ticks old (mean {:.2}; predicted d = \
+                     {}), VE force held on {} of {} ticks",
                     e.user,
                     e.modal_age().map_or("-".to_string(), |m| m.to_string()),
+                    e.mean_age(),
                     pcfg.delays[e.user - 1],
                     e.c_held_ticks,
                     e.ticks
@@ -287,7 +308,11 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
     let mut axes = Vec::new();
     for axis in Axis::ALL.into_iter().filter(|a| cfg.axes[a.index()]) {
         let p = predict(&pcfg, axis)?;
-        let c: Vec<f64> = u1.iter().map(|r| r.c[axis.index()]).collect();
+        // Only the ticks all three files hold (the ones the replay verified).
+        let c: Vec<f64> = u1[..replay.ticks]
+            .iter()
+            .map(|r| r.c[axis.index()])
+            .collect();
         let observed = classify(ClassifyInput {
             c1: &c,
             clamped: &clamped[..c.len().min(clamped.len())],

@@ -55,6 +55,13 @@ pub struct RunArgs {
     /// Plant name.
     #[arg(long)]
     pub plant: Option<String>,
+    /// User 1's human force profile (`step:A[@TICK]`, `ramp:..`, `sine:..`; default
+    /// step:1).
+    #[arg(long)]
+    pub profile1: Option<String>,
+    /// User 2's human force profile (default step:-1).
+    #[arg(long)]
+    pub profile2: Option<String>,
     /// Tick-domain jitter of the relayed velocity.
     #[command(flatten)]
     pub jitter: super::loop_args::JitterArgs,
@@ -148,6 +155,12 @@ fn session_args(a: &RunArgs) -> Result<SessionArgs> {
     if let Some(v) = a.duration {
         s.duration = v;
     }
+    if let Some(v) = &a.profile1 {
+        s.profile1 = v.clone();
+    }
+    if let Some(v) = &a.profile2 {
+        s.profile2 = v.clone();
+    }
     if !thesis && (a.ke.is_none() || a.be.is_none()) {
         let template = s.loop_config()?;
         let (ke, be) = sim::design::main_job_grid();
@@ -186,6 +199,8 @@ fn refuse_loop_flags_with_server(a: &RunArgs) -> Result<()> {
         ("--delay", a.delay.is_some()),
         ("--period", a.period.is_some()),
         ("--plant", a.plant.is_some()),
+        ("--profile1", a.profile1.is_some()),
+        ("--profile2", a.profile2.is_some()),
         ("--tick-jitter", a.jitter.tick_jitter.is_some()),
         ("--playout", a.jitter.playout.is_some()),
     ]
@@ -494,7 +509,13 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     }
     if a.server.is_some() {
         match &a.server_out {
-            Some(sout) => copy_server_recording(sout, sid, &dir)?,
+            // A recording that never appears (the server died) is an incomplete run,
+            // which the check reports (exit 4), not an error.
+            Some(sout) => {
+                if let Err(e) = copy_server_recording(sout, sid, &dir) {
+                    eprintln!("{e:#}");
+                }
+            }
             None => {
                 println!(
                     "not checked: the server's recording of session {sid} is in its --out \

@@ -110,14 +110,13 @@ pub fn stop_server(server: &mut Proc) -> String {
     err
 }
 
-/// Copies the server's recording of session 1 (`SERVER_OUT/session-1/server.csv`)
-/// into the run directory `dir` and returns the stdout of `hapticnet check dir`.
+/// Copies the server's recording of session 1 (`SERVER_OUT/session-1/server.csv`
+/// and its `session.json`, the end reason) into the run directory `dir` and returns
+/// the stdout of `hapticnet check dir`.
 pub fn check_with_server_recording(dir: &Path, server_out: &Path) -> String {
-    std::fs::copy(
-        server_out.join("session-1").join("server.csv"),
-        dir.join("server.csv"),
-    )
-    .unwrap();
+    for f in ["server.csv", "session.json"] {
+        std::fs::copy(server_out.join("session-1").join(f), dir.join(f)).unwrap();
+    }
     let out = Command::new(bin()).arg("check").arg(dir).output().unwrap();
     String::from_utf8_lossy(&out.stdout).into_owned()
 }

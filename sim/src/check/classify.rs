@@ -36,7 +36,8 @@
 //! - *Disturbance floor* (converging): a fast loop excited by real-time disturbances
 //!   (held ticks, late data) ends on a stationary floor. Converging when the
 //!   envelope's maximum over the window's last quarter is at most half its maximum
-//!   over the first quarter and the fit over the window's second half shows no
+//!   over the first quarter and the fit over the window's second half (blocks of at
+//!   least 1/20 of the window, so that sporadic kicks smooth out) shows no
 //!   growth: under 1.25×, and not both above 1.05× and above two standard errors of
 //!   the fit (a clean slow exponential is growth, a noisy flat floor is not).
 //! - Otherwise *undecided*, with the length that would decide it.
@@ -395,6 +396,9 @@ fn disturbance_floor(
     if late > 0.5 * early || late.is_nan() {
         return None;
     }
+    // Sporadic disturbances leave blocks without a kick; blocks of at least 1/20 of
+    // the window smooth the floor's envelope.
+    let w = w.max(m / 20);
     let (mut ts, mut ls) = (Vec::new(), Vec::new());
     let mut k = m / 2;
     while k + w <= m {

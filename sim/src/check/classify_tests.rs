@@ -228,3 +228,4 @@ fn profile_settled_ticks() {
     assert_eq!(input_settled_tick(&[step(1.0, 300), step(-1.0, 400)]), Some(400));
     assert_eq!(input_settled_tick(&[step(1.0, 300), ramp]), None);
 }
+
