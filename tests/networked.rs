@@ -30,11 +30,13 @@ fn lockstep_thesis_preset_equals_offline_simulation_bit_for_bit() {
     }
 }
 
+/// The classes agree, but the safety stop ended the run early: `run` says so and
+/// exits 4 (incomplete), never 0.
 #[test]
 fn lockstep_unstable_k30_d2_diverges_safely_and_agrees() {
     let dir = tmp("unstable");
-    let text = run_ok(
-        &[
+    let out = Command::new(bin())
+        .args([
             "run",
             "--preset",
             "thesis",
@@ -49,9 +51,14 @@ fn lockstep_unstable_k30_d2_diverges_safely_and_agrees() {
             "--duration",
             "20",
             "--allow-unstable",
-        ],
-        &dir,
-    );
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert_eq!(out.status.code(), Some(4), "{text}");
+    assert!(text.contains("complete: NO: the server ended the session with a safety stop"), "{text}");
     assert!(text.contains("prediction: unstable"), "{text}");
     assert!(text.contains("observed: diverging"), "{text}");
     assert!(text.contains("prediction and observation agree"), "{text}");

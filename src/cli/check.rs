@@ -187,6 +187,7 @@ fn server_end(dir: &Path, problems: &mut Vec<String>) -> Option<ServerEnd> {
         Ok(v) => Some(ServerEnd {
             reason: v["end_reason"].as_str().unwrap_or("").to_string(),
             text: v["end_text"].as_str().unwrap_or("").to_string(),
+            ve_ticks: v["ve_ticks"].as_u64(),
         }),
         Err(e) => {
             problems.push(format!("session.json is not JSON ({e})"));

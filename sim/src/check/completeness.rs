@@ -4,8 +4,14 @@
 //!
 //! Inputs are plain values read by the shell (tick columns, the manifest's planned
 //! length, the `end_reason` string of the server's `session.json`). The end reason is
-//! read generically: only `"Done"` counts as complete; any other string, including
-//! one this version does not know, is an incomplete run with that reason.
+//! read generically: `"Done"` counts as complete; any other string, including one
+//! this version does not know, is an incomplete run with that reason — with one
+//! exception, written here because it is a reading, not a rule of the thesis: a
+//! `Timeout` or `Shutdown` *after* the server ran every planned VE tick (its
+//! `ve_ticks` ≥ the planned length) is the teardown of a finished run whose last
+//! `Leave(Done)` datagram was lost (lockstep keeps the session open for
+//! retransmissions until both users have left), not a run cut short; every file must
+//! still hold every planned tick.
 
 use serde::{Deserialize, Serialize};
 
@@ -28,6 +34,8 @@ pub struct ServerEnd {
     pub reason: String,
     /// `end_text`: the server's detail.
     pub text: String,
+    /// `ve_ticks`: VE ticks the server had run when the session ended.
+    pub ve_ticks: Option<u64>,
 }
 
 /// Inputs of [`assess`].
@@ -89,6 +97,9 @@ pub fn assess(inp: &CompletenessInput<'_>) -> Completeness {
                 .to_string(),
         ),
         Some(e) if e.reason == END_REASON_DONE => {}
+        Some(e)
+            if matches!(e.reason.as_str(), "Timeout" | "Shutdown")
+                && matches!((e.ve_ticks, inp.planned_ticks), (Some(v), Some(p)) if v >= p) => {}
         Some(e) => {
             let what = match e.reason.as_str() {
                 "Timeout" => "a peer timeout",
@@ -152,6 +163,7 @@ mod tests {
         Some(ServerEnd {
             reason: "Done".into(),
             text: String::new(),
+            ve_ticks: Some(100),
         })
     }
 
@@ -220,6 +232,7 @@ mod tests {
             let end = Some(ServerEnd {
                 reason: reason.into(),
                 text: "why".into(),
+                ve_ticks: Some(99),
             });
             let c = assess(&input(100, [&t, &t, &t], end));
             assert!(!c.complete, "{reason}");
@@ -228,6 +241,25 @@ mod tests {
         let c = assess(&input(100, [&t, &t, &t], None));
         assert!(!c.complete);
         assert!(c.reasons[0].contains("no session.json"));
+    }
+
+    /// A timeout or shutdown after every VE tick ran (a lost final Leave) is the
+    /// teardown of a finished run; one tick short, or another reason, is not.
+    #[test]
+    fn teardown_after_the_last_ve_tick_is_complete() {
+        let t: Vec<u64> = (0..100).collect();
+        let end = |reason: &str, ve: u64| {
+            Some(ServerEnd {
+                reason: reason.into(),
+                text: String::new(),
+                ve_ticks: Some(ve),
+            })
+        };
+        assert!(assess(&input(100, [&t, &t, &t], end("Shutdown", 100))).complete);
+        assert!(assess(&input(100, [&t, &t, &t], end("Timeout", 100))).complete);
+        assert!(!assess(&input(100, [&t, &t, &t], end("Timeout", 99))).complete);
+        assert!(!assess(&input(100, [&t, &t, &t], end("SafetyStop", 100))).complete);
+        assert!(!assess(&input(100, [&t, &t, &t], end("NewReason", 100))).complete);
     }
 
     #[test]
