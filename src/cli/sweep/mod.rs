@@ -85,6 +85,13 @@ pub struct RunResult {
     pub dir: String,
     /// Why a run failed, if it did.
     pub error: Option<String>,
+    /// Whether the run was complete (None: no check).
+    pub complete: Option<bool>,
+    /// The check's outcome (`agree`, `disagree`, `undecided`, `incomplete`,
+    /// `replay_fails`) or `failed`.
+    pub status: String,
+    /// `run`'s exit code (None: killed by a signal or not started).
+    pub exit_code: Option<i32>,
 }
 
 fn flagship() -> SweepFile {
@@ -216,6 +223,9 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
         replay_holds: false,
         dir: rel,
         error: None,
+        complete: None,
+        status: "failed".into(),
+        exit_code: None,
     };
     let output = std::process::Command::new(exe)
         .arg("run")
@@ -227,25 +237,47 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
     match output {
         Err(e) => res.error = Some(format!("spawn: {e}")),
         Ok(o) => {
+            // The run directory is fresh (the sweep's is), so a check.json in it is
+            // this run's; its outcome must be the one `run` exited with.
+            res.exit_code = o.status.code();
             let check = std::fs::read_to_string(dir.join("check.json"))
                 .ok()
                 .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
-            match check {
-                None => {
-                    let err = String::from_utf8_lossy(&o.stderr);
-                    res.error = Some(format!(
-                        "run exited with {}: {}",
-                        o.status,
-                        err.lines().last().unwrap_or("")
-                    ));
-                }
-                Some(c) => {
+            let err = String::from_utf8_lossy(&o.stderr);
+            let last = err.lines().last().unwrap_or("").to_string();
+            match (o.status.code(), check) {
+                (Some(code @ (0 | 1 | 3 | 4)), Some(c)) if c["exit_code"].as_i64() == Some(code.into()) => {
                     res.observed = c["observed"]["observed"]
                         .as_str()
                         .unwrap_or("failed")
                         .to_string();
                     res.agree = c["agree"].as_bool();
                     res.replay_holds = c["replay"]["holds"].as_bool().unwrap_or(false);
+                    res.complete = c["complete"].as_bool();
+                    res.status = c["status"].as_str().unwrap_or("failed").to_string();
+                    if res.complete == Some(false) {
+                        res.error = Some(format!(
+                            "incomplete: {}",
+                            c["completeness"]["reasons"]
+                                .as_array()
+                                .map(|r| r
+                                    .iter()
+                                    .filter_map(|x| x.as_str())
+                                    .collect::<Vec<_>>()
+                                    .join("; "))
+                                .unwrap_or_default()
+                        ));
+                    }
+                }
+                (code, c) => {
+                    res.error = Some(format!(
+                        "run exited with {}{}: {last}",
+                        o.status,
+                        match (code, c) {
+                            (Some(_), Some(_)) => " (its check.json says otherwise)",
+                            _ => "",
+                        }
+                    ));
                 }
             }
         }
@@ -259,6 +291,14 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     let rule = duration_rule(&f)?;
     let runs = grid::expand(&f, &*rule)?;
     let jobs = f.jobs.unwrap_or(2).clamp(1, 16);
+    // Stale files must not become results: a fresh directory, or an empty one.
+    if let Ok(mut entries) = std::fs::read_dir(&a.out) {
+        anyhow::ensure!(
+            entries.next().is_none(),
+            "{} is not empty (an earlier sweep?); choose a fresh --out directory",
+            a.out.display()
+        );
+    }
     std::fs::create_dir_all(a.out.join("runs"))
         .with_context(|| format!("create {}", a.out.display()))?;
     std::fs::write(

@@ -15,7 +15,7 @@ fn csv(out: &Path, rs: &[RunResult]) -> Result<()> {
     let mut w = std::io::BufWriter::new(std::fs::File::create(out.join("sweep.csv"))?);
     writeln!(
         w,
-        "index,mode,period_s,k,b,ke,be,delay,tick_jitter,playout,netem_up,netem_down,duration_s,predicted,rho,observed,agree,replay_holds,dir,error"
+        "index,mode,period_s,k,b,ke,be,delay,tick_jitter,playout,netem_up,netem_down,duration_s,predicted,rho,observed,agree,replay_holds,dir,error,complete,status"
     )?;
     for r in rs {
         let s = &r.spec;
@@ -23,7 +23,7 @@ fn csv(out: &Path, rs: &[RunResult]) -> Result<()> {
             |o: &Option<String>| format!("\"{}\"", o.clone().unwrap_or_default().replace('"', "'"));
         writeln!(
             w,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             s.index,
             s.mode,
             s.period,
@@ -43,7 +43,9 @@ fn csv(out: &Path, rs: &[RunResult]) -> Result<()> {
             r.agree.map_or("undecided".into(), |a| a.to_string()),
             r.replay_holds,
             r.dir,
-            q(&r.error)
+            q(&r.error),
+            r.complete.map_or("unknown".into(), |c| c.to_string()),
+            r.status
         )?;
     }
     w.flush()?;
@@ -308,11 +310,19 @@ pub fn write_all(out: &Path, rs: &[RunResult]) -> Result<()> {
     let agree = rs.iter().filter(|r| r.agree == Some(true)).count();
     let disagree = rs.iter().filter(|r| r.agree == Some(false)).count();
     let replay_fail = rs.iter().filter(|r| !r.replay_holds).count();
+    let count = |s: &str| rs.iter().filter(|r| r.status == s).count();
+    let (undecided, incomplete, failed) = (count("undecided"), count("incomplete"), count("failed"));
     let mut report = vec![
         format!(
             "{} runs: {agree} agree, {disagree} disagree, {} undecided or failed; replay failed in {replay_fail}",
             rs.len(),
             rs.len() - agree - disagree
+        ),
+        format!(
+            "outcomes (check's exit status): {} agree, {} disagree, {undecided} undecided, \
+             {incomplete} incomplete (agreement counted on the ticks recorded), {failed} failed",
+            count("agree"),
+            count("disagree")
         ),
         String::new(),
         "confusion matrix (rows predicted, columns observed):".into(),
@@ -362,6 +372,7 @@ pub fn write_all(out: &Path, rs: &[RunResult]) -> Result<()> {
         out.join("summary.json"),
         serde_json::to_string_pretty(&serde_json::json!({
             "runs": rs.len(), "agree": agree, "disagree": disagree, "replay_failed": replay_fail,
+            "undecided": undecided, "incomplete": incomplete, "failed": failed,
             "confusion": confusion_json, "report": report, "results": rs,
         }))?,
     )?;
