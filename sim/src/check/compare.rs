@@ -132,3 +132,91 @@ pub fn check_replay_with_watchdog(
         tolerance,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::netloop::offline::simulate;
+    use crate::plant::{Axis, PlantSpec};
+
+    fn cfg() -> LoopConfig {
+        LoopConfig::symmetric(PlantSpec::Thesis(Axis::X), 0.01, 1, 1.0, 14.8, 30.0, 0.0, 1.0)
+    }
+
+    #[test]
+    fn an_exact_recording_holds() {
+        let c = cfg();
+        let t = simulate(&c, 400).unwrap();
+        let r = check_replay(&c, &t.user1, &t.user2, &t.server, 1e-12).unwrap();
+        assert!(r.holds, "{r:?}");
+        assert_eq!((r.ticks, r.values_differing), (400, 0));
+        assert_eq!(r.values_compared, 400 * (2 * 6 + 4));
+    }
+
+    /// One value changed by 1e-6 relative fails the replay and is named.
+    #[test]
+    fn one_value_changed_by_1e_6_fails_and_is_named() {
+        let c = cfg();
+        let mut t = simulate(&c, 400).unwrap();
+        t.user2[123].c[0] *= 1.0 + 1e-6;
+        let r = check_replay(&c, &t.user1, &t.user2, &t.server, 1e-12).unwrap();
+        assert!(!r.holds);
+        // The changed value is an input of the recorded rows only: nothing else moves.
+        assert_eq!(r.values_differing, 1);
+        assert_eq!(r.worst, "user2 tick 123 C_x");
+        assert!((r.max_rel_error - 1e-6).abs() < 1e-9, "{r:?}");
+        // A loose enough tolerance accepts it: the tolerance is what decides.
+        assert!(
+            check_replay(&c, &t.user1, &t.user2, &t.server, 1e-5)
+                .unwrap()
+                .holds
+        );
+    }
+
+    #[test]
+    fn server_and_energy_columns_are_compared_and_nan_fails() {
+        let c = cfg();
+        let t = simulate(&c, 100).unwrap();
+        let mut s = t.server.clone();
+        s[50].v[0] = f64::NAN;
+        let r = check_replay(&c, &t.user1, &t.user2, &s, 1e-12).unwrap();
+        assert!(!r.holds);
+        assert_eq!(r.worst, "server tick 50 V_x");
+        let mut u = t.user1.clone();
+        u[70].po_energy_j += 1.0;
+        let r = check_replay(&c, &u, &t.user2, &t.server, 1e-12).unwrap();
+        assert_eq!(r.worst, "user1 tick 70 po_energy_j");
+    }
+
+    #[test]
+    fn signed_zero_is_equal() {
+        let mut a = Acc {
+            max_abs: 0.0,
+            max_rel: 0.0,
+            diff: 0,
+            n: 0,
+            worst: String::new(),
+        };
+        a.cmp(0.0, -0.0, || "z".into());
+        a.cmp(1.0, 1.0 + f64::EPSILON, || "e".into());
+        assert_eq!((a.n, a.diff), (2, 1));
+        assert_eq!(a.worst, "e");
+    }
+
+    /// An inactive axis is not compared: a y value on an x-only config is no
+    /// difference; on an xyz config it is.
+    #[test]
+    fn every_active_axis_is_compared() {
+        let mut c = cfg();
+        let t = simulate(&c, 60).unwrap();
+        let mut u = t.user1.clone();
+        u[30].y[1] = 5.0;
+        assert!(check_replay(&c, &u, &t.user2, &t.server, 1e-12).unwrap().holds);
+        c.axes = [true, true, true];
+        let t = simulate(&c, 60).unwrap();
+        let mut u = t.user1.clone();
+        u[30].y[2] += 1e-3;
+        let r = check_replay(&c, &u, &t.user2, &t.server, 1e-12).unwrap();
+        assert_eq!(r.worst, "user1 tick 30 Y_z");
+    }
+}

@@ -214,3 +214,80 @@ pub fn replay_with_watchdog(
     }
     Ok(tr)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::netloop::offline::simulate;
+    use crate::plant::{Axis, PlantSpec};
+
+    fn cfg() -> LoopConfig {
+        LoopConfig::symmetric(PlantSpec::Thesis(Axis::X), 0.01, 1, 1.0, 14.8, 30.0, 0.0, 1.0)
+    }
+
+    /// The nominal schedule replays the offline simulation bit for bit.
+    #[test]
+    fn nominal_schedule_is_the_offline_simulation() {
+        let c = cfg();
+        let a = simulate(&c, 500).unwrap();
+        let b = replay(&c, &Schedule::nominal(&c, 500)).unwrap();
+        assert_eq!(a.user1, b.user1);
+        assert_eq!(a.user2, b.user2);
+        assert_eq!(a.server, b.server);
+    }
+
+    /// A schedule that used 2-tick-old velocities gives another trajectory: the
+    /// replay follows the schedule, not the config's d.
+    #[test]
+    fn the_schedule_decides_not_the_config() {
+        let c = cfg();
+        let mut s = Schedule::nominal(&c, 300);
+        for u in &mut s.users {
+            for (n, e) in u.iter_mut().enumerate() {
+                e.xj_tick = (n as u64).checked_sub(2);
+            }
+        }
+        let nominal = replay(&c, &Schedule::nominal(&c, 300)).unwrap();
+        let late = replay(&c, &s).unwrap();
+        assert_ne!(nominal.user1[299].c, late.user1[299].c);
+        let mut c2 = c.clone();
+        c2.delays = [2, 2];
+        assert_eq!(late.user1, simulate(&c2, 300).unwrap().user1);
+    }
+
+    #[test]
+    fn non_causal_and_ragged_schedules_are_errors() {
+        let c = cfg();
+        let mut s = Schedule::nominal(&c, 50);
+        s.users[1][10].c_tick = Some(11);
+        assert_eq!(
+            replay(&c, &s).unwrap_err(),
+            ReplayError::NonCausal {
+                who: "user",
+                tick: 10,
+                used: 11
+            }
+        );
+        let mut s = Schedule::nominal(&c, 50);
+        s.server[20].y1_tick = Some(21);
+        assert!(matches!(
+            replay(&c, &s),
+            Err(ReplayError::NonCausal { who: "server", .. })
+        ));
+        let mut s = Schedule::nominal(&c, 50);
+        s.server.pop();
+        assert_eq!(
+            replay(&c, &s).unwrap_err(),
+            ReplayError::Length(50, 50, 49)
+        );
+    }
+
+    /// Rows round-trip to the same schedule.
+    #[test]
+    fn from_rows_reads_the_recorded_ticks() {
+        let c = cfg();
+        let s = Schedule::nominal(&c, 40);
+        let t = replay(&c, &s).unwrap();
+        assert_eq!(Schedule::from_rows(&t.user1, &t.user2, &t.server), s);
+    }
+}
