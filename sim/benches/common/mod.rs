@@ -20,17 +20,32 @@ pub fn out_dir() -> PathBuf {
     target.join("criterion")
 }
 
+/// When this bench process configured criterion: estimates older than this were left
+/// by an earlier run and are not this run's.
+static STARTED: std::sync::OnceLock<std::time::SystemTime> = std::sync::OnceLock::new();
+
 /// A criterion configured from the command line, writing to [`out_dir`].
 pub fn criterion() -> Criterion {
+    STARTED.get_or_init(std::time::SystemTime::now);
     Criterion::default()
         .output_directory(&out_dir())
         .configure_from_args()
 }
 
 /// Criterion's mean time per iteration, in seconds, of `group/id` in this session
-/// (`None` when it was not measured, e.g. filtered out or `--test`).
+/// (`None` when it was not measured, e.g. filtered out or `--test`: a
+/// `new/estimates.json` written before this process configured criterion is an
+/// earlier run's and is not read).
 pub fn mean_s(group: &str, id: &str) -> Option<f64> {
     let p = out_dir().join(group).join(id).join("new/estimates.json");
+    let written = std::fs::metadata(&p).ok()?.modified().ok()?;
+    if written < *STARTED.get()? {
+        eprintln!(
+            "{}: left by an earlier run (this run did not measure {group}/{id}); not used",
+            p.display()
+        );
+        return None;
+    }
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(p).ok()?).ok()?;
     v["mean"]["point_estimate"].as_f64().map(|ns| ns * 1e-9)
 }
