@@ -126,7 +126,14 @@ fn unstable_with_late_input_ended_by_a_safety_stop() {
         "step:-1@300",
     ]);
     let r = run(&a, &dir);
-    labels("unstable, late input", &r, "diverging", Some(true), false, 4);
+    labels(
+        "unstable, late input",
+        &r,
+        "diverging",
+        Some(true),
+        false,
+        4,
+    );
     let reasons = r.1["completeness"]["reasons"].to_string();
     assert!(reasons.contains("safety stop"), "{reasons}");
     assert!(reasons.contains("truncated"), "{reasons}");
@@ -212,7 +219,10 @@ fn damaged_recordings_are_incomplete_or_fail_the_replay() {
         r.2
     );
 
-    for (name, content) in [("empty", String::new()), ("header", lines[0].to_string() + "\n")] {
+    for (name, content) in [
+        ("empty", String::new()),
+        ("header", lines[0].to_string() + "\n"),
+    ] {
         let d = copy_run(&good, &format!("corpus-{name}"));
         std::fs::write(d.join("user2.csv"), content).unwrap();
         let r = check(&d);
@@ -450,7 +460,13 @@ mod synthetic {
             (0..5000)
                 .map(|n| {
                     let g = (growth.ln() * n as f64 / 5000.0).exp();
-                    let kick = if n == 0 { 1.0 } else if n % 131 == 0 { 1e-3 * g } else { 0.0 };
+                    let kick = if n == 0 {
+                        1.0
+                    } else if n % 131 == 0 {
+                        1e-3 * g
+                    } else {
+                        0.0
+                    };
                     v += -0.02 * x - 0.2 * v + kick;
                     x += v;
                     1.0 + x

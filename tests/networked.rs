@@ -58,7 +58,10 @@ fn lockstep_unstable_k30_d2_diverges_safely_and_agrees() {
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout).into_owned();
     assert_eq!(out.status.code(), Some(4), "{text}");
-    assert!(text.contains("complete: NO: the server ended the session with a safety stop"), "{text}");
+    assert!(
+        text.contains("complete: NO: the server ended the session with a safety stop"),
+        "{text}"
+    );
     assert!(text.contains("prediction: unstable"), "{text}");
     assert!(text.contains("observed: diverging"), "{text}");
     assert!(text.contains("prediction and observation agree"), "{text}");

@@ -2,9 +2,9 @@
 //! separate processes, records the run, checks it against the prediction.
 
 use super::net_cmds::SessionArgs;
-use sim::check::CheckStatus;
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use sim::check::CheckStatus;
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -501,7 +501,10 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             }
             Err(e) => eprintln!("check: {e:#}"),
         }
-        println!("outcome: run failed (exit {})", CheckStatus::ProcessFailed.exit_code());
+        println!(
+            "outcome: run failed (exit {})",
+            CheckStatus::ProcessFailed.exit_code()
+        );
         println!("recorded in {}", dir.display());
         return Ok(std::process::ExitCode::from(
             CheckStatus::ProcessFailed.exit_code(),

@@ -120,9 +120,10 @@ pub struct ClassifyInput<'a> {
 /// profile), or None when the profile never stops changing (ramp, sine).
 pub fn profile_settled_tick(p: &ForceProfile) -> Option<u64> {
     match p {
-        ForceProfile::Step { amplitude_n, start_tick } => {
-            Some(if *amplitude_n == 0.0 { 0 } else { *start_tick })
-        }
+        ForceProfile::Step {
+            amplitude_n,
+            start_tick,
+        } => Some(if *amplitude_n == 0.0 { 0 } else { *start_tick }),
         ForceProfile::Ramp { slope_n_per_s, .. } if *slope_n_per_s == 0.0 => Some(0),
         ForceProfile::Ramp { .. } => None,
         ForceProfile::Sine { amplitude_n, .. } if *amplitude_n == 0.0 => Some(0),

@@ -126,7 +126,13 @@ fn sporadic_disturbances_on_a_fast_loop_converge() {
     let mut v = 0.0f64;
     for (n, slot) in c.iter_mut().enumerate() {
         // A kick every 97..163 ticks, a damped second-order response.
-        let kick = if n == 0 { 1.0 } else if n % 131 == 0 { 1e-3 } else { 0.0 };
+        let kick = if n == 0 {
+            1.0
+        } else if n % 131 == 0 {
+            1e-3
+        } else {
+            0.0
+        };
         let a = -0.02 * x - 0.2 * v + kick;
         v += a;
         x += v;
@@ -146,7 +152,7 @@ fn late_input_unstable_is_diverging_not_the_floor_before_it() {
             if n < 300 {
                 0.0
             } else {
-                let k = (n - 300) as i32;
+                let k = n - 300;
                 2.0 + 1.00325f64.powi(k) * (0.3 * k as f64).sin()
             }
         })
@@ -185,7 +191,9 @@ fn late_input_stable_converges() {
 
 #[test]
 fn too_short_after_the_input_or_never_input_free_is_undecided() {
-    let c: Vec<f64> = (0..1000).map(|n| (n as f64 * 0.1).sin() * 1.01f64.powi(n)).collect();
+    let c: Vec<f64> = (0..1000)
+        .map(|n| (n as f64 * 0.1).sin() * 1.01f64.powi(n))
+        .collect();
     let cl = vec![false; c.len()];
     let mut i = input(&c, &cl, 1.0);
     i.input_settled_tick = Some(980);
@@ -202,7 +210,9 @@ fn too_short_after_the_input_or_never_input_free_is_undecided() {
 
 #[test]
 fn saturation_right_after_the_input_is_diverging() {
-    let c: Vec<f64> = (0..1000).map(|n| (n as f64 * 0.3).sin() * 1.2f64.powi(n.min(30))).collect();
+    let c: Vec<f64> = (0..1000)
+        .map(|n| (n as f64 * 0.3).sin() * 1.2f64.powi(n.min(30)))
+        .collect();
     let cl: Vec<bool> = (0..1000).map(|n| n >= 30).collect();
     let r = classify(input(&c, &cl, 1.0));
     assert_eq!(r.observed, Observed::Diverging, "{r:?}");
@@ -223,9 +233,14 @@ fn profile_settled_ticks() {
         start_tick: 3,
     };
     assert_eq!(profile_settled_tick(&ramp), None);
-    assert_eq!(profile_settled_tick(&Samples(vec![0.0, 1.0, 1.0, 2.0, 2.0])), Some(3));
+    assert_eq!(
+        profile_settled_tick(&Samples(vec![0.0, 1.0, 1.0, 2.0, 2.0])),
+        Some(3)
+    );
     assert_eq!(profile_settled_tick(&Samples(vec![])), Some(0));
-    assert_eq!(input_settled_tick(&[step(1.0, 300), step(-1.0, 400)]), Some(400));
+    assert_eq!(
+        input_settled_tick(&[step(1.0, 300), step(-1.0, 400)]),
+        Some(400)
+    );
     assert_eq!(input_settled_tick(&[step(1.0, 300), ramp]), None);
 }
-

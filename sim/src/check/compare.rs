@@ -140,7 +140,16 @@ mod tests {
     use crate::plant::{Axis, PlantSpec};
 
     fn cfg() -> LoopConfig {
-        LoopConfig::symmetric(PlantSpec::Thesis(Axis::X), 0.01, 1, 1.0, 14.8, 30.0, 0.0, 1.0)
+        LoopConfig::symmetric(
+            PlantSpec::Thesis(Axis::X),
+            0.01,
+            1,
+            1.0,
+            14.8,
+            30.0,
+            0.0,
+            1.0,
+        )
     }
 
     #[test]
@@ -211,7 +220,11 @@ mod tests {
         let t = simulate(&c, 60).unwrap();
         let mut u = t.user1.clone();
         u[30].y[1] = 5.0;
-        assert!(check_replay(&c, &u, &t.user2, &t.server, 1e-12).unwrap().holds);
+        assert!(
+            check_replay(&c, &u, &t.user2, &t.server, 1e-12)
+                .unwrap()
+                .holds
+        );
         c.axes = [true, true, true];
         let t = simulate(&c, 60).unwrap();
         let mut u = t.user1.clone();

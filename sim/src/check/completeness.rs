@@ -93,8 +93,7 @@ pub fn assess(inp: &CompletenessInput<'_>) -> Completeness {
     }
     match &inp.server_end {
         None => reasons.push(
-            "no session.json: how the server's session ended is unknown (server gone?)"
-                .to_string(),
+            "no session.json: how the server's session ended is unknown (server gone?)".to_string(),
         ),
         Some(e) if e.reason == END_REASON_DONE => {}
         Some(e)
@@ -202,7 +201,10 @@ mod tests {
         let t: Vec<u64> = (0..100).collect();
         let c = assess(&input(100, [&t, &t[..10], &t], done()));
         assert!(!c.complete);
-        assert!(c.reasons[0].contains("user2.csv: truncated, 10 of 100"), "{c:?}");
+        assert!(
+            c.reasons[0].contains("user2.csv: truncated, 10 of 100"),
+            "{c:?}"
+        );
         let c = assess(&input(100, [&t, &t, &[]], done()));
         assert!(!c.complete);
         assert!(c.reasons[0].contains("server.csv: empty"), "{c:?}");

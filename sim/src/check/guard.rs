@@ -76,7 +76,8 @@ mod tests {
     use crate::plant::PlantSpec;
 
     fn cfg(be: f64, axes: [bool; 3]) -> LoopConfig {
-        let mut c = LoopConfig::symmetric(PlantSpec::Thesis(Axis::X), 0.01, 1, 1.0, be, 30.0, 0.0, 1.0);
+        let mut c =
+            LoopConfig::symmetric(PlantSpec::Thesis(Axis::X), 0.01, 1, 1.0, be, 30.0, 0.0, 1.0);
         c.axes = axes;
         c
     }
@@ -84,7 +85,10 @@ mod tests {
     #[test]
     fn stable_passes_unstable_is_refused_unless_allowed() {
         let ok = stability_guard(&cfg(14.8, [true, false, false]), false).unwrap();
-        assert!(!ok.unstable && ok.text.contains("predicted stable"), "{ok:?}");
+        assert!(
+            !ok.unstable && ok.text.contains("predicted stable"),
+            "{ok:?}"
+        );
         let e = stability_guard(&cfg(15.0, [true, false, false]), false).unwrap_err();
         assert!(e.to_string().contains("predicted unstable"), "{e}");
         let n = stability_guard(&cfg(15.0, [true, false, false]), true).unwrap();

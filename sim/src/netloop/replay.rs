@@ -222,7 +222,16 @@ mod tests {
     use crate::plant::{Axis, PlantSpec};
 
     fn cfg() -> LoopConfig {
-        LoopConfig::symmetric(PlantSpec::Thesis(Axis::X), 0.01, 1, 1.0, 14.8, 30.0, 0.0, 1.0)
+        LoopConfig::symmetric(
+            PlantSpec::Thesis(Axis::X),
+            0.01,
+            1,
+            1.0,
+            14.8,
+            30.0,
+            0.0,
+            1.0,
+        )
     }
 
     /// The nominal schedule replays the offline simulation bit for bit.
@@ -276,10 +285,7 @@ mod tests {
         ));
         let mut s = Schedule::nominal(&c, 50);
         s.server.pop();
-        assert_eq!(
-            replay(&c, &s).unwrap_err(),
-            ReplayError::Length(50, 50, 49)
-        );
+        assert_eq!(replay(&c, &s).unwrap_err(), ReplayError::Length(50, 50, 49));
     }
 
     /// Rows round-trip to the same schedule.

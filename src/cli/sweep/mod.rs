@@ -246,7 +246,9 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
             let err = String::from_utf8_lossy(&o.stderr);
             let last = err.lines().last().unwrap_or("").to_string();
             match (o.status.code(), check) {
-                (Some(code @ (0 | 1 | 3 | 4)), Some(c)) if c["exit_code"].as_i64() == Some(code.into()) => {
+                (Some(code @ (0 | 1 | 3 | 4)), Some(c))
+                    if c["exit_code"].as_i64() == Some(code.into()) =>
+                {
                     res.observed = c["observed"]["observed"]
                         .as_str()
                         .unwrap_or("failed")

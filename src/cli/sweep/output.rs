@@ -311,7 +311,8 @@ pub fn write_all(out: &Path, rs: &[RunResult]) -> Result<()> {
     let disagree = rs.iter().filter(|r| r.agree == Some(false)).count();
     let replay_fail = rs.iter().filter(|r| !r.replay_holds).count();
     let count = |s: &str| rs.iter().filter(|r| r.status == s).count();
-    let (undecided, incomplete, failed) = (count("undecided"), count("incomplete"), count("failed"));
+    let (undecided, incomplete, failed) =
+        (count("undecided"), count("incomplete"), count("failed"));
     let mut report = vec![
         format!(
             "{} runs: {agree} agree, {disagree} disagree, {} undecided or failed; replay failed in {replay_fail}",
