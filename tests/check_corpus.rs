@@ -87,6 +87,27 @@ fn stable_and_stable_with_late_input() {
     assert_eq!(r.1["observed"]["window_start_tick"], 500);
 }
 
+/// `--axes xyz`: every active axis is replayed, predicted, classified and judged.
+#[test]
+fn every_active_axis_is_judged() {
+    let dir = tmp("corpus-xyz");
+    let r = run(
+        &["--preset", "thesis", "--axes", "xyz", "--duration", "10"],
+        &dir,
+    );
+    labels("xyz", &r, "converging", Some(true), true, 0);
+    let axes = r.1["axes"].as_array().unwrap();
+    assert_eq!(axes.len(), 3, "{}", r.2);
+    for (a, name) in axes.iter().zip(["x", "y", "z"]) {
+        assert_eq!(a["axis"], name);
+        assert_eq!(a["observed"]["observed"], "converging", "{}", r.2);
+        assert_eq!(a["agree"], true);
+    }
+    // Each axis has its own prediction (the plants differ per axis).
+    assert_ne!(axes[0]["max_root_modulus"], axes[2]["max_root_modulus"]);
+    assert!(r.2.contains("observed z: converging"), "{}", r.2);
+}
+
 /// ρ = 1.00325 at k = 30, Ke = 1, be = 15, d = 1; a small step keeps the force and
 /// the passivity observer inside their limits for the whole 10 s.
 #[test]

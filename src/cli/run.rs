@@ -55,6 +55,9 @@ pub struct RunArgs {
     /// Plant name.
     #[arg(long)]
     pub plant: Option<String>,
+    /// Active axes: x or xyz (default x).
+    #[arg(long)]
+    pub axes: Option<String>,
     /// User 1's human force profile (`step:A[@TICK]`, `ramp:..`, `sine:..`; default
     /// step:1).
     #[arg(long)]
@@ -155,6 +158,9 @@ fn session_args(a: &RunArgs) -> Result<SessionArgs> {
     if let Some(v) = a.duration {
         s.duration = v;
     }
+    if let Some(v) = &a.axes {
+        s.axes = v.clone();
+    }
     if let Some(v) = &a.profile1 {
         s.profile1 = v.clone();
     }
@@ -199,6 +205,7 @@ fn refuse_loop_flags_with_server(a: &RunArgs) -> Result<()> {
         ("--delay", a.delay.is_some()),
         ("--period", a.period.is_some()),
         ("--plant", a.plant.is_some()),
+        ("--axes", a.axes.is_some()),
         ("--profile1", a.profile1.is_some()),
         ("--profile2", a.profile2.is_some()),
         ("--tick-jitter", a.jitter.tick_jitter.is_some()),
