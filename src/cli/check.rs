@@ -69,6 +69,13 @@ pub struct AxisOutcome {
     pub time_constant_s: f64,
     /// The observed class with its evidence.
     pub observed: sim::check::Classification,
+    /// The realized rate of the loop that ran (None with the reason in
+    /// `realized_error`).
+    pub realized: Option<sim::check::RealizedRate>,
+    /// Why no realized rate could be computed.
+    pub realized_error: Option<String>,
+    /// Observed per-tick rate `exp(λ·T)` of the deciding fit (None if no fit).
+    pub observed_rho_per_tick: Option<f64>,
     /// This axis's agreement (None: undecided).
     pub agree: Option<bool>,
 }
@@ -306,9 +313,19 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         .zip(&u2)
         .map(|(a, b)| (a.flags | b.flags) & FLAG_CLAMPED != 0)
         .collect();
+    let sched = sim::netloop::replay::Schedule::from_rows(
+        &u1[..replay.ticks],
+        &u2[..replay.ticks],
+        &sv[..replay.ticks],
+    );
     let mut axes = Vec::new();
     for axis in Axis::ALL.into_iter().filter(|a| cfg.axes[a.index()]) {
         let p = predict(&pcfg, axis)?;
+        let (realized, realized_error) = match sim::check::realized_rate(&cfg, &sched, axis.index())
+        {
+            Ok(r) => (Some(r), None),
+            Err(e) => (None, Some(e.to_string())),
+        };
         // Only the ticks all three files hold (the ones the replay verified).
         let c: Vec<f64> = u1[..replay.ticks]
             .iter()
@@ -323,12 +340,23 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
             predicted_time_constant_s: p.dominant_pole.time_constant_s,
             input_settled_tick: settled,
         });
+        let rho_r = realized.as_ref().map(|r| r.rho_per_tick);
         axes.push(AxisOutcome {
             axis: axis.suffix().to_string(),
             predicted: p.verdict,
             max_root_modulus: p.max_root_modulus,
             time_constant_s: p.dominant_pole.time_constant_s,
-            agree: sim::check::agreement::axis_agrees(p.verdict, observed.observed),
+            agree: sim::check::agreement::axis_agrees_realized(
+                p.verdict,
+                rho_r,
+                observed.observed,
+            ),
+            observed_rho_per_tick: observed
+                .growth_rate_per_s
+                .is_finite()
+                .then(|| (observed.growth_rate_per_s * cfg.period_s).exp()),
+            realized,
+            realized_error,
             observed,
         });
     }
@@ -337,7 +365,13 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         .iter()
         .map(|a| (a.predicted, a.observed.observed))
         .collect();
-    let j = sim::check::judge(&pairs, replay.holds, completeness.complete);
+    let mut j = sim::check::judge(&pairs, replay.holds, completeness.complete);
+    // The realized loop can overrule an agreement of the verdict pair (see
+    // `axis_agrees_realized`); the status follows the same precedence as `judge`.
+    if j.status == CheckStatus::Agree && axes.iter().any(|a| a.agree == Some(false)) {
+        j.agree = Some(false);
+        j.status = CheckStatus::Disagree;
+    }
     let one = axes.len() == 1;
     let mut pred_lines = Vec::new();
     let mut obs_lines = Vec::new();
@@ -355,6 +389,7 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
             "observed{tag}: {} ({})",
             a.observed.observed, a.observed.note
         ));
+        obs_lines.push(rates_line(&tag, a, cfg.period_s));
     }
     let summary = format!(
         "delays: {}\n        {}\n\
@@ -429,6 +464,47 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         summary,
         axes,
     })
+}
+
+/// The three rates of one axis side by side, per tick and as time constants `T/|ln ρ|`.
+fn rates_line(tag: &str, a: &AxisOutcome, period_s: f64) -> String {
+    let tau = |rho: f64| {
+        if rho > 0.0 && rho != 1.0 {
+            format!("{:.3} s", period_s / rho.ln().abs())
+        } else {
+            "inf".to_string()
+        }
+    };
+    let realized = match (&a.realized, &a.realized_error) {
+        (Some(r), _) => format!(
+            "realized {:.8}/tick ({}{}){}",
+            r.rho_per_tick,
+            tau(r.rho_per_tick),
+            if r.method.starts_with("time-varying") {
+                ", time-varying schedule"
+            } else {
+                ""
+            },
+            match r.bias_n_per_n {
+                Some(b) => format!(
+                    "; the z = 1 mode is visible: C settles {b:+.3e} N per N of impulse, \
+                     marginal in that direction"
+                ),
+                None => String::new(),
+            }
+        ),
+        (None, Some(e)) => format!("realized not computed ({e})"),
+        (None, None) => "realized not computed".to_string(),
+    };
+    let observed = match a.observed_rho_per_tick {
+        Some(r) => format!("observed {r:.8}/tick ({})", tau(r)),
+        None => "observed: no fit".to_string(),
+    };
+    format!(
+        "rates{tag}: predicted {:.8}/tick ({}), {realized}, {observed}",
+        a.max_root_modulus,
+        tau(a.max_root_modulus)
+    )
 }
 
 /// Runs `check`; the exit code is the outcome's ([`CheckStatus::exit_code`]): 0

@@ -71,6 +71,44 @@ pub fn axis_agrees(predicted: Verdict, observed: Observed) -> Option<bool> {
     }
 }
 
+/// Realized ρ within this distance of 1 says nothing about the class (a marginal loop).
+pub const REALIZED_MARGINAL_TOL: f64 = 1e-6;
+
+/// Whether the observed class is consistent with the realized rate ρ_r of the loop
+/// that ran ([`super::realized`]): converging with ρ_r < 1, diverging with ρ_r > 1.
+/// None when either says nothing (undecided class, ρ_r within
+/// [`REALIZED_MARGINAL_TOL`] of 1, or no realized rate).
+pub fn realized_consistent(realized_rho: Option<f64>, observed: Observed) -> Option<bool> {
+    let r = realized_rho.filter(|r| r.is_finite())?;
+    if (r - 1.0).abs() <= REALIZED_MARGINAL_TOL {
+        return None;
+    }
+    match observed {
+        Observed::Undecided => None,
+        Observed::Converging => Some(r < 1.0),
+        Observed::Diverging => Some(r > 1.0),
+    }
+}
+
+/// Agreement of one axis with the realized rate: the verdicts agree
+/// ([`axis_agrees`]) *and* the observation is consistent with the loop that ran
+/// ([`realized_consistent`]). An observation that matches the prediction but
+/// contradicts the realized loop is a disagreement: the replayed loop says the
+/// recording should have done otherwise.
+pub fn axis_agrees_realized(
+    predicted: Verdict,
+    realized_rho: Option<f64>,
+    observed: Observed,
+) -> Option<bool> {
+    match (
+        axis_agrees(predicted, observed),
+        realized_consistent(realized_rho, observed),
+    ) {
+        (Some(true), Some(false)) => Some(false),
+        (a, _) => a,
+    }
+}
+
 /// The judgement of a whole run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Judgement {
@@ -153,5 +191,42 @@ mod tests {
         assert_eq!(judge(&und_and_bad, true, true).agree, Some(false));
         let all = [(Stable, Converging), (Unstable, Diverging)];
         assert_eq!(judge(&all, true, true).agree, Some(true));
+    }
+
+    #[test]
+    fn the_realized_rate_can_overrule_an_agreement() {
+        use Observed::*;
+        // Consistent: agreement stands.
+        assert_eq!(
+            axis_agrees_realized(Verdict::Stable, Some(0.99), Converging),
+            Some(true)
+        );
+        assert_eq!(
+            axis_agrees_realized(Verdict::Unstable, Some(1.01), Diverging),
+            Some(true)
+        );
+        // The loop that ran grows, yet the recording was called converging: no.
+        assert_eq!(
+            axis_agrees_realized(Verdict::Stable, Some(1.01), Converging),
+            Some(false)
+        );
+        assert_eq!(
+            axis_agrees_realized(Verdict::Unstable, Some(0.99), Diverging),
+            Some(false)
+        );
+        // A marginal or missing realized rate leaves the verdict pair to decide.
+        assert_eq!(
+            axis_agrees_realized(Verdict::Stable, Some(1.0 + 1e-7), Converging),
+            Some(true)
+        );
+        assert_eq!(
+            axis_agrees_realized(Verdict::Stable, None, Diverging),
+            Some(false)
+        );
+        assert_eq!(
+            axis_agrees_realized(Verdict::Stable, Some(0.99), Undecided),
+            None
+        );
+        assert_eq!(realized_consistent(Some(f64::NAN), Converging), None);
     }
 }
