@@ -3,8 +3,8 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use sim::check::{classify, ClassifyInput, Observed};
-use sim::netloop::record::{ServerRow, UserRow, FLAG_CLAMPED};
+use sim::check::{classify, CheckStatus, ClassifyInput, Completeness, ServerEnd};
+use sim::netloop::record::{ServerRow, UserRow, FLAG_CLAMPED, FLAG_SAFETY_STOP};
 use sim::netloop::LoopConfig;
 use sim::plant::Axis;
 use sim::predict::predict;
@@ -24,17 +24,28 @@ pub struct CheckArgs {
 /// The outcome, as written to check.json.
 #[derive(Debug, serde::Serialize)]
 pub struct CheckOutcome {
+    /// Whether the run recorded its planned length and ended normally.
+    pub complete: bool,
+    /// The completeness verdict with its reasons.
+    pub completeness: Completeness,
+    /// The outcome (agree, replay fails, disagree, undecided, incomplete).
+    pub status: CheckStatus,
+    /// The exit code of `check` for this outcome.
+    pub exit_code: u8,
+    /// Per active axis: prediction and observation.
+    pub axes: Vec<AxisOutcome>,
     /// Replay comparison.
     pub replay: sim::check::ReplayReport,
-    /// Prediction verdict.
+    /// Prediction verdict (first active axis).
     pub predicted: Verdict,
-    /// ρ.
+    /// ρ (first active axis).
     pub max_root_modulus: f64,
     /// Predicted time constant, s.
     pub time_constant_s: f64,
-    /// Observation.
+    /// Observation (first active axis; every axis in `axes`).
     pub observed: sim::check::Classification,
-    /// Whether prediction and observation agree (None: undecided).
+    /// Whether prediction and observation agree on every active axis (None:
+    /// undecided).
     pub agree: Option<bool>,
     /// Readable summary.
     pub summary: String,
@@ -43,6 +54,30 @@ pub struct CheckOutcome {
     /// Per user: how many ticks used a remote velocity `d` ticks old (key: `d`, or
     /// "none" before the first sample), and how many applied a held VE force.
     pub effective_delay: Vec<EffectiveDelay>,
+}
+
+/// One axis: what was predicted and what was observed.
+#[derive(Debug, serde::Serialize)]
+pub struct AxisOutcome {
+    /// `x`, `y` or `z`.
+    pub axis: String,
+    /// Predicted verdict at the effective delay.
+    pub predicted: Verdict,
+    /// ρ, per tick.
+    pub max_root_modulus: f64,
+    /// Predicted time constant, s.
+    pub time_constant_s: f64,
+    /// The observed class with its evidence.
+    pub observed: sim::check::Classification,
+    /// The realized rate of the loop that ran (None with the reason in
+    /// `realized_error`).
+    pub realized: Option<sim::check::RealizedRate>,
+    /// Why no realized rate could be computed.
+    pub realized_error: Option<String>,
+    /// Observed per-tick rate `exp(λ·T)` of the deciding fit (None if no fit).
+    pub observed_rho_per_tick: Option<f64>,
+    /// This axis's agreement (None: undecided).
+    pub agree: Option<bool>,
 }
 
 /// The delays a user's loop actually ran with.
@@ -87,6 +122,22 @@ impl EffectiveDelay {
         }
     }
 
+    /// The mean remote-velocity age over the ticks that had a sample, ticks.
+    fn mean_age(&self) -> f64 {
+        let (mut sum, mut n) = (0.0, 0u64);
+        for (k, v) in &self.xj_age_ticks {
+            if let Ok(a) = k.parse::<u64>() {
+                sum += (a * v) as f64;
+                n += v;
+            }
+        }
+        if n == 0 {
+            f64::NAN
+        } else {
+            sum / n as f64
+        }
+    }
+
     /// The most common remote-velocity age, ticks.
     fn modal_age(&self) -> Option<u64> {
         self.xj_age_ticks
@@ -120,6 +171,38 @@ impl EffectiveDelay {
     }
 }
 
+/// Reads one recorded file; a missing or unreadable file is no rows plus a reason.
+fn read_or_reason<T>(
+    dir: &Path,
+    name: &str,
+    parse: fn(&[&str]) -> Result<T, String>,
+    problems: &mut Vec<String>,
+) -> Vec<T> {
+    match recorder::read_rows(&dir.join(name), parse) {
+        Ok(v) => v,
+        Err(e) => {
+            problems.push(format!("{name}: unreadable ({e})"));
+            Vec::new()
+        }
+    }
+}
+
+/// The server's `session.json` in the run directory: its end reason and text.
+fn server_end(dir: &Path, problems: &mut Vec<String>) -> Option<ServerEnd> {
+    let text = std::fs::read_to_string(dir.join("session.json")).ok()?;
+    match serde_json::from_str::<serde_json::Value>(&text) {
+        Ok(v) => Some(ServerEnd {
+            reason: v["end_reason"].as_str().unwrap_or("").to_string(),
+            text: v["end_text"].as_str().unwrap_or("").to_string(),
+            ve_ticks: v["ve_ticks"].as_u64(),
+        }),
+        Err(e) => {
+            problems.push(format!("session.json is not JSON ({e})"));
+            None
+        }
+    }
+}
+
 /// Checks a run directory.
 pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
     let man = std::fs::read_to_string(dir.join("manifest.json"))
@@ -127,12 +210,42 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
     let man: serde_json::Value = serde_json::from_str(&man).context("manifest.json is not JSON")?;
     let cfg: LoopConfig =
         serde_json::from_value(man["config"].clone()).context("manifest.json: bad config")?;
-    let u1 =
-        recorder::read_rows(&dir.join("user1.csv"), UserRow::parse).map_err(anyhow::Error::msg)?;
-    let u2 =
-        recorder::read_rows(&dir.join("user2.csv"), UserRow::parse).map_err(anyhow::Error::msg)?;
-    let sv = recorder::read_rows(&dir.join("server.csv"), ServerRow::parse)
-        .map_err(anyhow::Error::msg)?;
+    let mut problems = Vec::new();
+    let u1 = read_or_reason(dir, "user1.csv", UserRow::parse, &mut problems);
+    let u2 = read_or_reason(dir, "user2.csv", UserRow::parse, &mut problems);
+    let sv = read_or_reason(dir, "server.csv", ServerRow::parse, &mut problems);
+    let end = server_end(dir, &mut problems);
+    let ticks = |r: &[UserRow]| r.iter().map(|r| r.tick).collect::<Vec<u64>>();
+    let (t1, t2) = (ticks(&u1), ticks(&u2));
+    let ts: Vec<u64> = sv.iter().map(|r| r.tick).collect();
+    let mut completeness = sim::check::assess(&sim::check::CompletenessInput {
+        planned_ticks: man["duration_ticks"].as_u64(),
+        files: vec![
+            sim::check::FileTicks {
+                name: "user1.csv",
+                ticks: &t1,
+            },
+            sim::check::FileTicks {
+                name: "user2.csv",
+                ticks: &t2,
+            },
+            sim::check::FileTicks {
+                name: "server.csv",
+                ticks: &ts,
+            },
+        ],
+        server_end: end,
+        safety_stop_tick: u1
+            .iter()
+            .chain(&u2)
+            .filter(|r| r.flags & FLAG_SAFETY_STOP != 0)
+            .map(|r| r.tick)
+            .min(),
+    });
+    if !problems.is_empty() {
+        completeness.complete = false;
+        completeness.reasons.extend(problems);
+    }
     // Runs recorded with the force watchdog name its settings in the manifest.
     let wd = serde_json::from_value(man["watchdog"].clone()).ok();
     let replay = sim::check::check_replay_with_watchdog(&cfg, wd, &u1, &u2, &sv, tolerance)?;
@@ -155,50 +268,144 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
             }
         }
     };
-    let p = predict(&pcfg, Axis::X)?;
     let effective_delay = vec![EffectiveDelay::of(1, &u1), EffectiveDelay::of(2, &u2)];
     let mut jitter_note = jitter_note;
-    if let Some(m) = effective_delay[0].modal_age() {
-        if m != pcfg.delays[0] as u64 || effective_delay[0].c_held_ticks * 2 > u1.len() as u64 {
-            jitter_note.push_str(&format!(
-                "\n            note: the run did not run the predicted loop: remote velocity \
-                 mostly {m} ticks old (predicted d = {}), VE force held on {} of {} ticks; \
-                 the prediction is for the nominal loop",
-                pcfg.delays[0],
-                effective_delay[0].c_held_ticks,
-                u1.len()
-            ));
-        }
+    // Name the loop that ran when it is not the predicted one: for either user, fewer
+    // than 99 % of ticks used the remote velocity at the predicted d, or the VE force
+    // was held on more than 1 % of ticks.
+    let differs: Vec<&EffectiveDelay> = effective_delay
+        .iter()
+        .filter(|e| {
+            let at_d = e
+                .xj_age_ticks
+                .get(&pcfg.delays[e.user - 1].to_string())
+                .copied()
+                .unwrap_or(0);
+            let with_sample = e.ticks - e.xj_age_ticks.get("none").copied().unwrap_or(0);
+            at_d * 100 < with_sample * 99 || e.c_held_ticks * 100 > e.ticks
+        })
+        .collect();
+    if !differs.is_empty() {
+        let ran: Vec<String> = effective_delay
+            .iter()
+            .map(|e| {
+                format!(
+                    "user {} remote velocity mostly {} ticks old (mean {:.2}; predicted d = \
+                     {}), VE force held on {} of {} ticks",
+                    e.user,
+                    e.modal_age().map_or("-".to_string(), |m| m.to_string()),
+                    e.mean_age(),
+                    pcfg.delays[e.user - 1],
+                    e.c_held_ticks,
+                    e.ticks
+                )
+            })
+            .collect();
+        jitter_note.push_str(&format!(
+            "\n            note: the loop that ran is not the predicted one: {}; the \
+             prediction is for the nominal loop",
+            ran.join("; ")
+        ));
     }
-    let c1: Vec<f64> = u1.iter().map(|r| r.c[0]).collect();
+    let settled = sim::check::classify::input_settled_tick(&cfg.profiles);
     let clamped: Vec<bool> = u1
         .iter()
         .zip(&u2)
         .map(|(a, b)| (a.flags | b.flags) & FLAG_CLAMPED != 0)
         .collect();
-    let observed = classify(ClassifyInput {
-        c1: &c1,
-        clamped: &clamped,
-        period_s: cfg.period_s,
-        steady_state_n: p.c1_steady_state,
-        dominant_freq_rad_s: p.dominant_pole.freq_rad_s,
-        predicted_time_constant_s: p.dominant_pole.time_constant_s,
-    });
-    let agree = match (p.verdict, observed.observed) {
-        (_, Observed::Undecided) => None,
-        (Verdict::Stable, Observed::Converging) => Some(true),
-        (Verdict::Unstable, Observed::Diverging) => Some(true),
-        (Verdict::Marginal, _) => None,
-        _ => Some(false),
-    };
+    let sched = sim::netloop::replay::Schedule::from_rows(
+        &u1[..replay.ticks],
+        &u2[..replay.ticks],
+        &sv[..replay.ticks],
+    );
+    let mut axes = Vec::new();
+    for axis in Axis::ALL.into_iter().filter(|a| cfg.axes[a.index()]) {
+        let p = predict(&pcfg, axis)?;
+        let (realized, realized_error) = match sim::check::realized_rate(&cfg, &sched, axis.index())
+        {
+            Ok(r) => (Some(r), None),
+            Err(e) => (None, Some(e.to_string())),
+        };
+        // Only the ticks all three files hold (the ones the replay verified).
+        let c: Vec<f64> = u1[..replay.ticks]
+            .iter()
+            .map(|r| r.c[axis.index()])
+            .collect();
+        let observed = classify(ClassifyInput {
+            c1: &c,
+            clamped: &clamped[..c.len().min(clamped.len())],
+            period_s: cfg.period_s,
+            steady_state_n: p.c1_steady_state,
+            dominant_freq_rad_s: p.dominant_pole.freq_rad_s,
+            predicted_time_constant_s: p.dominant_pole.time_constant_s,
+            input_settled_tick: settled,
+        });
+        let rho_r = realized.as_ref().map(|r| r.rho_per_tick);
+        axes.push(AxisOutcome {
+            axis: axis.suffix().to_string(),
+            predicted: p.verdict,
+            max_root_modulus: p.max_root_modulus,
+            time_constant_s: p.dominant_pole.time_constant_s,
+            agree: sim::check::agreement::axis_agrees_realized(
+                p.verdict,
+                rho_r,
+                observed.observed,
+            ),
+            observed_rho_per_tick: observed
+                .growth_rate_per_s
+                .is_finite()
+                .then(|| (observed.growth_rate_per_s * cfg.period_s).exp()),
+            realized,
+            realized_error,
+            observed,
+        });
+    }
+    anyhow::ensure!(!axes.is_empty(), "manifest.json: no active axis");
+    let pairs: Vec<_> = axes
+        .iter()
+        .map(|a| (a.predicted, a.observed.observed))
+        .collect();
+    let mut j = sim::check::judge(&pairs, replay.holds, completeness.complete);
+    // The realized loop can overrule an agreement of the verdict pair (see
+    // `axis_agrees_realized`); the status follows the same precedence as `judge`.
+    if j.status == CheckStatus::Agree && axes.iter().any(|a| a.agree == Some(false)) {
+        j.agree = Some(false);
+        j.status = CheckStatus::Disagree;
+    }
+    let one = axes.len() == 1;
+    let mut pred_lines = Vec::new();
+    let mut obs_lines = Vec::new();
+    for a in &axes {
+        let tag = if one {
+            String::new()
+        } else {
+            format!(" {}", a.axis)
+        };
+        pred_lines.push(format!(
+            "prediction{tag}: {} (rho = {:.8}, time constant {:.3} s)",
+            a.predicted, a.max_root_modulus, a.time_constant_s
+        ));
+        obs_lines.push(format!(
+            "observed{tag}: {} ({})",
+            a.observed.observed, a.observed.note
+        ));
+        obs_lines.push(rates_line(&tag, a, cfg.period_s));
+    }
     let summary = format!(
         "delays: {}\n        {}\n\
+         complete: {}\n\
          replay: {} ({} ticks, {} of {} values differ, max rel error {:.2e}{})\n\
-         prediction: {} (rho = {:.8}, time constant {:.3} s){}\n\
-         observed: {} ({})\n\
-         agreement: {}",
+         {}{}\n\
+         {}\n\
+         agreement: {}\n\
+         outcome: {} (exit {})",
         effective_delay[0].line(),
         effective_delay[1].line(),
+        if completeness.complete {
+            "yes".to_string()
+        } else {
+            format!("NO: {}", completeness.reasons.join("; "))
+        },
         if replay.holds { "holds" } else { "FAILS" },
         replay.ticks,
         replay.values_differing,
@@ -209,18 +416,18 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         } else {
             format!(", worst at {}", replay.worst)
         },
-        p.verdict,
-        p.max_root_modulus,
-        p.dominant_pole.time_constant_s,
+        pred_lines.join("\n"),
         jitter_note,
-        observed.observed,
-        observed.note,
-        match agree {
+        obs_lines.join("\n"),
+        match j.agree {
             Some(true) => "prediction and observation agree".to_string(),
             Some(false) => "prediction and observation DISAGREE".to_string(),
-            None => "undecided".to_string(),
-        }
+            None => "undecided (a marginal prediction or an undecided observation)".to_string(),
+        },
+        j.status,
+        j.status.exit_code()
     );
+    let a0 = &axes[0];
     let title = format!(
         "{} run: k = {} N/m, Ke = {} N/m, be = {} N·s/m, d = {}; predicted {}, observed {}",
         if u1.iter().any(|r| r.late_us != 0.0) {
@@ -232,24 +439,77 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         cfg.couplings[0].ke,
         cfg.couplings[0].be,
         cfg.delays[0],
-        p.verdict,
-        observed.observed
+        a0.predicted,
+        a0.observed.observed
     );
-    let plots = super::run_plot::write(dir, &u1, &u2, 0, p.c1_steady_state, &title)?;
+    let steady = predict(&pcfg, Axis::X).ok().and_then(|p| p.c1_steady_state);
+    let plots = if u1.len() >= 2 && u2.len() >= 2 {
+        super::run_plot::write(dir, &u1, &u2, 0, steady, &title)?
+    } else {
+        Vec::new()
+    };
     Ok(CheckOutcome {
+        complete: completeness.complete,
+        completeness,
+        status: j.status,
+        exit_code: j.status.exit_code(),
         effective_delay,
         plots,
         replay,
-        predicted: p.verdict,
-        max_root_modulus: p.max_root_modulus,
-        time_constant_s: p.dominant_pole.time_constant_s,
-        observed,
-        agree,
+        predicted: a0.predicted,
+        max_root_modulus: a0.max_root_modulus,
+        time_constant_s: a0.time_constant_s,
+        observed: a0.observed.clone(),
+        agree: j.agree,
         summary,
+        axes,
     })
 }
 
-/// Runs `check`; exit code 1 when the replay fails or the verdicts disagree.
+/// The three rates of one axis side by side, per tick and as time constants `T/|ln ρ|`.
+fn rates_line(tag: &str, a: &AxisOutcome, period_s: f64) -> String {
+    let tau = |rho: f64| {
+        if rho > 0.0 && rho != 1.0 {
+            format!("{:.3} s", period_s / rho.ln().abs())
+        } else {
+            "inf".to_string()
+        }
+    };
+    let realized = match (&a.realized, &a.realized_error) {
+        (Some(r), _) => format!(
+            "realized {:.8}/tick ({}{}){}",
+            r.rho_per_tick,
+            tau(r.rho_per_tick),
+            if r.method.starts_with("time-varying") {
+                ", time-varying schedule"
+            } else {
+                ""
+            },
+            match r.bias_n_per_n {
+                Some(b) => format!(
+                    "; the z = 1 mode is visible: C settles {b:+.3e} N per N of impulse, \
+                     marginal in that direction"
+                ),
+                None => String::new(),
+            }
+        ),
+        (None, Some(e)) => format!("realized not computed ({e})"),
+        (None, None) => "realized not computed".to_string(),
+    };
+    let observed = match a.observed_rho_per_tick {
+        Some(r) => format!("observed {r:.8}/tick ({})", tau(r)),
+        None => "observed: no fit".to_string(),
+    };
+    format!(
+        "rates{tag}: predicted {:.8}/tick ({}), {realized}, {observed}",
+        a.max_root_modulus,
+        tau(a.max_root_modulus)
+    )
+}
+
+/// Runs `check`; the exit code is the outcome's ([`CheckStatus::exit_code`]): 0
+/// agree, 1 replay fails or disagree, 3 undecided or marginal, 4 incomplete (2 is
+/// an error: unreadable manifest, bad arguments).
 pub fn run(a: &CheckArgs) -> Result<std::process::ExitCode> {
     let o = check_dir(&a.run_dir, a.tolerance)?;
     println!("{}", o.summary);
@@ -260,9 +520,5 @@ pub fn run(a: &CheckArgs) -> Result<std::process::ExitCode> {
         a.run_dir.join("check.json"),
         serde_json::to_string_pretty(&o)?,
     )?;
-    Ok(if o.replay.holds && o.agree != Some(false) {
-        std::process::ExitCode::SUCCESS
-    } else {
-        std::process::ExitCode::from(1)
-    })
+    Ok(std::process::ExitCode::from(o.exit_code))
 }

@@ -6,9 +6,12 @@
 
 use super::config::{ConfigError, LoopConfig};
 use super::offline::Trajectory;
-use super::record::{ServerRow, UserRow};
+use super::record::{
+    ServerRow, UserRow, FLAG_RESYNC, FLAG_SKIPPED, FLAG_STALE, FLAG_Y1_STALE, FLAG_Y2_STALE,
+};
 use super::server_step::{ve_step, VeState};
 use super::user::UserSide;
+use super::watchdog::{ForceWatchdog, WatchdogConfig};
 
 /// What one user used at one tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -17,6 +20,11 @@ pub struct UserTickSchedule {
     pub xj_tick: Option<u64>,
     /// Server tick of the `C_i` applied (None: none yet, zeros).
     pub c_tick: Option<u64>,
+    /// The recorded flags that drive the replay: [`FLAG_SKIPPED`] (the client did not
+    /// run the tick: the device held the last applied force, the coupling held),
+    /// [`FLAG_RESYNC`] (the watchdog slews from the held force) and [`FLAG_STALE`]
+    /// (the watchdog's wall-clock trip decision). 0 in the nominal schedule.
+    pub flags: u32,
 }
 
 /// What the server used at one VE tick.
@@ -26,6 +34,8 @@ pub struct ServerTickSchedule {
     pub y1_tick: Option<u64>,
     /// Client tick of `Y_2` used.
     pub y2_tick: Option<u64>,
+    /// The recorded hold/fade decisions: [`FLAG_Y1_STALE`], [`FLAG_Y2_STALE`].
+    pub flags: u32,
 }
 
 /// A complete schedule for `n` ticks.
@@ -46,11 +56,13 @@ impl Schedule {
                 s.users[i].push(UserTickSchedule {
                     xj_tick: n.checked_sub(cfg.delays[i] as u64),
                     c_tick: Some(n),
+                    flags: 0,
                 });
             }
             s.server.push(ServerTickSchedule {
                 y1_tick: Some(n),
                 y2_tick: Some(n),
+                flags: 0,
             });
         }
         s
@@ -63,6 +75,7 @@ impl Schedule {
                 .map(|r| UserTickSchedule {
                     xj_tick: r.xj_tick,
                     c_tick: r.c_tick,
+                    flags: r.flags & (FLAG_SKIPPED | FLAG_RESYNC | FLAG_STALE),
                 })
                 .collect()
         };
@@ -73,6 +86,7 @@ impl Schedule {
                 .map(|r| ServerTickSchedule {
                     y1_tick: r.y1_tick,
                     y2_tick: r.y2_tick,
+                    flags: r.flags & (FLAG_Y1_STALE | FLAG_Y2_STALE),
                 })
                 .collect(),
         }
@@ -121,17 +135,22 @@ pub fn replay(cfg: &LoopConfig, sched: &Schedule) -> Result<Trajectory, ReplayEr
     replay_with_watchdog(cfg, sched, None)
 }
 
-/// [`replay`] of a run whose clients limited the force with a
-/// [`ForceWatchdog`](super::watchdog::ForceWatchdog) of settings `wd`: the same state
-/// machine runs on the recorded schedule (fresh = the recorded `c_tick` moved
-/// forward), so a run in which it acted still replays exactly.
+/// [`replay`] of a run whose clients limited the force with a [`ForceWatchdog`] of
+/// settings `wd`: the same state machine runs on the recorded schedule, fed the
+/// recorded decisions (`FLAG_STALE`, `FLAG_RESYNC`), so a run in which it acted still
+/// replays exactly. Skipped ticks (`FLAG_SKIPPED`) hold the last applied force on the
+/// device and the coupling's previous output. The server's hold/fade of a silent
+/// user's `Y` (`FLAG_Y1_STALE`, `FLAG_Y2_STALE`) runs the same state machine at the
+/// default ramp and step bound; without those flags it passes `Y` through bit for bit.
 pub fn replay_with_watchdog(
     cfg: &LoopConfig,
     sched: &Schedule,
-    wd: Option<super::watchdog::WatchdogConfig>,
+    wd: Option<WatchdogConfig>,
 ) -> Result<Trajectory, ReplayError> {
     cfg.validate()?;
-    let mut wds = wd.map(|w| [0, 1].map(|_| super::watchdog::ForceWatchdog::new(w)));
+    let mut wds = wd.map(|w| [0, 1].map(|_| ForceWatchdog::new(w)));
+    let mut fades = [0, 1].map(|_| ForceWatchdog::new(WatchdogConfig::default_for(cfg.period_s)));
+    let mut held_force = [[0.0; 3]; 2];
     let ticks = sched.users[0].len();
     if sched.users[1].len() != ticks || sched.server.len() != ticks {
         return Err(ReplayError::Length(
@@ -156,6 +175,12 @@ pub fn replay_with_watchdog(
         let mut y = [[0.0; 3]; 2];
         for i in 0..2 {
             let j = 1 - i;
+            if sched.users[i][idx].flags & FLAG_SKIPPED != 0 {
+                let cs = users[i].coupling_state();
+                (o[i], y[i]) = (cs.o_prev, cs.y_prev);
+                hy[i].push(y[i]);
+                continue;
+            }
             let xj = fetch(&hx[j], sched.users[i][idx].xj_tick, "user", n)?;
             let (oi, yi) = users[i].couple(cfg, x[i], xj);
             o[i] = oi;
@@ -165,6 +190,12 @@ pub fn replay_with_watchdog(
         let ss = sched.server[idx];
         let y1 = fetch(&hy[0], ss.y1_tick, "server", n)?;
         let y2 = fetch(&hy[1], ss.y2_tick, "server", n)?;
+        let y1 = fades[0]
+            .apply_stale(ss.flags & FLAG_Y1_STALE != 0, y1)
+            .force;
+        let y2 = fades[1]
+            .apply_stale(ss.flags & FLAG_Y2_STALE != 0, y2)
+            .force;
         let (c1, _c2, v) = ve_step(&mut ve, &cfg.ve, t, y1, y2);
         hc1.push(c1);
         tr.server.push(ServerRow {
@@ -176,7 +207,7 @@ pub fn replay_with_watchdog(
             c1,
             y1_tick: ss.y1_tick,
             y2_tick: ss.y2_tick,
-            flags: 0,
+            flags: ss.flags,
         });
         for i in 0..2 {
             let us = sched.users[i][idx];
@@ -186,10 +217,28 @@ pub fn replay_with_watchdog(
                     *v = -*v;
                 }
             }
-            let force = match wds.as_mut() {
-                Some(w) => w[i].apply_tick(us.c_tick, c).force,
-                None => c,
+            let force = if us.flags & FLAG_SKIPPED != 0 {
+                held_force[i]
+            } else {
+                match wds.as_mut() {
+                    Some(w) => {
+                        // After skipped ticks: the client's own stall (resync);
+                        // otherwise a skipped VE tick or a burst (rebase).
+                        let after_skip =
+                            idx > 0 && sched.users[i][idx - 1].flags & FLAG_SKIPPED != 0;
+                        if us.flags & FLAG_RESYNC != 0 {
+                            if after_skip {
+                                w[i].resync();
+                            } else {
+                                w[i].rebase();
+                            }
+                        }
+                        w[i].apply_stale(us.flags & FLAG_STALE != 0, c).force
+                    }
+                    None => c,
+                }
             };
+            held_force[i] = force;
             let act = users[i].actuate(cfg, n, force);
             let row = UserRow {
                 tick: n,
@@ -202,8 +251,9 @@ pub fn replay_with_watchdog(
                 xj_tick: us.xj_tick,
                 c_tick: us.c_tick,
                 late_us: 0.0,
-                flags: act.flags,
+                flags: act.flags | us.flags,
                 po_energy_j: act.po_energy_j,
+                f: act.force_n,
             };
             if i == 0 {
                 tr.user1.push(row);
@@ -213,4 +263,158 @@ pub fn replay_with_watchdog(
         }
     }
     Ok(tr)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::netloop::offline::simulate;
+    use crate::plant::{Axis, PlantSpec};
+
+    fn cfg() -> LoopConfig {
+        LoopConfig::symmetric(
+            PlantSpec::Thesis(Axis::X),
+            0.001,
+            1,
+            1050.0,
+            30.0,
+            10.0,
+            0.0,
+            1.0,
+        )
+    }
+
+    /// User 1 skipped ticks 5..150 (a client stall in the start transient) and
+    /// resynchronised at 150.
+    fn stalled() -> Schedule {
+        let mut s = Schedule::nominal(&cfg(), 400);
+        for n in 5..150 {
+            let u = &mut s.users[0][n];
+            u.flags = FLAG_SKIPPED;
+            (u.c_tick, u.xj_tick) = (Some(4), Some(3));
+            s.server[n].y1_tick = Some(4);
+            s.users[1][n + 1].xj_tick = Some(4);
+        }
+        s.users[0][150].flags = FLAG_RESYNC;
+        s
+    }
+
+    #[test]
+    fn skipped_ticks_hold_the_force_and_the_coupling_and_resync_returns_bumplessly() {
+        let wd = WatchdogConfig::default_for(0.001);
+        let tr = replay_with_watchdog(&cfg(), &stalled(), Some(wd)).unwrap();
+        let u = &tr.user1;
+        for n in 5..150 {
+            // Ks·(R − C) with C held: the device kept the last applied force.
+            assert_eq!(u[n].f, u[4].f, "tick {n}");
+            assert_eq!(u[n].y, u[4].y);
+        }
+        // The first tick run again moves the force by at most 0.1 N beyond the
+        // commanded force's own change...
+        assert!((u[150].f[0] - u[149].f[0]).abs() <= 0.1 + 1e-12);
+        // ... although the commanded force itself jumped (the VE ran on).
+        let jump = (u[150].c[0] - u[149].c[0]).abs();
+        assert!(jump > 0.1, "{jump}");
+        // The flags decide: without them the same ticks are ordinary and differ.
+        let mut plain = stalled();
+        for n in 5..=150 {
+            plain.users[0][n].flags = 0;
+        }
+        let tp = replay_with_watchdog(&cfg(), &plain, Some(wd)).unwrap();
+        assert_ne!(tp.user1[120].y, u[120].y);
+        assert_ne!(tp.user1[150].f, u[150].f);
+    }
+
+    #[test]
+    fn the_servers_stale_flags_fade_y_and_nothing_else_does() {
+        let mut s = Schedule::nominal(&cfg(), 300);
+        for n in 50..300 {
+            s.server[n].flags = FLAG_Y2_STALE;
+        }
+        let tr = replay(&cfg(), &s).unwrap();
+        let off = replay(&cfg(), &Schedule::nominal(&cfg(), 300)).unwrap();
+        assert_eq!(tr.server[49], off.server[49]);
+        for w in tr.server[50..].windows(2) {
+            assert!((w[1].y2[0] - w[0].y2[0]).abs() <= 0.1 + 1e-12);
+        }
+        assert_eq!(tr.server[299].y2, [0.0; 3]);
+        assert_ne!(off.server[299].y2, [0.0; 3]);
+    }
+
+    /// The thesis-analysis loop (T = 0.01 s, k = 30, Ke = 1, be = 14.8, d = 1).
+    fn thesis_cfg() -> LoopConfig {
+        LoopConfig::symmetric(
+            PlantSpec::Thesis(Axis::X),
+            0.01,
+            1,
+            1.0,
+            14.8,
+            30.0,
+            0.0,
+            1.0,
+        )
+    }
+
+    /// The nominal schedule replays the offline simulation bit for bit.
+    #[test]
+    fn nominal_schedule_is_the_offline_simulation() {
+        let c = thesis_cfg();
+        let a = simulate(&c, 500).unwrap();
+        let b = replay(&c, &Schedule::nominal(&c, 500)).unwrap();
+        assert_eq!(a.user1, b.user1);
+        assert_eq!(a.user2, b.user2);
+        assert_eq!(a.server, b.server);
+    }
+
+    /// A schedule that used 2-tick-old velocities gives another trajectory: the
+    /// replay follows the schedule, not the config's d.
+    #[test]
+    fn the_schedule_decides_not_the_config() {
+        let c = thesis_cfg();
+        let mut s = Schedule::nominal(&c, 300);
+        for u in &mut s.users {
+            for (n, e) in u.iter_mut().enumerate() {
+                e.xj_tick = (n as u64).checked_sub(2);
+            }
+        }
+        let nominal = replay(&c, &Schedule::nominal(&c, 300)).unwrap();
+        let late = replay(&c, &s).unwrap();
+        assert_ne!(nominal.user1[299].c, late.user1[299].c);
+        let mut c2 = c.clone();
+        c2.delays = [2, 2];
+        assert_eq!(late.user1, simulate(&c2, 300).unwrap().user1);
+    }
+
+    #[test]
+    fn non_causal_and_ragged_schedules_are_errors() {
+        let c = thesis_cfg();
+        let mut s = Schedule::nominal(&c, 50);
+        s.users[1][10].c_tick = Some(11);
+        assert_eq!(
+            replay(&c, &s).unwrap_err(),
+            ReplayError::NonCausal {
+                who: "user",
+                tick: 10,
+                used: 11
+            }
+        );
+        let mut s = Schedule::nominal(&c, 50);
+        s.server[20].y1_tick = Some(21);
+        assert!(matches!(
+            replay(&c, &s),
+            Err(ReplayError::NonCausal { who: "server", .. })
+        ));
+        let mut s = Schedule::nominal(&c, 50);
+        s.server.pop();
+        assert_eq!(replay(&c, &s).unwrap_err(), ReplayError::Length(50, 50, 49));
+    }
+
+    /// Rows round-trip to the same schedule.
+    #[test]
+    fn from_rows_reads_the_recorded_ticks() {
+        let c = thesis_cfg();
+        let s = Schedule::nominal(&c, 40);
+        let t = replay(&c, &s).unwrap();
+        assert_eq!(Schedule::from_rows(&t.user1, &t.user2, &t.server), s);
+    }
 }
