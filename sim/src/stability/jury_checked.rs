@@ -1,0 +1,186 @@
+//! The allocation-free Jury test with a running rounding-error bound: it answers
+//! only when every comparison it makes is certain for the given f64 polynomial.
+//!
+//! Each row entry `r'_i = r_0 r_i − r_m r_{m−i}` is computed from rounded inputs. With
+//! `E` a bound on the absolute error of every entry of the current row and `M` a bound
+//! on the exact entries' moduli, `a = |r̂_0| + |r̂_m|`:
+//!
+//! * error of the next row: `E' = E (a + 2M) + γ₂ a (M + E)` (propagated input error
+//!   plus the rounding of one product difference, `γ₂ = 2u/(1 − 2u)`);
+//! * size of the next row: `M' = (a + 2E) M`.
+//!
+//! A comparison `|p| > |q|` of two computed entries is certain when
+//! `||p̂| − |q̂|| > 2E + 2u·max(|p̂|, |q̂|)`; `D(±1)` (sums of `n + 1` terms) when
+//! `|D̂| > 2(n + 1)u·‖b‖₁` (γ_{n+1} with a factor of 2). Rows are rescaled by
+//! powers of two when they grow past 2^±200 (exact, and no comparison changes), so
+//! the row products cannot overflow. When any comparison is uncertain, or tight within
+//! the marginal tolerance `tol` (as in [`super::jury`]), the answer is `None` and the
+//! caller falls back to the winding count ([`super::decide`]).
+
+use super::jury::Verdict;
+
+/// Largest degree handled (stack rows); higher degrees return `None`.
+pub const MAX_CHECKED_DEGREE: usize = 63;
+
+const U: f64 = f64::EPSILON / 2.0;
+const GAMMA2: f64 = 2.0 * U / (1.0 - 2.0 * U);
+
+/// Certain comparison `p > q` (both ≥ 0) with entry error `e`: Some(true/false), or
+/// None when uncertain or within the relative tolerance `tol`.
+#[inline]
+fn certain(p: f64, q: f64, e: f64, tol: f64) -> Option<bool> {
+    let big = p.max(q);
+    let gap = (p - q).abs();
+    if gap > 2.0 * e + 2.0 * U * big && gap > tol * big.max(f64::MIN_POSITIVE) {
+        Some(p > q)
+    } else {
+        None
+    }
+}
+
+/// The Jury verdict of `asc` (ascending coefficients, trailing zeros ignored) when
+/// every comparison is certain (see module docs): `Some(Stable)` or
+/// `Some(Unstable)`; `None` when the table cannot decide in f64.
+pub fn jury_verdict_checked(asc: &[f64], tol: f64) -> Option<Verdict> {
+    let mut len = asc.len();
+    while len > 1 && asc[len - 1] == 0.0 {
+        len -= 1;
+    }
+    if len == 0 || asc[..len].iter().any(|c| !c.is_finite()) {
+        return None;
+    }
+    let n = len - 1;
+    if n > MAX_CHECKED_DEGREE {
+        return None;
+    }
+    let asc = &asc[..len];
+    match n {
+        0 => Some(Verdict::Stable),
+        1..=3 => core::<4>(asc, n, tol),
+        4..=7 => core::<8>(asc, n, tol),
+        8..=15 => core::<16>(asc, n, tol),
+        16..=31 => core::<32>(asc, n, tol),
+        _ => core::<{ MAX_CHECKED_DEGREE + 1 }>(asc, n, tol),
+    }
+}
+
+#[inline(always)]
+fn core<const CAP: usize>(asc: &[f64], n: usize, tol: f64) -> Option<Verdict> {
+    let sign = if asc[n] < 0.0 { -1.0 } else { 1.0 };
+    let mut row = [0.0f64; CAP];
+    let mut rev = [0.0f64; CAP];
+    let (mut norm, mut d1, mut dm1, mut big) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for i in 0..=n {
+        let b = sign * asc[i];
+        row[i] = b;
+        rev[n - i] = b;
+        norm += b.abs();
+        big = big.max(b.abs());
+        d1 += b;
+        dm1 += if i % 2 == 0 { b } else { -b };
+    }
+    if n % 2 == 1 {
+        dm1 = -dm1;
+    }
+    let e_sum = 2.0 * (n as f64 + 1.0) * U * norm * 2.0;
+    for d in [d1, dm1] {
+        if d.abs() <= e_sum || d.abs() <= tol * norm.max(f64::MIN_POSITIVE) {
+            return None;
+        }
+        if d < 0.0 {
+            return Some(Verdict::Unstable);
+        }
+    }
+    // Entries of the first row are exact.
+    let (mut e, mut mm) = (0.0f64, big);
+    let mut m = n;
+    let mut level = 0;
+    loop {
+        let (first, last) = if level == 0 {
+            (rev[0].abs(), row[0].abs())
+        } else {
+            (row[0].abs(), rev[0].abs())
+        };
+        match certain(first, last, e, tol)? {
+            true => {}
+            false => return Some(Verdict::Unstable),
+        }
+        if m <= 2 {
+            break;
+        }
+        let (r0, rm) = (row[0], rev[0]);
+        let a = r0.abs() + rm.abs();
+        let (old, old_rev) = (row, rev);
+        for i in 0..CAP {
+            row[i] = r0 * old[i] - rm * old_rev[i];
+        }
+        for i in 0..CAP - 1 {
+            rev[i] = r0 * old_rev[i + 1] - rm * old[i + 1];
+        }
+        let e_next = e * (a + 2.0 * mm) + GAMMA2 * a * (mm + e);
+        mm *= a + 2.0 * e;
+        e = e_next;
+        // Exact power-of-two rescaling keeps the products finite.
+        if !(2f64.powi(-200)..=2f64.powi(200)).contains(&mm) {
+            if !mm.is_finite() || mm == 0.0 {
+                return None;
+            }
+            let s = 2f64.powi(-(mm.log2().round() as i32));
+            for i in 0..CAP {
+                row[i] *= s;
+                rev[i] *= s;
+            }
+            mm *= s;
+            e *= s;
+        }
+        m -= 1;
+        level += 1;
+    }
+    Some(Verdict::Stable)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lti::Poly;
+    use nalgebra::Complex;
+
+    fn from_real_roots(r: &[f64]) -> Vec<f64> {
+        Poly::from_roots(&r.iter().map(|&x| Complex::new(x, 0.0)).collect::<Vec<_>>())
+            .coeffs()
+            .to_vec()
+    }
+
+    #[test]
+    fn decides_clear_cases_and_refuses_tight_ones() {
+        let t = 1e-9;
+        assert_eq!(
+            jury_verdict_checked(&from_real_roots(&[0.5, -0.3, 0.9]), t),
+            Some(Verdict::Stable)
+        );
+        assert_eq!(
+            jury_verdict_checked(&from_real_roots(&[0.5, 1.2]), t),
+            Some(Verdict::Unstable)
+        );
+        // A root at z = 1: D(1) = 0, undecidable by the table.
+        assert_eq!(jury_verdict_checked(&from_real_roots(&[0.5, 1.0]), t), None);
+        // Degree above the stack rows.
+        assert_eq!(jury_verdict_checked(&from_real_roots(&[0.5; 64]), t), None);
+    }
+
+    /// z^20 − 0.5 (all roots at 0.5^(1/20) ≈ 0.966, stable): the plain f64 table
+    /// answers, the checked one must either agree or refuse, never contradict.
+    #[test]
+    fn never_contradicts_on_a_delay_like_polynomial() {
+        for d in [5usize, 10, 20, 40, 60] {
+            let mut p = vec![0.0; d + 1];
+            p[0] = -0.5;
+            p[d] = 1.0;
+            let v = jury_verdict_checked(&p, 1e-9);
+            assert!(v.is_none() || v == Some(Verdict::Stable), "d={d}: {v:?}");
+            p[0] = -1.5;
+            let v = jury_verdict_checked(&p, 1e-9);
+            assert!(v.is_none() || v == Some(Verdict::Unstable), "d={d}: {v:?}");
+        }
+    }
+}
