@@ -5,7 +5,8 @@ use crate::lti::{max_modulus, Poly};
 use crate::netloop::charpoly::{char_poly, steady_state_c1, CharPolyError};
 use crate::netloop::config::{ConfigError, ForceProfile, LoopConfig};
 use crate::plant::Axis;
-use crate::stability::{jury, roots_verdict, JuryResult, Verdict, JURY_REL_TOL};
+use crate::stability::decide::rho_bracket;
+use crate::stability::{decide, jury, roots_verdict, Decision, JuryResult, Verdict, MARGINAL_TOL};
 use serde::{Deserialize, Serialize};
 
 /// The pole of largest modulus.
@@ -37,11 +38,18 @@ pub struct Prediction {
     pub roots: Vec<[f64; 2]>,
     /// Largest root modulus ρ.
     pub max_root_modulus: f64,
-    /// The Jury verdict.
+    /// The verdict, by the rule of [`crate::stability::decide`] (checked f64 Jury,
+    /// else the certified winding count).
     pub verdict: Verdict,
-    /// The verdict from the roots (same tolerance meaning), as a cross-check.
+    /// The verdict from the companion-matrix roots (same band), as a cross-check.
     pub roots_verdict: Verdict,
-    /// The Jury table and its first failing test.
+    /// The decision's evidence: method, certified bounds on ρ, reason.
+    pub decision: Decision,
+    /// A certified bracket `[lo, hi)` on ρ around the roots' estimate (winding
+    /// counts at both ends), when both ends could be proven.
+    pub rho_certified: Option<[f64; 2]>,
+    /// The Jury table (for display; at high degree its f64 entries lose all
+    /// accuracy, which is why it does not decide there) and its first failing test.
     pub jury: JuryResult,
     /// The dominant pole.
     pub dominant_pole: DominantPole,
@@ -97,13 +105,17 @@ pub fn predict_poly(cfg: &LoopConfig, axis: Axis, p: &Poly) -> Prediction {
     let roots = p.roots();
     let rho = max_modulus(&roots);
     let j = jury(p);
-    let rv = roots_verdict(rho, 1e-9);
+    let dec = decide(p.coeffs());
+    let rv = roots_verdict(rho, MARGINAL_TOL);
+    let bracket = rho_bracket(p.coeffs(), rho, 1e-7).map(|(lo, hi)| [lo, hi]);
     let step = |f: &ForceProfile| match f {
         ForceProfile::Step { amplitude_n, .. } => Some(*amplitude_n),
         _ => None,
     };
     let css = match (step(&cfg.profiles[0]), step(&cfg.profiles[1])) {
-        (Some(r1), Some(r2)) if j.verdict == Verdict::Stable => steady_state_c1(cfg, axis, r1, r2),
+        (Some(r1), Some(r2)) if dec.verdict == Verdict::Stable => {
+            steady_state_c1(cfg, axis, r1, r2)
+        }
         _ => None,
     };
     let form = if cfg.is_symmetric() {
@@ -114,11 +126,13 @@ pub fn predict_poly(cfg: &LoopConfig, axis: Axis, p: &Poly) -> Prediction {
     Prediction {
         axis,
         char_poly: p.descending(),
-        normalisation: format!("{form}; descending powers of z; leading coefficient 2 as in the thesis; Jury relative tolerance {JURY_REL_TOL:e}"),
+        normalisation: format!("{form}; descending powers of z; leading coefficient 2 as in the thesis; marginal band |ρ − 1| ≤ {MARGINAL_TOL:e}"),
         roots: roots.iter().map(|r| [r.re, r.im]).collect(),
         max_root_modulus: rho,
-        verdict: j.verdict,
+        verdict: dec.verdict,
         roots_verdict: rv,
+        decision: dec,
+        rho_certified: bracket,
         dominant_pole: dominant_pole(&roots, cfg.period_s),
         jury: j,
         c1_steady_state: css,

@@ -50,8 +50,8 @@ pub struct PointReport {
     pub max_stable_delay: Option<usize>,
 }
 
-/// How far the delay margin search goes, ticks.
-pub const MAX_DELAY_SEARCH: usize = 50;
+/// How far the delay margin search goes, ticks (the largest delay a loop may have).
+pub const MAX_DELAY_SEARCH: usize = crate::netloop::config::MAX_DELAY_TICKS;
 
 /// The result of a design.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -86,7 +86,7 @@ pub fn evaluate(template: &LoopConfig, axis: Axis, ke: f64, be: f64) -> Option<P
     c.couplings = [Coupling { ke, be }; 2];
     let at = |dd: usize| -> Option<(Verdict, f64)> {
         let p = char_poly(&with_delay(&c, dd), axis).ok()?;
-        let v = crate::stability::jury(&p).verdict;
+        let v = crate::stability::verdict(p.coeffs());
         Some((v, max_modulus(&p.roots())))
     };
     let (v0, r0) = at(d)?;
@@ -101,7 +101,7 @@ pub fn evaluate(template: &LoopConfig, axis: Axis, ke: f64, be: f64) -> Option<P
         let mut last = d + 1;
         for dd in d + 2..=MAX_DELAY_SEARCH {
             let p = char_poly(&with_delay(&c, dd), axis).ok()?;
-            if crate::stability::jury(&p).verdict != Verdict::Stable {
+            if crate::stability::verdict(p.coeffs()) != Verdict::Stable {
                 break;
             }
             last = dd;

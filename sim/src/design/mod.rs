@@ -15,7 +15,7 @@ use crate::lti::max_modulus;
 use crate::netloop::charpoly::char_poly;
 use crate::netloop::LoopConfig;
 use crate::plant::Axis;
-use crate::stability::{jury, Verdict};
+use crate::stability::{verdict, Verdict};
 use serde::{Deserialize, Serialize};
 
 /// A recommended coupling.
@@ -53,13 +53,13 @@ pub fn recommend(
             let mut c = template.clone();
             c.couplings = [crate::netloop::Coupling { ke, be }; 2];
             let p = char_poly(&c, Axis::X).ok()?;
-            if jury(&p).verdict != Verdict::Stable {
+            if verdict(p.coeffs()) != Verdict::Stable {
                 continue;
             }
             let mut c1 = c.clone();
             c1.delays = [c.delays[0] + 1, c.delays[1] + 1];
             let p1 = char_poly(&c1, Axis::X).ok()?;
-            if jury(&p1).verdict != Verdict::Stable {
+            if verdict(p1.coeffs()) != Verdict::Stable {
                 continue;
             }
             let r = max_modulus(&p.roots());

@@ -1,14 +1,14 @@
 //! Jury verdicts over a (Ke, be) grid.
 //!
-//! Each point costs one affine evaluation and one allocation-free Jury test
-//! ([`crate::stability::jury_fast`]). With `radius = r < 1` the map is of
+//! Each point costs one affine evaluation and one verdict by the rule of
+//! [`crate::stability::decide`]: the allocation-free checked Jury table, else (high
+//! degree, or a tight comparison) the certified winding count. With `radius = r < 1` the map is of
 //! `P(r·z)`, whose roots are those of `P` divided by r, so "stable" then means
 //! every pole has modulus below r: the ρ ≤ 1 − ε margin region is a Jury map too.
 
 use super::affine::{AffineCharPoly, AffineError};
 use crate::netloop::LoopConfig;
 use crate::plant::Axis;
-use crate::stability::jury_fast::jury_verdict;
 use crate::stability::Verdict;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -111,7 +111,7 @@ fn row(form: &AffineCharPoly, scale: &[f64], ke: &[f64], be: f64, out: &mut [Ver
                 *c *= s;
             }
         }
-        *o = jury_verdict(&buf);
+        *o = crate::stability::verdict(&buf);
     }
 }
 
