@@ -27,7 +27,10 @@ fn thesis_point_stable_at_d_12_to_100() {
         old_table_wrong += usize::from(p.jury.verdict != Verdict::Stable);
     }
     println!("old f64 Jury table wrong at {old_table_wrong} of 89 delays");
-    assert!(old_table_wrong > 0, "the fixture no longer exercises the old failure");
+    assert!(
+        old_table_wrong > 0,
+        "the fixture no longer exercises the old failure"
+    );
 }
 
 /// `run`'s design (k = 10, Ke = 1050, be = 30, T = 1 ms): stable at d = 25
@@ -36,12 +39,20 @@ fn thesis_point_stable_at_d_12_to_100() {
 fn runs_design_margin_is_between_25_and_30() {
     let p = predict(&cfg(0.001, 25, 1050.0, 30.0, 10.0, 0.0), Axis::X).unwrap();
     assert_eq!(p.verdict, Verdict::Stable, "{:?}", p.decision);
-    assert!((p.max_root_modulus - 0.99936).abs() < 1e-5, "{}", p.max_root_modulus);
+    assert!(
+        (p.max_root_modulus - 0.99936).abs() < 1e-5,
+        "{}",
+        p.max_root_modulus
+    );
     let [lo, hi] = p.rho_certified.expect("bracket");
     assert!(lo <= p.max_root_modulus && p.max_root_modulus < hi && hi < 1.0);
     let q = predict(&cfg(0.001, 30, 1050.0, 30.0, 10.0, 0.0), Axis::X).unwrap();
     assert_eq!(q.verdict, Verdict::Unstable, "{:?}", q.decision);
-    assert!((q.max_root_modulus - 1.00177).abs() < 1e-5, "{}", q.max_root_modulus);
+    assert!(
+        (q.max_root_modulus - 1.00177).abs() < 1e-5,
+        "{}",
+        q.max_root_modulus
+    );
     for d in [12, 20] {
         let p = predict(&cfg(0.001, d, 1050.0, 30.0, 10.0, 0.0), Axis::X).unwrap();
         assert_eq!(p.verdict, Verdict::Stable, "d={d}");
@@ -54,7 +65,11 @@ fn issue_k30_points_follow_their_roots() {
     for be in [5.0, 10.0] {
         for d in [12, 20, 30, 50] {
             let p = predict(&cfg(0.01, d, 1.0, be, 30.0, 0.0), Axis::X).unwrap();
-            assert_eq!(p.verdict, p.roots_verdict, "be={be} d={d} ρ={}", p.max_root_modulus);
+            assert_eq!(
+                p.verdict, p.roots_verdict,
+                "be={be} d={d} ρ={}",
+                p.max_root_modulus
+            );
             assert_ne!(p.verdict, Verdict::Marginal);
         }
     }
@@ -102,7 +117,11 @@ proptest! {
         if let Some(v) = jury_verdict_checked(p.coeffs(), MARGINAL_TOL) {
             let w = decide_winding(p.coeffs(), MARGINAL_TOL).verdict;
             prop_assert!(w == v || w == Verdict::Marginal, "Ke={} be={} k={} d={}: {:?} vs {:?}", ke, be, k, d, v, w);
-            prop_assert_eq!(jury(&Poly::new(p.coeffs().to_vec())).verdict, v);
+            // The plain table (no rescaling, no error bound) is trusted at d = 1 only:
+            // from d ≈ 9 its rows underflow or overflow.
+            if d == 1 {
+                prop_assert_eq!(jury(&Poly::new(p.coeffs().to_vec())).verdict, v);
+            }
         }
     }
 }

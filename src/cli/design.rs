@@ -41,17 +41,18 @@ pub struct DesignArgs {
     /// `KEMAX:KESTEP:BEMAX:BESTEP`.
     #[arg(long, default_value = "thesis")]
     pub grid: String,
-    /// Output directory for map.png, map.svg, map.csv, design.json.
+    /// Output directory for map.png, map.svg, map.csv, margin.png, margin.svg,
+    /// margin.csv, design.json.
     #[arg(long, default_value = "design")]
     pub out: PathBuf,
-}
-
-/// The axis a plant name refers to (x for plants without one).
-pub fn named_axis(p: &PlantSpec) -> Axis {
-    match p {
-        PlantSpec::Thesis(a) | PlantSpec::Derived(a) => *a,
-        _ => Axis::X,
-    }
+    /// Delay-margin map: points per axis of the (Ke, be) subgrid it is computed on.
+    #[arg(long, default_value_t = 41)]
+    pub margin_points: usize,
+    /// Delay-margin map: the largest delay searched per point, ticks.
+    #[arg(long, default_value_t = 100)]
+    pub margin_to: usize,
+    #[command(flatten)]
+    pub delay_args: super::delay_args::DelayArgs,
 }
 
 /// Parses `--grid`.
@@ -127,10 +128,135 @@ fn write_csv(path: &Path, d: &Design) -> Result<()> {
     Ok(())
 }
 
+/// Evenly spaced indices `0..len` (at most `n`, first and last included).
+fn subsample(len: usize, n: usize) -> Vec<usize> {
+    if len <= n.max(2) {
+        return (0..len).collect();
+    }
+    let mut v: Vec<usize> = (0..n).map(|i| i * (len - 1) / (n - 1)).collect();
+    v.dedup();
+    v
+}
+
+/// Margin classes: none, then bins of the largest stable delay.
+const MARGIN_BINS: [(usize, usize); 7] = [
+    (1, 1),
+    (2, 4),
+    (5, 9),
+    (10, 24),
+    (25, 49),
+    (50, 99),
+    (100, usize::MAX),
+];
+
+fn margin_class(m: Option<usize>) -> u8 {
+    match m {
+        None => 0,
+        Some(n) => {
+            1 + MARGIN_BINS
+                .iter()
+                .position(|&(lo, hi)| (lo..=hi).contains(&n))
+                .unwrap_or(0) as u8
+        }
+    }
+}
+
+/// The delay-margin map over a subgrid of `grid`: margin.csv, margin.png, margin.svg.
+/// Returns the JSON summary for design.json.
+fn write_margin_map(
+    a: &DesignArgs,
+    template: &LoopConfig,
+    axis: Axis,
+    grid: &Grid,
+) -> Result<serde_json::Value> {
+    anyhow::ensure!(a.margin_points >= 2, "--margin-points must be at least 2");
+    let to = a.margin_to.clamp(1, sim::netloop::config::MAX_DELAY_TICKS);
+    let ke: Vec<f64> = subsample(grid.ke.len(), a.margin_points)
+        .into_iter()
+        .map(|i| grid.ke[i])
+        .collect();
+    let be: Vec<f64> = subsample(grid.be.len(), a.margin_points)
+        .into_iter()
+        .map(|i| grid.be[i])
+        .collect();
+    let t0 = std::time::Instant::now();
+    let m = sim::design::margin_map(template, axis, &ke, &be, to)?;
+    let f = std::fs::File::create(a.out.join("margin.csv")).context("create margin.csv")?;
+    let mut w = std::io::BufWriter::new(f);
+    writeln!(w, "ke,be,largest_stable_delay_ticks,searched_to_ticks")?;
+    for (n, v) in m.iter().enumerate() {
+        let cell = v.map_or(String::new(), |d| d.to_string());
+        writeln!(w, "{},{},{cell},{to}", ke[n % ke.len()], be[n / ke.len()])?;
+    }
+    w.flush()?;
+    let mut categories = vec![Category {
+        name: "not stable at d = 1".into(),
+        rgb: (235, 170, 170),
+    }];
+    let shades = [
+        (250, 215, 140),
+        (230, 230, 150),
+        (200, 225, 160),
+        (160, 210, 160),
+        (110, 190, 120),
+        (60, 160, 90),
+        (20, 110, 60),
+    ];
+    for (&(lo, hi), rgb) in MARGIN_BINS.iter().zip(shades) {
+        let name = match (lo, hi) {
+            (l, h) if l == h => format!("margin {l} tick"),
+            (l, usize::MAX) => format!("margin >= {l} ticks"),
+            (l, h) => format!("margin {l}-{h} ticks"),
+        };
+        categories.push(Category { name, rgb });
+    }
+    let map = RegionMap {
+        title: format!(
+            "delay margin (ticks, cross path, searched to {to}): {} k = {} N/m, b = {} N·s/m, T = {} s",
+            a.plant, a.k, a.b, a.period
+        ),
+        x_label: "Ke (N/m)".into(),
+        y_label: "be (N·s/m)".into(),
+        xs: ke.clone(),
+        ys: be.clone(),
+        cells: m.iter().map(|v| margin_class(*v)).collect(),
+        categories,
+        overlays: vec![],
+        markers: vec![],
+    };
+    for f in ["margin.png", "margin.svg"] {
+        map.write(&a.out.join(f))?;
+    }
+    let best = m
+        .iter()
+        .enumerate()
+        .filter_map(|(n, v)| v.map(|d| (d, n)))
+        .max_by_key(|&(d, n)| (d, std::cmp::Reverse(n)));
+    println!(
+        "delay-margin map: {} x {} points, searched to {to} ticks, in {:.2} s; largest margin {}",
+        ke.len(),
+        be.len(),
+        t0.elapsed().as_secs_f64(),
+        match best {
+            Some((d, n)) => format!(
+                "{d} ticks at Ke = {} N/m, be = {} N·s/m",
+                ke[n % ke.len()],
+                be[n / ke.len()]
+            ),
+            None => "none (no point stable at d = 1)".into(),
+        }
+    );
+    Ok(serde_json::json!({
+        "ke_points": ke.len(), "be_points": be.len(), "searched_to_ticks": to,
+        "delays_covered": "cross-path delay d of both directions, every d from 1",
+        "largest_margin_ticks": best.map(|b| b.0),
+    }))
+}
+
 /// Runs `design`.
 pub fn run(a: &DesignArgs) -> Result<std::process::ExitCode> {
     let plant = PlantSpec::parse(&a.plant).context("--plant")?;
-    let axis = named_axis(&plant);
+    let axis = a.delay_args.axis_for(&plant)?;
     anyhow::ensure!(
         a.epsilon.is_finite() && a.epsilon > 0.0 && a.epsilon < 1.0,
         "--epsilon must be in (0, 1)"
@@ -234,6 +360,7 @@ pub fn run(a: &DesignArgs) -> Result<std::process::ExitCode> {
         map.write(&a.out.join(f))?;
     }
     write_csv(&a.out.join("map.csv"), &d)?;
+    let margin_json = write_margin_map(a, &template, axis, &grid)?;
     let json = serde_json::json!({
         "plant": a.plant, "axis": format!("{axis:?}"), "period_s": a.period, "k": a.k, "b": a.b,
         "ks": a.ks, "delay": a.delay, "epsilon": a.epsilon,
@@ -242,14 +369,14 @@ pub fn run(a: &DesignArgs) -> Result<std::process::ExitCode> {
         "counts": {"unstable_at_d": d.counts[0], "stable_at_d_only": d.counts[1],
                    "stable_with_delay_margin": d.counts[2], "all_margins": d.counts[3]},
         "recommended": d.recommended, "recommended_on_grid_edge": d.recommended_on_grid_edge,
-        "thesis_pick": thesis,
+        "thesis_pick": thesis, "delay_margin_map": margin_json,
     });
     std::fs::write(
         a.out.join("design.json"),
         serde_json::to_string_pretty(&json)?,
     )?;
     println!(
-        "wrote {}/{{map.png,map.svg,map.csv,design.json}}",
+        "wrote {}/{{map.png,map.svg,map.csv,margin.png,margin.svg,margin.csv,design.json}}",
         a.out.display()
     );
     Ok(std::process::ExitCode::SUCCESS)

@@ -3,9 +3,11 @@
 pub mod bench;
 pub mod check;
 pub mod child_server;
+pub mod delay_args;
 pub mod design;
 pub mod loadgen;
 pub mod loop_args;
+pub mod margin;
 pub mod net_cmds;
 pub mod netem;
 pub mod predict;
@@ -61,6 +63,8 @@ pub enum Cmd {
     Bench(bench::BenchArgs),
     /// Load generator: N real-time sessions against one server; late %, RTT, server CPU.
     Loadgen(loadgen::LoadgenArgs),
+    /// The delay margin of a coupling: largest stable delay, ρ on both sides.
+    Margin(margin::MarginArgs),
 }
 
 /// Sets up `tracing` on stderr.
@@ -94,5 +98,6 @@ pub fn dispatch(cli: Cli) -> Result<std::process::ExitCode> {
         Cmd::Netem(a) => netem::run(&a),
         Cmd::Bench(a) => bench::run(&a),
         Cmd::Loadgen(a) => loadgen::run(&a),
+        Cmd::Margin(a) => margin::run(&a),
     }
 }

@@ -3,7 +3,6 @@
 use super::loop_args::LoopArgs;
 use anyhow::Result;
 use clap::Args;
-use sim::plant::Axis;
 use sim::predict::{predict, Prediction};
 
 /// Arguments of `predict`.
@@ -11,6 +10,8 @@ use sim::predict::{predict, Prediction};
 pub struct PredictArgs {
     #[command(flatten)]
     pub loop_args: LoopArgs,
+    #[command(flatten)]
+    pub delay_args: super::delay_args::DelayArgs,
     /// Print one JSON object instead of a summary.
     #[arg(long)]
     pub json: bool,
@@ -25,6 +26,12 @@ struct PredictJson<'a> {
     max_root_modulus: f64,
     verdict: sim::stability::Verdict,
     roots_verdict: sim::stability::Verdict,
+    axis: &'static str,
+    decided_by: sim::stability::Method,
+    decision: &'a sim::stability::Decision,
+    rho_certified: Option<[f64; 2]>,
+    jury_table_verdict: sim::stability::Verdict,
+    jury_table: &'a [Vec<f64>],
     dominant_pole: &'a sim::predict::DominantPole,
     c1_steady_state: Option<f64>,
     jury_reason: Option<&'a str>,
@@ -33,7 +40,8 @@ struct PredictJson<'a> {
 /// Runs `predict`.
 pub fn run(a: &PredictArgs) -> Result<std::process::ExitCode> {
     let cfg = a.loop_args.to_config()?;
-    let p = predict(&cfg, Axis::X)?;
+    let axis = a.delay_args.axis_for(&cfg.plants[0])?;
+    let p = predict(&cfg, axis)?;
     if a.json {
         let j = PredictJson {
             char_poly: &p.char_poly,
@@ -42,6 +50,12 @@ pub fn run(a: &PredictArgs) -> Result<std::process::ExitCode> {
             max_root_modulus: p.max_root_modulus,
             verdict: p.verdict,
             roots_verdict: p.roots_verdict,
+            axis: axis.suffix(),
+            decided_by: p.decision.method,
+            decision: &p.decision,
+            rho_certified: p.rho_certified,
+            jury_table_verdict: p.jury.verdict,
+            jury_table: &p.jury.rows,
             dominant_pole: &p.dominant_pole,
             c1_steady_state: p.c1_steady_state,
             jury_reason: p.jury.reason.as_deref(),
@@ -56,8 +70,8 @@ pub fn run(a: &PredictArgs) -> Result<std::process::ExitCode> {
 /// A short readable summary of a prediction.
 pub fn print_summary(l: &LoopArgs, p: &Prediction) {
     println!(
-        "plant {}  T = {} s  d = {}  Ks = {}  k = {} N/m  b = {} N·s/m  Ke = {} N/m  be = {} N·s/m",
-        l.plant, l.period, l.delay, l.ks, l.k, l.b, l.ke, l.be
+        "plant {} (axis {})  T = {} s  d = {}  Ks = {}  k = {} N/m  b = {} N·s/m  Ke = {} N/m  be = {} N·s/m",
+        l.plant, p.axis.suffix(), l.period, l.delay, l.ks, l.k, l.b, l.ke, l.be
     );
     let poly: Vec<String> = p.char_poly.iter().map(|c| format!("{c:+.10e}")).collect();
     println!(
@@ -68,7 +82,26 @@ pub fn print_summary(l: &LoopArgs, p: &Prediction) {
         "verdict: {}   (roots say: {})   max |root| = {:.8}",
         p.verdict, p.roots_verdict, p.max_root_modulus
     );
-    if let Some(r) = &p.jury.reason {
+    println!(
+        "decided by: {} ({}){}",
+        match p.decision.method {
+            sim::stability::Method::JuryF64 => "the f64 Jury table, every comparison certified",
+            sim::stability::Method::Winding => "the certified winding count",
+        },
+        p.decision.reason,
+        match p.rho_certified {
+            Some([lo, hi]) => format!("; certified {lo:.8} <= rho < {hi:.8}"),
+            None => String::new(),
+        }
+    );
+    if p.jury.verdict != p.verdict {
+        println!(
+            "the plain f64 Jury table says {} ({}): its rows lose their accuracy at degree {}, so it does not decide here",
+            p.jury.verdict,
+            p.jury.reason.as_deref().unwrap_or(""),
+            p.char_poly.len().saturating_sub(1)
+        );
+    } else if let Some(r) = &p.jury.reason {
         println!("jury: {r}");
     }
     let dp = &p.dominant_pole;

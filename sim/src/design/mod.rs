@@ -2,12 +2,16 @@
 //!
 //! * [`margins`] — maps of the regions stable at d, stable at d + 1 and with
 //!   ρ ≤ 1 − ε, and the recommended point in all three (`hapticnet design`).
+//! * [`delay_margin`] — the largest delay at which a coupling is still stable
+//!   (`hapticnet margin`), by an exhaustive search over the delay range.
 //! * [`thesis_point`] — the thesis's own pick for a VE, to mark on the maps.
 //! * [`recommend`] — the small-grid search `hapticnet run` uses for its default.
 
+pub mod delay_margin;
 pub mod margins;
 pub mod thesis_point;
 
+pub use delay_margin::{delay_margin, margin_map, DelayMargin, MarginError};
 pub use margins::{design, design_work_units, evaluate, Design, PointClass, PointReport};
 pub use thesis_point::thesis_pick;
 

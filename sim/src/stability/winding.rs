@@ -7,14 +7,16 @@
 //! point `z` of it has `|z − c| ≤ δ = r h`) the whole image lies in a disk that
 //! excludes 0:
 //!
-//! `|P(z) − v| ≤ e₀ + (|v′| + e₁) δ + ½ M₂ δ² ≤ ½ |v|`,
+//! `|P(z) − v| ≤ e₀ + (|v′| + e₁) δ + (|v″|/2 + e₂) δ² + M₃ δ³/6 ≤ 0.9 |v|`,
 //!
-//! where `v`, `v′` are the computed `P(c)`, `P′(c)` (Horner in f64), `e₀`, `e₁` their
-//! a-priori rounding-error bounds, and `M₂ = Σ j(j−1)|a_j| r^{j−2}` bounds `|P″|` on
-//! the disk `|w| ≤ r`, which holds every chord of the arc (Taylor with remainder). Then
-//! the argument of `P` varies by less than π/6 over each arc, so the argument change
-//! between the centres of neighbouring arcs (which share a boundary point) is less than
-//! π/3 and equals the principal value of `arg(v_{k+1}/v_k)`. The sum of these, over
+//! where `v`, `v′`, `v″` are the computed `P(c)`, `P′(c)`, `P″(c)` (Horner in f64),
+//! `e₀`, `e₁`, `e₂` their a-priori rounding-error bounds, and
+//! `M₃ = Σ j(j−1)(j−2)|a_j| r^{j−3}` bounds `|P‴|` on the disk `|w| ≤ r`, which holds
+//! every chord of the arc (Taylor with remainder). Then
+//! the argument of `P` stays within asin(0.9) ≈ 1.12 rad of `arg v` over each arc, so
+//! the argument change between the centres of neighbouring arcs (which share a
+//! boundary point) is less than 2.24 rad < π and equals the principal value of
+//! `arg(v_{k+1}/v_k)`. The sum of these, over
 //! 2π, is the winding number exactly.
 //!
 //! **Rounding bounds.** For Horner's rule on complex `z` with `|z| ≤ r`,
@@ -40,6 +42,11 @@ const U: f64 = f64::EPSILON / 2.0;
 /// Smallest arc half-width, rad, before the count is refused (a zero is on the circle
 /// within the rounding bound).
 const MIN_HALF_WIDTH: f64 = 1e-11;
+
+/// The image of each arc lies in a disk of radius at most `ACCEPT·|v|` about the
+/// computed centre value `v`: its argument varies by at most asin(0.9) ≈ 1.12 rad, so
+/// two neighbouring arcs together by less than π (2.24 rad).
+const ACCEPT: f64 = 0.9;
 
 /// Slack added to every arc's half-width, rad, so that arcs computed with rounded
 /// angles still overlap and cover the circle.
@@ -76,17 +83,19 @@ pub fn default_budget(n: usize) -> usize {
     200 * (n + 1) + 20_000
 }
 
-/// `P(z)` and `P′(z)` by Horner's rule on ascending coefficients.
+/// `P(z)`, `P′(z)` and `P″(z)/2` by Horner's rule on ascending coefficients.
 #[inline]
-fn horner2(asc: &[f64], z: Complex<f64>) -> (Complex<f64>, Complex<f64>) {
+fn horner3(asc: &[f64], z: Complex<f64>) -> (Complex<f64>, Complex<f64>, Complex<f64>) {
     let n = asc.len() - 1;
     let mut p = Complex::new(asc[n], 0.0);
     let mut dp = Complex::new(0.0, 0.0);
+    let mut hp = Complex::new(0.0, 0.0);
     for &a in asc[..n].iter().rev() {
+        hp = hp * z + dp;
         dp = dp * z + p;
         p = p * z + a;
     }
-    (p, dp)
+    (p, dp, hp)
 }
 
 /// Counts the zeros of the polynomial with ascending coefficients `asc` strictly
@@ -115,29 +124,29 @@ pub fn zeros_inside(asc: &[f64], r: f64, max_evals: usize) -> Result<Count, Coun
     // Absolute sums at a radius slightly above r (the computed points may lie a few
     // ulps outside the circle), inflated for their own rounding.
     let rh = r * (1.0 + 8.0 * U);
-    let (mut m0, mut m1, mut m2) = (0.0f64, 0.0f64, 0.0f64);
-    let mut pw = 1.0f64; // rh^j
-    let mut pw1 = 0.0f64; // rh^(j-1)
-    let mut pw2 = 0.0f64; // rh^(j-2)
+    // m_k = Σ j(j−1)…(j−k+1) |a_j| rh^(j−k) bounds |P^(k)| on |w| ≤ rh.
+    let (mut m0, mut m1, mut m2, mut m3) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut pw = [1.0f64, 0.0, 0.0, 0.0]; // rh^j, rh^(j-1), rh^(j-2), rh^(j-3)
     for (j, &a) in asc.iter().enumerate() {
         let a = a.abs();
         let jf = j as f64;
-        m0 += a * pw;
-        m1 += jf * a * pw1;
-        m2 += jf * (jf - 1.0) * a * pw2;
-        pw2 = pw1;
-        pw1 = pw;
-        pw *= rh;
+        m0 += a * pw[0];
+        m1 += jf * a * pw[1];
+        m2 += jf * (jf - 1.0) * a * pw[2];
+        m3 += jf * (jf - 1.0) * (jf - 2.0) * a * pw[3];
+        pw = [pw[0] * rh, pw[0], pw[1], pw[2]];
     }
     let inflate = 1.0 + 8.0 * (n as f64 + 2.0) * U;
-    let (m0, m1, m2) = (m0 * inflate, m1 * inflate, m2 * inflate);
-    if !(m0.is_finite() && m1.is_finite() && m2.is_finite()) {
+    let (m0, m1, m2, m3) = (m0 * inflate, m1 * inflate, m2 * inflate, m3 * inflate);
+    if !(m0.is_finite() && m1.is_finite() && m2.is_finite() && m3.is_finite()) {
         return Err(CountError::BadInput);
     }
     let g = 16.0 * (n as f64 + 1.0) * U;
     let point_err = 8.0 * U * r;
     let e0 = g * m0 + m1 * point_err;
     let e1 = g * m1 + m2 * point_err;
+    // Error of the computed P″/2.
+    let e2 = 0.5 * (g * m2 + m3 * point_err);
 
     let two_pi = 2.0 * PI;
     let mut theta = 0.0f64;
@@ -157,17 +166,24 @@ pub fn zeros_inside(asc: &[f64], r: f64, max_evals: usize) -> Result<Count, Coun
         evals += 1;
         let c = theta + hh;
         let z = Complex::new(r * c.cos(), r * c.sin());
-        let (v, dv) = horner2(asc, z);
+        let (v, dv, hv) = horner3(asc, z);
         let delta = r * (hh + COVER_SLACK);
-        let bound = e0 + (dv.norm() + e1) * delta + 0.5 * m2 * delta * delta;
-        if bound <= 0.5 * v.norm() {
+        // Taylor at c to second order, remainder through max |P‴| ≤ m3.
+        let bound = e0
+            + (dv.norm() + e1) * delta
+            + (hv.norm() + e2) * delta * delta
+            + m3 * delta * delta * delta / 6.0;
+        if bound <= ACCEPT * v.norm() {
             match first {
                 None => first = Some(v),
                 Some(_) => total += (v * prev.conj()).arg(),
             }
             prev = v;
             theta = c + hh;
-            h = (hh * 2.0).min(PI / 8.0);
+            // Next half-width from the first-order term at this point (a guess, not
+            // part of the proof: the test above is), between hh/2 and 2hh.
+            let guess = 0.6 * ACCEPT * v.norm() / (r * (dv.norm() + e1) + f64::MIN_POSITIVE);
+            h = guess.clamp(hh / 2.0, 2.0 * hh).min(PI / 8.0);
         } else {
             h = hh / 2.0;
         }

@@ -1,0 +1,127 @@
+//! `hapticnet margin`: the largest cross-path delay at which a coupling is still
+//! stable, with ρ on both sides of it (search rules: `sim::design::delay_margin`).
+
+use super::delay_args::DelayArgs;
+use anyhow::{Context, Result};
+use clap::Args;
+use sim::design::{delay_margin, DelayMargin};
+use sim::lti::max_modulus;
+use sim::netloop::charpoly::char_poly;
+use sim::netloop::config::MAX_DELAY_TICKS;
+use sim::netloop::LoopConfig;
+use sim::plant::{Axis, PlantSpec};
+
+/// Arguments of `margin`.
+#[derive(Debug, Args)]
+pub struct MarginArgs {
+    /// Plant: thesis-x|y|z, derived-x|y|z, first-order[:K,m,b], tf:NUM/DEN.
+    #[arg(long, default_value = "thesis-x")]
+    pub plant: String,
+    /// VE spring k, N/m.
+    #[arg(long, allow_negative_numbers = true)]
+    pub k: f64,
+    /// VE damper b, N·s/m.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub b: f64,
+    /// Coupling spring Ke, N/m.
+    #[arg(long, allow_negative_numbers = true)]
+    pub ke: f64,
+    /// Coupling damper be, N·s/m.
+    #[arg(long, allow_negative_numbers = true)]
+    pub be: f64,
+    /// Sample period T, s.
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
+    pub period: f64,
+    /// Plant input gain Ks.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    pub ks: f64,
+    /// First delay searched, ticks.
+    #[arg(long, default_value_t = 1)]
+    pub from: usize,
+    /// Last delay searched, ticks (at most 1000).
+    #[arg(long, default_value_t = MAX_DELAY_TICKS)]
+    pub to: usize,
+    /// Go on past the first unstable delay to --to and list delays stable again.
+    #[arg(long)]
+    pub scan_all: bool,
+    #[command(flatten)]
+    pub delay_args: DelayArgs,
+    /// Print one JSON object instead of a summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// ρ at cross-path delay `d` (companion-matrix roots).
+fn rho_at(template: &LoopConfig, axis: Axis, d: usize) -> Result<f64> {
+    let c = sim::design::delay_margin::with_cross_delay(template, d);
+    Ok(max_modulus(&char_poly(&c, axis)?.roots()))
+}
+
+/// Runs `margin`.
+pub fn run(a: &MarginArgs) -> Result<std::process::ExitCode> {
+    let plant = PlantSpec::parse(&a.plant).context("--plant")?;
+    let axis = a.delay_args.axis_for(&plant)?;
+    let template = LoopConfig::symmetric(plant, a.period, a.from, a.ke, a.be, a.k, a.b, a.ks);
+    template.validate().context("invalid loop parameters")?;
+    let m: DelayMargin = delay_margin(&template, axis, a.from, a.to, a.scan_all)?;
+    let rho_last = m
+        .largest_stable
+        .map(|d| rho_at(&template, axis, d))
+        .transpose()?;
+    let rho_first = m
+        .first_unstable
+        .map(|(d, _)| rho_at(&template, axis, d))
+        .transpose()?;
+    let ms = |d: usize| d as f64 * a.period * 1e3;
+    if a.json {
+        let j = serde_json::json!({
+            "plant": a.plant, "axis": axis.suffix(), "period_s": a.period, "k": a.k, "b": a.b,
+            "ke": a.ke, "be": a.be, "ks": a.ks,
+            "delays_covered": "the cross-path delay d of both directions (force path undelayed)",
+            "search": m,
+            "largest_stable_ms": m.largest_stable.map(ms),
+            "rho_at_largest_stable": rho_last,
+            "first_unstable_ms": m.first_unstable.map(|(d, _)| ms(d)),
+            "rho_at_first_unstable": rho_first,
+        });
+        println!("{}", serde_json::to_string_pretty(&j)?);
+        return Ok(std::process::ExitCode::SUCCESS);
+    }
+    println!(
+        "{} axis {}, T = {} s, k = {} N/m, b = {} N·s/m, Ke = {} N/m, be = {} N·s/m; cross-path delay d searched over {}..={} ticks",
+        a.plant, axis.suffix(), a.period, a.k, a.b, a.ke, a.be, m.from, m.to
+    );
+    match m.largest_stable {
+        Some(n) => println!(
+            "largest stable delay: {n} ticks = {:.3} ms (stable at every d in {}..={n}), rho = {:.8}",
+            ms(n),
+            m.from,
+            rho_last.unwrap_or(f64::NAN)
+        ),
+        None => println!("not stable at d = {}: no delay margin", m.from),
+    }
+    match m.first_unstable {
+        Some((d, v)) => println!(
+            "first non-stable delay: {d} ticks = {:.3} ms ({v}), rho = {:.8}",
+            ms(d),
+            rho_first.unwrap_or(f64::NAN)
+        ),
+        None => println!(
+            "stable at every delay up to {} ticks (the search bound)",
+            m.to
+        ),
+    }
+    if m.scanned_all {
+        if m.stable_again.is_empty() {
+            println!(
+                "no delay after the first non-stable one is stable again (up to {})",
+                m.to
+            );
+        } else {
+            println!("stable again at d = {:?}", m.stable_again);
+        }
+    } else {
+        println!("(search stops at the first non-stable delay; --scan-all judges every delay up to --to)");
+    }
+    Ok(std::process::ExitCode::SUCCESS)
+}
