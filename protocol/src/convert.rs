@@ -168,6 +168,9 @@ pub fn to_loop_config(
             profile_to_sim(&w.profiles[1], csv[1], 1)?,
         ],
         force_limit_n: Some(PHANTOM_MAX_FORCE_N),
+        // The networked loop has no server-side uplink/downlink delay lines.
+        uplink: [0, 0],
+        downlink: [0, 0],
         jitter: jitter_to_sim(&w.jitter)?,
     };
     cfg.validate()?;

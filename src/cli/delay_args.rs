@@ -1,5 +1,6 @@
 //! Flags shared by `predict`, `design` and `margin` for which loop is analysed:
-//! the axis (`--axis x|y|z`).
+//! the axis (`--axis x|y|z`) and the force-path delays (`--uplink-ticks`,
+//! `--downlink-ticks`; model in `sim::netloop::charpoly`).
 
 use anyhow::{bail, Result};
 use clap::Args;
@@ -13,6 +14,25 @@ pub struct DelayArgs {
     /// (--plant thesis-y --axis z) is an error.
     #[arg(long, value_parser = parse_axis)]
     pub axis: Option<Axis>,
+    /// Uplink delay u, ticks (client to server): `U` for both users or `U1,U2`.
+    /// The cross path becomes d + u_j + w_i.
+    #[arg(long, value_parser = parse_pair)]
+    pub uplink_ticks: Option<[usize; 2]>,
+    /// Downlink delay w, ticks (server to client): `W` for both users or `W1,W2`.
+    #[arg(long, value_parser = parse_pair)]
+    pub downlink_ticks: Option<[usize; 2]>,
+}
+
+fn parse_pair(s: &str) -> Result<[usize; 2], String> {
+    let v: Vec<usize> = s
+        .split(',')
+        .map(|t| t.trim().parse::<usize>().map_err(|e| format!("'{t}': {e}")))
+        .collect::<Result<_, _>>()?;
+    match v[..] {
+        [a] => Ok([a, a]),
+        [a, b] => Ok([a, b]),
+        _ => Err(format!("'{s}': expected N or N1,N2 ticks")),
+    }
 }
 
 fn parse_axis(s: &str) -> Result<Axis, String> {
@@ -33,6 +53,19 @@ pub fn fixed_axis(p: &PlantSpec) -> Option<Axis> {
 }
 
 impl DelayArgs {
+    /// Sets the force-path delays of `cfg` from the flags (unset flags leave them)
+    /// and validates the result.
+    pub fn apply(&self, cfg: &mut sim::netloop::LoopConfig) -> Result<()> {
+        if let Some(u) = self.uplink_ticks {
+            cfg.uplink = u;
+        }
+        if let Some(w) = self.downlink_ticks {
+            cfg.downlink = w;
+        }
+        cfg.validate()
+            .map_err(|e| anyhow::anyhow!("invalid uplink/downlink delays: {e}"))
+    }
+
     /// The axis to analyse for `plant`: `--axis`, else the plant's own, else x; an
     /// error when both are given and differ (the loop on one axis has one plant).
     pub fn axis_for(&self, plant: &PlantSpec) -> Result<Axis> {
@@ -61,7 +94,7 @@ mod tests {
     #[test]
     fn axis_rules() {
         let y = PlantSpec::parse("thesis-y").unwrap();
-        let none = DelayArgs { axis: None };
+        let none = DelayArgs::default();
         assert_eq!(none.axis_for(&y).unwrap(), Axis::Y);
         assert_eq!(
             none.axis_for(&PlantSpec::parse("first-order").unwrap())

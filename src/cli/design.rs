@@ -261,8 +261,17 @@ pub fn run(a: &DesignArgs) -> Result<std::process::ExitCode> {
         a.epsilon.is_finite() && a.epsilon > 0.0 && a.epsilon < 1.0,
         "--epsilon must be in (0, 1)"
     );
-    let template = LoopConfig::symmetric(plant, a.period, a.delay, 1.0, 0.0, a.k, a.b, a.ks);
+    let mut template = LoopConfig::symmetric(plant, a.period, a.delay, 1.0, 0.0, a.k, a.b, a.ks);
     template.validate().context("invalid loop parameters")?;
+    a.delay_args.apply(&mut template)?;
+    if template.has_force_path_delay() {
+        println!(
+            "designing for uplink {:?} and downlink {:?} ticks: cross paths {:?} ticks; d + 1 and the margins vary the base delay d",
+            template.uplink,
+            template.downlink,
+            template.cross_delays()
+        );
+    }
     let grid = parse_grid(&a.grid)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("create {}", a.out.display()))?;
     let bar = indicatif::ProgressBar::new(design_work_units(&grid));
@@ -364,6 +373,7 @@ pub fn run(a: &DesignArgs) -> Result<std::process::ExitCode> {
     let json = serde_json::json!({
         "plant": a.plant, "axis": format!("{axis:?}"), "period_s": a.period, "k": a.k, "b": a.b,
         "ks": a.ks, "delay": a.delay, "epsilon": a.epsilon,
+        "uplink_ticks": template.uplink, "downlink_ticks": template.downlink,
         "grid": {"ke_min": grid.ke.first(), "ke_max": grid.ke.last(), "ke_points": grid.ke.len(),
                  "be_min": grid.be.first(), "be_max": grid.be.last(), "be_points": grid.be.len()},
         "counts": {"unstable_at_d": d.counts[0], "stable_at_d_only": d.counts[1],

@@ -61,8 +61,17 @@ fn rho_at(template: &LoopConfig, axis: Axis, d: usize) -> Result<f64> {
 pub fn run(a: &MarginArgs) -> Result<std::process::ExitCode> {
     let plant = PlantSpec::parse(&a.plant).context("--plant")?;
     let axis = a.delay_args.axis_for(&plant)?;
-    let template = LoopConfig::symmetric(plant, a.period, a.from, a.ke, a.be, a.k, a.b, a.ks);
+    let mut template = LoopConfig::symmetric(plant, a.period, a.from, a.ke, a.be, a.k, a.b, a.ks);
     template.validate().context("invalid loop parameters")?;
+    a.delay_args.apply(&mut template)?;
+    let covered = if template.has_force_path_delay() {
+        format!(
+            "the base delay d of the cross path; uplink {:?} and downlink {:?} ticks fixed, so the cross path is d + u_j + w_i",
+            template.uplink, template.downlink
+        )
+    } else {
+        "the cross-path delay d of both directions (force path undelayed)".to_string()
+    };
     let m: DelayMargin = delay_margin(&template, axis, a.from, a.to, a.scan_all)?;
     let rho_last = m
         .largest_stable
@@ -77,7 +86,7 @@ pub fn run(a: &MarginArgs) -> Result<std::process::ExitCode> {
         let j = serde_json::json!({
             "plant": a.plant, "axis": axis.suffix(), "period_s": a.period, "k": a.k, "b": a.b,
             "ke": a.ke, "be": a.be, "ks": a.ks,
-            "delays_covered": "the cross-path delay d of both directions (force path undelayed)",
+            "delays_covered": covered, "uplink_ticks": template.uplink, "downlink_ticks": template.downlink,
             "search": m,
             "largest_stable_ms": m.largest_stable.map(ms),
             "rho_at_largest_stable": rho_last,
@@ -88,7 +97,7 @@ pub fn run(a: &MarginArgs) -> Result<std::process::ExitCode> {
         return Ok(std::process::ExitCode::SUCCESS);
     }
     println!(
-        "{} axis {}, T = {} s, k = {} N/m, b = {} N·s/m, Ke = {} N/m, be = {} N·s/m; cross-path delay d searched over {}..={} ticks",
+        "{} axis {}, T = {} s, k = {} N/m, b = {} N·s/m, Ke = {} N/m, be = {} N·s/m; d searched over {}..={} ticks: {covered}",
         a.plant, axis.suffix(), a.period, a.k, a.b, a.ke, a.be, m.from, m.to
     );
     match m.largest_stable {
@@ -124,4 +133,38 @@ pub fn run(a: &MarginArgs) -> Result<std::process::ExitCode> {
         println!("(search stops at the first non-stable delay; --scan-all judges every delay up to --to)");
     }
     Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// The note `run` prints after its design: the grid it settled on (and whether an
+/// edge binds) and the designed coupling's delay margin.
+pub fn design_note(template: &LoopConfig, w: &sim::design::WidenedRecommendation) -> String {
+    let mut c = template.clone();
+    c.couplings = [sim::netloop::Coupling {
+        ke: w.pick.ke,
+        be: w.pick.be,
+    }; 2];
+    let grid = format!(
+        "; grid Ke <= {} N/m, be <= {} N·s/m{}",
+        w.grid_top.0,
+        w.grid_top.1,
+        match &w.binding_edge {
+            Some(e) => format!(" (widened {}x, still binding at the top of {e})", w.widened),
+            None if w.widened > 0 =>
+                format!(" (widened {}x until the optimum was inside)", w.widened),
+            None => String::new(),
+        }
+    );
+    let axis = Axis::X;
+    let margin = match delay_margin(&c, axis, 1, MAX_DELAY_TICKS, false) {
+        Ok(m) => match (m.largest_stable, m.first_unstable) {
+            (Some(n), Some((f, _))) => format!(
+                "; delay margin {n} ticks = {:.1} ms (unstable from {f})",
+                n as f64 * template.period_s * 1e3
+            ),
+            (Some(n), None) => format!("; stable at every delay up to {n} ticks"),
+            (None, _) => "; no delay margin".into(),
+        },
+        Err(e) => format!("; delay margin not computed: {e}"),
+    };
+    grid + &margin
 }

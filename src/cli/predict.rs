@@ -39,7 +39,8 @@ struct PredictJson<'a> {
 
 /// Runs `predict`.
 pub fn run(a: &PredictArgs) -> Result<std::process::ExitCode> {
-    let cfg = a.loop_args.to_config()?;
+    let mut cfg = a.loop_args.to_config()?;
+    a.delay_args.apply(&mut cfg)?;
     let axis = a.delay_args.axis_for(&cfg.plants[0])?;
     let p = predict(&cfg, axis)?;
     if a.json {

@@ -150,11 +150,17 @@ fn session_args(a: &RunArgs) -> Result<SessionArgs> {
     if !thesis && (a.ke.is_none() || a.be.is_none()) {
         let template = s.loop_config()?;
         let (ke, be) = sim::design::main_job_grid();
-        let r = sim::design::recommend(&template, &ke, &be)
+        let w = sim::design::recommend_widening(&template, &ke, &be, 3)
             .context("no (Ke, be) on the design grid is stable with a one-tick margin")?;
+        let r = w.pick;
         println!(
-            "design: Ke = {} N/m, be = {} N·s/m (rho = {:.4} at d = {}, {:.4} at d + 1)",
-            r.ke, r.be, r.rho_d, s.delay, r.rho_d_plus_1
+            "design: Ke = {} N/m, be = {} N·s/m (rho = {:.4} at d = {}, {:.4} at d + 1){}",
+            r.ke,
+            r.be,
+            r.rho_d,
+            s.delay,
+            r.rho_d_plus_1,
+            super::margin::design_note(&template, &w)
         );
         s.ke = r.ke;
         s.be = r.be;

@@ -29,6 +29,19 @@
 //! from rest (the integrated velocity always equals the device displacement).
 //! Both are bounded and do not affect the response to R from rest; see
 //! [`super::state_matrix`] for the eigenvalue cross-check.
+//!
+//! **Uplink and downlink delays** (issue #14). With `u_i` ticks from user i to the
+//! server and `w_i` back, the server's force is `C^s = VE·H3·(z^{−u_1} Y_1 − z^{−u_2} Y_2)`
+//! and user i applies `z^{−w_i} C^s` (with the sign of user i). Following the loop
+//! through `C^s` instead of `C_1` gives the same scalar loop with
+//! `A_1 = (h_1 z^{−p11} + h_2 z^{−p12})/(z−1)`, `A_2 = (h_1 z^{−p21} + h_2 z^{−p22})/(z−1)`,
+//! `p11 = w_1 + u_1`, `p12 = w_1 + u_2 + d12`, `p21 = w_2 + u_1 + d21`, `p22 = w_2 + u_2`,
+//! where d21, d12 are the cross paths [`LoopConfig::cross_delays`]
+//! (`d21 = d + u_2 + w_1`). With `Q_i = A_i (z−1) z^{M_i}`, `M_i = max(p_i1, p_i2)`:
+//! `P = 2 ved (z−1)^{2−s} z^{M_1+M_2} d_1 d_2 + Ks T ven (z+1)[Q_1 z^{M_2} (z−1)^{s_1−s} n_1 d_2 + Q_2 z^{M_1} (z−1)^{s_2−s} n_2 d_1]`,
+//! which is the polynomial above when u = w = 0. Symmetric (u_1 = u_2 = u,
+//! w_1 = w_2 = w): `P_sym = 2 ved (z−1)^{2−s} z^{d'+u+w} d + 2 Ks T ven (z+1)(z^{d'} + 1) n h`
+//! with `d' = d + u + w`.
 
 use super::config::LoopConfig;
 use crate::lti::{c2d_zoh_factored, FactoredZoh, Poly};
@@ -93,19 +106,24 @@ pub fn char_poly_general_raw(cfg: &LoopConfig, axis: Axis) -> Result<Poly, CharP
     let (ven, ved) = ve_polys(cfg);
     let h1 = coupling_num(cfg, 0);
     let h2 = coupling_num(cfg, 1);
-    let d21 = cfg.delays[0];
-    let d12 = cfg.delays[1];
+    let [d21, d12] = cfg.cross_delays();
+    let [u1, u2] = cfg.uplink;
+    let [w1, w2] = cfg.downlink;
+    // A_1 = (h_1 z^{−p11} + h_2 z^{−p12})/(z−1), A_2 = (h_1 z^{−p21} + h_2 z^{−p22})/(z−1)
+    // (module docs); Q_i = A_i (z−1) z^{M_i}, M_i the larger exponent.
+    let (p11, p12) = (w1 + u1, w1 + u2 + d12);
+    let (p21, p22) = (w2 + u1 + d21, w2 + u2);
+    let (m1, m2) = (p11.max(p12), p21.max(p22));
+    let q1 = h1.shift(m1 - p11).add(&h2.shift(m1 - p12));
+    let q2 = h1.shift(m2 - p21).add(&h2.shift(m2 - p22));
     let s = g1.z_minus_1.min(g2.z_minus_1);
-    let term1 = h1
-        .shift(d12)
-        .add(&h2)
-        .shift(d21)
+    let term1 = q1
+        .shift(m2)
         .mul(&zm1().pow(g1.z_minus_1 - s))
         .mul(&g1.num)
         .mul(&g2.den);
-    let term2 = h1
-        .add(&h2.shift(d21))
-        .shift(d12)
+    let term2 = q2
+        .shift(m1)
         .mul(&zm1().pow(g2.z_minus_1 - s))
         .mul(&g2.num)
         .mul(&g1.den);
@@ -113,7 +131,7 @@ pub fn char_poly_general_raw(cfg: &LoopConfig, axis: Axis) -> Result<Poly, CharP
     let left = ved
         .scale(2.0)
         .mul(&zm1().pow(2 - s))
-        .shift(d12 + d21)
+        .shift(m1 + m2)
         .mul(&g1.den)
         .mul(&g2.den);
     let right = ven.scale(cfg.ks * t).mul(&Poly::linear_root(-1.0)).mul(&w);
@@ -133,9 +151,15 @@ pub fn char_poly_symmetric_raw(cfg: &LoopConfig, axis: Axis) -> Result<Poly, Cha
     let g = discrete_plant(&cfg.plants[0], axis, t)?;
     let (ven, ved) = ve_polys(cfg);
     let h = coupling_num(cfg, 0);
-    let d = cfg.delays[0];
+    let d = cfg.cross_delays()[0];
+    // Force-path delay u + w (the same for both users in the symmetric case).
+    let f = cfg.uplink[0] + cfg.downlink[0];
     let s = g.z_minus_1;
-    let left = ved.scale(2.0).mul(&zm1().pow(2 - s)).shift(d).mul(&g.den);
+    let left = ved
+        .scale(2.0)
+        .mul(&zm1().pow(2 - s))
+        .shift(d + f)
+        .mul(&g.den);
     let zd1 = Poly::monomial(d).add(&Poly::constant(1.0));
     let right = ven
         .scale(2.0 * cfg.ks * t)

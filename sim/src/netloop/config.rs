@@ -125,6 +125,15 @@ pub struct LoopConfig {
     /// Tick-domain jitter of the cross path (None: exactly `delays` ticks).
     #[serde(default)]
     pub jitter: Option<super::jitter::TickJitter>,
+    /// Uplink delay `u_i` of each user, ticks: at its tick m the server uses user i's
+    /// coupling output `Y_i` of tick `m − u_i`. 0 (the default) is today's lockstep
+    /// loop, bit for bit. See [`LoopConfig::cross_delays`].
+    #[serde(default)]
+    pub uplink: [usize; 2],
+    /// Downlink delay `w_i` of each user, ticks: the VE force user i applies at tick
+    /// n is the server's of tick `n − w_i`. 0 (the default) is today's loop.
+    #[serde(default)]
+    pub downlink: [usize; 2],
 }
 
 /// Why a configuration was refused.
@@ -152,6 +161,9 @@ pub enum ConfigError {
     /// [`MAX_DELAY_TICKS`].
     #[error("delay of {0} ticks is beyond the supported {max} ticks", max = MAX_DELAY_TICKS)]
     DelayTooLong(u64),
+    /// Uplink/downlink delays together with tick-domain jitter (not modelled).
+    #[error("uplink/downlink delays cannot be combined with tick-domain jitter")]
+    ForcePathWithJitter,
 }
 
 /// Longest cross-path delay a loop may have, ticks (1 s at 1 kHz, 10 s at the thesis's
@@ -199,7 +211,25 @@ impl LoopConfig {
             ],
             force_limit_n: None,
             jitter: None,
+            uplink: [0, 0],
+            downlink: [0, 0],
         }
+    }
+
+    /// The cross-path delays the loop runs with, ticks: `[d21, d12]` with
+    /// `d21 = delays[0] + u_2 + w_1` (user 2's velocity goes up, is relayed at the
+    /// server's tick — the `delays` part, 1 in lockstep — and comes down to user 1)
+    /// and `d12 = delays[1] + u_1 + w_2`. Equal to `delays` when u = w = 0.
+    pub fn cross_delays(&self) -> [usize; 2] {
+        [
+            self.delays[0] + self.uplink[1] + self.downlink[0],
+            self.delays[1] + self.uplink[0] + self.downlink[1],
+        ]
+    }
+
+    /// True when the loop has uplink or downlink delays.
+    pub fn has_force_path_delay(&self) -> bool {
+        self.uplink != [0, 0] || self.downlink != [0, 0]
     }
 
     /// Checks every parameter; returns the first problem found.
@@ -246,6 +276,12 @@ impl LoopConfig {
         };
         for &d in &self.delays {
             too_long(d as u64)?;
+        }
+        for d in self.cross_delays() {
+            too_long(d as u64)?;
+        }
+        if self.jitter.is_some() && self.has_force_path_delay() {
+            return Err(ConfigError::ForcePathWithJitter);
         }
         if let Some(j) = &self.jitter {
             for &d in &self.delays {
@@ -306,6 +342,8 @@ impl LoopConfig {
         self.plants[0] == self.plants[1]
             && self.couplings[0] == self.couplings[1]
             && self.delays[0] == self.delays[1]
+            && self.uplink[0] == self.uplink[1]
+            && self.downlink[0] == self.downlink[1]
     }
 }
 

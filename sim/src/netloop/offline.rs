@@ -1,6 +1,11 @@
 //! The offline execution of the loop with the nominal schedule: every user sees the
 //! other's velocity exactly `d` ticks late and applies the VE force of the same tick.
 //! This is the "one model" that the networked lockstep run must reproduce bit for bit.
+//!
+//! With uplink/downlink delays (`LoopConfig::uplink`, `downlink`) the server's VE step
+//! at tick m uses `Y_i[m − u_i]` and user i applies the server force of tick `n − w_i`;
+//! the cross path is then `LoopConfig::cross_delays` long. Zero-length delay lines
+//! return their input, so u = w = 0 is the plain loop bit for bit.
 
 use super::config::{ConfigError, LoopConfig};
 use super::delay::DelayLine;
@@ -15,8 +20,15 @@ pub struct LoopState {
     cfg: LoopConfig,
     users: [UserSide; 2],
     ve: VeState,
-    /// `delays[0]` delays X₂ for user 1 (d21); `delays[1]` delays X₁ for user 2 (d12).
+    /// `delays[0]` delays X₂ for user 1 (d21); `delays[1]` delays X₁ for user 2 (d12);
+    /// their lengths are [`LoopConfig::cross_delays`].
     delays: [DelayLine; 2],
+    /// Uplink lines: `Y_i` on its way to the server (u_i ticks).
+    uplink: [DelayLine; 2],
+    /// Downlink lines: the server's `C_i` on its way to user i (w_i ticks).
+    downlink: [DelayLine; 2],
+    /// [`LoopConfig::cross_delays`].
+    cross: [usize; 2],
     /// With tick-domain jitter: each user's recent velocities by tick modulo the
     /// length, which [`TickJitter::source_tick`](super::jitter::TickJitter::source_tick)
     /// picks from (the server relays from its own history with the same function).
@@ -76,7 +88,10 @@ impl LoopState {
         Ok(LoopState {
             users: [UserSide::new(cfg, 0)?, UserSide::new(cfg, 1)?],
             ve: VeState::default(),
-            delays: [DelayLine::new(cfg.delays[0]), DelayLine::new(cfg.delays[1])],
+            delays: cfg.cross_delays().map(DelayLine::new),
+            uplink: cfg.uplink.map(DelayLine::new),
+            downlink: cfg.downlink.map(DelayLine::new),
+            cross: cfg.cross_delays(),
             history: match &cfg.jitter {
                 Some(j) => {
                     let len = j.history_ticks(cfg.delays[0].max(cfg.delays[1]));
@@ -122,14 +137,18 @@ impl LoopState {
             None => (
                 self.delays[0].push(x2),
                 self.delays[1].push(x1),
-                lag(cfg.delays[0]),
-                lag(cfg.delays[1]),
+                lag(self.cross[0]),
+                lag(self.cross[1]),
             ),
             Some(j) => jittered(&mut self.history, j, cfg.delays, n, x1, x2),
         };
         let (o1, y1) = self.users[0].couple(cfg, x1, xj1);
         let (o2, y2) = self.users[1].couple(cfg, x2, xj2);
-        let (c1, c2, v) = ve_step(&mut self.ve, &cfg.ve, t, y1, y2);
+        let y1s = self.uplink[0].push(y1);
+        let y2s = self.uplink[1].push(y2);
+        let (c1s, c2s, v) = ve_step(&mut self.ve, &cfg.ve, t, y1s, y2s);
+        let c1 = self.downlink[0].push(c1s);
+        let c2 = self.downlink[1].push(c2s);
         let a1 = self.users[0].actuate(cfg, n, c1);
         let a2 = self.users[1].actuate(cfg, n, c2);
         self.tick += 1;
@@ -143,7 +162,7 @@ impl LoopState {
         u.y = y1;
         u.c = c1;
         u.xj_tick = src1;
-        u.c_tick = Some(n);
+        u.c_tick = n.checked_sub(cfg.downlink[0] as u64);
         u.late_us = 0.0;
         u.flags = a1.flags;
         u.po_energy_j = a1.po_energy_j;
@@ -156,25 +175,27 @@ impl LoopState {
         u.y = y2;
         u.c = c2;
         u.xj_tick = src2;
-        u.c_tick = Some(n);
+        u.c_tick = n.checked_sub(cfg.downlink[1] as u64);
         u.late_us = 0.0;
         u.flags = a2.flags;
         u.po_energy_j = a2.po_energy_j;
         let sv = &mut out.server;
         sv.tick = n;
         sv.t_s = t_s;
-        sv.y1 = y1;
-        sv.y2 = y2;
+        sv.y1 = y1s;
+        sv.y2 = y2s;
         sv.v = v;
-        sv.c1 = c1;
-        sv.y1_tick = Some(n);
-        sv.y2_tick = Some(n);
+        sv.c1 = c1s;
+        sv.y1_tick = n.checked_sub(cfg.uplink[0] as u64);
+        sv.y2_tick = n.checked_sub(cfg.uplink[1] as u64);
         sv.flags = 0;
     }
 
     /// Flattens the loop state of axis `axis` (linear plants only) in the order:
     /// plant 1, plant 2, Y₁[n−1], O₁[n−1], Y₂[n−1], O₂[n−1], V[n−1], e[n−1],
-    /// delay line 1 (oldest first), delay line 2. Returns None for nonlinear devices.
+    /// delay line 1 (oldest first), delay line 2, uplink 1, uplink 2, downlink 1,
+    /// downlink 2 (the last four empty without force-path delays). Returns None for
+    /// nonlinear devices.
     pub fn state_vector(&self, axis: usize) -> Option<Vec<f64>> {
         let mut v = Vec::new();
         for u in &self.users {
@@ -189,7 +210,7 @@ impl LoopState {
         }
         v.push(self.ve.v_prev[axis]);
         v.push(self.ve.e_prev[axis]);
-        for d in &self.delays {
+        for d in self.delays.iter().chain(&self.uplink).chain(&self.downlink) {
             v.extend(d.contents().iter().map(|s| s[axis]));
         }
         Some(v)
@@ -219,7 +240,12 @@ impl LoopState {
         self.ve.v_prev[axis] = *v.get(i)?;
         self.ve.e_prev[axis] = *v.get(i + 1)?;
         i += 2;
-        for d in &mut self.delays {
+        for d in self
+            .delays
+            .iter_mut()
+            .chain(&mut self.uplink)
+            .chain(&mut self.downlink)
+        {
             let mut c = d.contents();
             for s in c.iter_mut() {
                 s[axis] = *v.get(i)?;
