@@ -9,6 +9,7 @@
 
 mod codec;
 mod jury;
+mod jury_delay;
 mod net;
 pub(crate) use net::pct;
 mod rt;

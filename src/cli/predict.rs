@@ -87,6 +87,8 @@ pub fn print_summary(l: &LoopArgs, p: &Prediction) {
         "decided by: {} ({}){}",
         match p.decision.method {
             sim::stability::Method::JuryF64 => "the f64 Jury table, every comparison certified",
+            sim::stability::Method::JuryF64Scaled =>
+                "the f64 Jury table of P((1 -/+ tol) z), every comparison certified",
             sim::stability::Method::Winding => "the certified winding count",
         },
         p.decision.reason,

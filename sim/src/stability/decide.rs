@@ -10,7 +10,12 @@
 //! ([`super::jury_checked`]): if every comparison is certain and none is tight, its
 //! verdict stands (method [`Method::JuryF64`]). This is the fast path of the maps; at
 //! the thesis's d = 1 nearly every point is decided here.
-//! 2. Otherwise the certified winding count ([`super::winding`]) on `|z| = 1 − tol`
+//! 2. Otherwise (a comparison tight or uncertain: typically a zero on the unit circle,
+//! such as Ke = 0's zero at z = 1) the same checked table on the scaled polynomials
+//! `P((1 − tol) z)` (stable ⇒ every zero below 1 − tol) and `P((1 + tol) z)` (not
+//! stable ⇒ a zero at or beyond 1 + tol; stable ⇒ the zero is in the band: marginal),
+//! with the scaling's rounding in the error bound (method [`Method::JuryF64Scaled`]).
+//! 3. Otherwise the certified winding count ([`super::winding`]) on `|z| = 1 − tol`
 //! (all n zeros inside ⇒ stable), then on `|z| = 1 + tol` (fewer than n inside ⇒
 //! unstable); otherwise marginal (method [`Method::Winding`]).
 //!
@@ -19,7 +24,7 @@
 //! and step 2 decides; the winding count costs O(n) points of O(n) each.
 
 use super::jury::Verdict;
-use super::jury_checked::jury_verdict_checked;
+use super::jury_checked::{jury_verdict_checked, jury_verdict_checked_scaled};
 use super::winding::{default_budget, zeros_inside, CountError};
 use serde::{Deserialize, Serialize};
 
@@ -32,6 +37,8 @@ pub const MARGINAL_TOL: f64 = 1e-9;
 pub enum Method {
     /// The f64 Jury table, every comparison certified by its error bound.
     JuryF64,
+    /// The checked f64 Jury table of the scaled polynomials `P((1 ∓ tol) z)`.
+    JuryF64Scaled,
     /// The certified winding-number count on circles `1 ∓ tol`.
     Winding,
 }
@@ -59,7 +66,48 @@ pub fn verdict(asc: &[f64]) -> Verdict {
     if let Some(v) = jury_verdict_checked(asc, MARGINAL_TOL) {
         return v;
     }
+    if let Some(d) = decide_scaled(asc, MARGINAL_TOL) {
+        return d.verdict;
+    }
     decide_winding(asc, MARGINAL_TOL).verdict
+}
+
+/// Step 2 of the rule: the checked table on `P((1 − tol) z)` and `P((1 + tol) z)`,
+/// whose zeros sit ~tol from the unit circle when `P` has one on it, so the table's
+/// comparisons are no longer tight. None when either is uncertain.
+pub fn decide_scaled(asc: &[f64], tol: f64) -> Option<Decision> {
+    let (r_in, r_out) = (1.0 - tol, 1.0 + tol);
+    let inner = jury_verdict_checked_scaled(asc, r_in)?;
+    let mk = |verdict, rho_below, rho_at_least, reason: String| Decision {
+        verdict,
+        method: Method::JuryF64Scaled,
+        degree: trimmed_degree(asc),
+        rho_below,
+        rho_at_least,
+        reason,
+    };
+    if inner == Verdict::Stable {
+        return Some(mk(
+            Verdict::Stable,
+            Some(r_in),
+            None,
+            format!("all zeros inside |z| < {r_in}"),
+        ));
+    }
+    Some(match jury_verdict_checked_scaled(asc, r_out)? {
+        Verdict::Stable => mk(
+            Verdict::Marginal,
+            Some(r_out),
+            Some(r_in),
+            format!("a zero in the band {r_in} ≤ |z| < {r_out}"),
+        ),
+        _ => mk(
+            Verdict::Unstable,
+            None,
+            Some(r_out),
+            format!("a zero at |z| ≥ {r_out}"),
+        ),
+    })
 }
 
 /// The verdict with its evidence, by the rule of the module docs.
@@ -74,7 +122,9 @@ pub fn decide(asc: &[f64]) -> Decision {
             rho_at_least: None,
             reason: "every Jury comparison certain under its rounding-error bound".into(),
         },
-        None => decide_winding(asc, MARGINAL_TOL),
+        None => {
+            decide_scaled(asc, MARGINAL_TOL).unwrap_or_else(|| decide_winding(asc, MARGINAL_TOL))
+        }
     }
 }
 
@@ -196,7 +246,11 @@ mod tests {
             assert_eq!(decide_winding(p, MARGINAL_TOL).verdict, v, "{p:?}");
             assert_eq!(verdict(p), v);
         }
-        assert_eq!(decide(&marginal).method, Method::Winding);
+        assert_eq!(decide(&marginal).method, Method::JuryF64Scaled);
+        assert_eq!(
+            decide_scaled(&marginal, MARGINAL_TOL).unwrap().verdict,
+            Verdict::Marginal
+        );
         assert_eq!(decide(&stable).method, Method::JuryF64);
     }
 

@@ -54,24 +54,72 @@ pub fn jury_verdict_checked(asc: &[f64], tol: f64) -> Option<Verdict> {
         return None;
     }
     let asc = &asc[..len];
+    dispatch::<false>(asc, n, tol, 1.0)
+}
+
+/// [`jury_verdict_checked`] of the scaled polynomial `P(r·z)` (its zeros are those of
+/// `P` divided by r, so `Some(Stable)` means every zero of `P` has modulus below r),
+/// with no tolerance: only certainty. The rounding of the scaled coefficients
+/// (`a_j r^j`, at most `(j + 1)u` relative) enters the error bound of the first row,
+/// so the answer holds for the exact `P(r·z)`.
+pub fn jury_verdict_checked_scaled(asc: &[f64], r: f64) -> Option<Verdict> {
+    let mut len = asc.len();
+    while len > 1 && asc[len - 1] == 0.0 {
+        len -= 1;
+    }
+    if len == 0 || !(r.is_finite() && r > 0.0) || asc[..len].iter().any(|c| !c.is_finite()) {
+        return None;
+    }
+    let n = len - 1;
+    if n > MAX_CHECKED_DEGREE {
+        return None;
+    }
+    dispatch::<true>(&asc[..len], n, 0.0, r)
+}
+
+/// Fixed-size rows per degree, as in [`super::jury_fast`].
+#[inline(always)]
+fn dispatch<const SCALED: bool>(asc: &[f64], n: usize, tol: f64, r: f64) -> Option<Verdict> {
     match n {
         0 => Some(Verdict::Stable),
-        1..=3 => core::<4>(asc, n, tol),
-        4..=7 => core::<8>(asc, n, tol),
-        8..=15 => core::<16>(asc, n, tol),
-        16..=31 => core::<32>(asc, n, tol),
-        _ => core::<{ MAX_CHECKED_DEGREE + 1 }>(asc, n, tol),
+        1 => core::<2, SCALED>(asc, n, tol, r),
+        2 => core::<3, SCALED>(asc, n, tol, r),
+        3 => core::<4, SCALED>(asc, n, tol, r),
+        4 => core::<5, SCALED>(asc, n, tol, r),
+        5 => core::<6, SCALED>(asc, n, tol, r),
+        6 => core::<7, SCALED>(asc, n, tol, r),
+        7 => core::<8, SCALED>(asc, n, tol, r),
+        8 => core::<9, SCALED>(asc, n, tol, r),
+        9..=15 => core::<16, SCALED>(asc, n, tol, r),
+        16..=31 => core::<32, SCALED>(asc, n, tol, r),
+        _ => core::<{ MAX_CHECKED_DEGREE + 1 }, SCALED>(asc, n, tol, r),
     }
 }
 
+/// 2^200 and 2^-200: rows are rescaled outside this range.
+const HI: f64 = 1.606_938_044_258_990_3e60;
+const LO: f64 = 6.223_015_277_861_142e-61;
+
 #[inline(always)]
-fn core<const CAP: usize>(asc: &[f64], n: usize, tol: f64) -> Option<Verdict> {
+fn core<const CAP: usize, const SCALED: bool>(
+    asc: &[f64],
+    n: usize,
+    tol: f64,
+    r: f64,
+) -> Option<Verdict> {
     let sign = if asc[n] < 0.0 { -1.0 } else { 1.0 };
     let mut row = [0.0f64; CAP];
     let mut rev = [0.0f64; CAP];
     let (mut norm, mut d1, mut dm1, mut big) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut pw = 1.0f64;
     for i in 0..=n {
-        let b = sign * asc[i];
+        let b = if SCALED {
+            let b = sign * asc[i] * pw;
+            pw *= r;
+            b
+        } else {
+            sign * asc[i]
+        };
         row[i] = b;
         rev[n - i] = b;
         norm += b.abs();
@@ -82,7 +130,14 @@ fn core<const CAP: usize>(asc: &[f64], n: usize, tol: f64) -> Option<Verdict> {
     if n % 2 == 1 {
         dm1 = -dm1;
     }
-    let e_sum = 2.0 * (n as f64 + 1.0) * U * norm * 2.0;
+    // Entries of the first row are exact, or (scaled) within 2(n + 2)u·max|b| of
+    // the exact scaled coefficients.
+    let e0 = if SCALED {
+        2.0 * (n as f64 + 2.0) * U * big
+    } else {
+        0.0
+    };
+    let e_sum = 2.0 * (n as f64 + 1.0) * U * norm * 2.0 + e0 * (n as f64 + 1.0);
     for d in [d1, dm1] {
         if d.abs() <= e_sum || d.abs() <= tol * norm.max(f64::MIN_POSITIVE) {
             return None;
@@ -91,8 +146,7 @@ fn core<const CAP: usize>(asc: &[f64], n: usize, tol: f64) -> Option<Verdict> {
             return Some(Verdict::Unstable);
         }
     }
-    // Entries of the first row are exact.
-    let (mut e, mut mm) = (0.0f64, big);
+    let (mut e, mut mm) = (e0, big + e0);
     let mut m = n;
     let mut level = 0;
     loop {
@@ -121,7 +175,7 @@ fn core<const CAP: usize>(asc: &[f64], n: usize, tol: f64) -> Option<Verdict> {
         mm *= a + 2.0 * e;
         e = e_next;
         // Exact power-of-two rescaling keeps the products finite.
-        if !(2f64.powi(-200)..=2f64.powi(200)).contains(&mm) {
+        if !(LO..=HI).contains(&mm) {
             if !mm.is_finite() || mm == 0.0 {
                 return None;
             }
@@ -166,6 +220,20 @@ mod tests {
         assert_eq!(jury_verdict_checked(&from_real_roots(&[0.5, 1.0]), t), None);
         // Degree above the stack rows.
         assert_eq!(jury_verdict_checked(&from_real_roots(&[0.5; 64]), t), None);
+        // Scaled: the root at 1 is outside radius 1 − 1e-9 and inside 1 + 1e-9.
+        let p = from_real_roots(&[0.5, 1.0]);
+        assert_eq!(
+            jury_verdict_checked_scaled(&p, 1.0 - 1e-9),
+            Some(Verdict::Unstable)
+        );
+        assert_eq!(
+            jury_verdict_checked_scaled(&p, 1.0 + 1e-9),
+            Some(Verdict::Stable)
+        );
+        assert_eq!(
+            jury_verdict_checked_scaled(&p, 0.4),
+            Some(Verdict::Unstable)
+        );
     }
 
     /// z^20 − 0.5 (all roots at 0.5^(1/20) ≈ 0.966, stable): the plain f64 table

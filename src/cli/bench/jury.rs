@@ -2,6 +2,7 @@
 //! single- and multi-threaded, against the same algorithm in numpy (vectorised
 //! over the grid) and `numpy.roots` per point, both run by python3 on the affine
 //! coefficients A, B, C computed here, so both sides test the same polynomials.
+//! The maps at d = 10, 50, 100 are in [`super::jury_delay`].
 
 use super::{best_of, Better, Ctx, Figure};
 use anyhow::{Context, Result};
@@ -15,10 +16,10 @@ use sim::stability::Verdict;
 const SCRIPT: &str = include_str!("../../../bench/python/jury_numpy.py");
 
 /// What the Python side measured.
-struct PyResult {
-    vector_s: f64,
-    counts: [u64; 3],
-    roots_s_per_point: f64,
+pub(super) struct PyResult {
+    pub(super) vector_s: f64,
+    pub(super) counts: [u64; 3],
+    pub(super) roots_s_per_point: f64,
     roots_agree: u64,
     roots_compared: u64,
     numpy: String,
@@ -37,11 +38,22 @@ fn counts(m: &JuryMap) -> [u64; 3] {
 }
 
 fn run_python(ctx: &Ctx, form: &AffineCharPoly, ke: &[f64], be: &[f64]) -> Result<PyResult> {
+    run_python_on(ctx, form, ke, be, if ctx.quick { 1000 } else { 5000 })
+}
+
+/// The numpy baselines on `form` over `ke × be`, `numpy.roots` on `roots_points`.
+pub(super) fn run_python_on(
+    ctx: &Ctx,
+    form: &AffineCharPoly,
+    ke: &[f64],
+    be: &[f64],
+    roots_points: usize,
+) -> Result<PyResult> {
     let req = serde_json::json!({
         "a": form.a, "b": form.b_ke, "c": form.c_be, "ke": ke, "be": be,
         "tol": sim::stability::JURY_REL_TOL,
         "repeats": if ctx.quick { 2 } else { 5 },
-        "roots_points": if ctx.quick { 1000 } else { 5000 },
+        "roots_points": roots_points,
     });
     let v = super::run_python(ctx, "jury_numpy.py", SCRIPT, &req)?;
     let f = |k: &str| v.get(k).and_then(|x| x.as_f64()).context(k.to_string());
@@ -82,6 +94,18 @@ pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
     let repeats = if ctx.quick { 5 } else { 10 };
     let (serial_s, serial) = best_of(repeats, || jury_map_serial(&t, Axis::X, &grid, 1.0));
     let serial = serial?;
+    // The pre-#14 path on the same points: the plain f64 table, no error bound.
+    let (plain_s, plain_stable) = best_of(repeats, || {
+        let mut buf = vec![0.0; form.len()];
+        let mut stable = 0usize;
+        for &be in &grid.be {
+            for &ke in &grid.ke {
+                form.eval_into(ke, be, &mut buf);
+                stable += usize::from(sim::stability::jury_verdict(&buf) == Verdict::Stable);
+            }
+        }
+        stable
+    });
     let (par_s, par) = best_of(repeats, || jury_map(&t, Axis::X, &grid, 1.0, &|| {}));
     let par = par?;
     let ours = counts(&serial);
@@ -134,6 +158,18 @@ pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
         )
         .note(py_note),
         Figure::new(
+            "jury_map_vs_plain_f64_ms",
+            serial_ms,
+            Some(plain_s * 1e3),
+            "ms",
+            Better::Lower,
+            "the plain f64 table (pre-#14 map path), same points",
+        )
+        .note(format!(
+            "stable points: certified rule {}, plain table {plain_stable}",
+            ours[0]
+        )),
+        Figure::new(
             "jury_map_parallel_ms",
             par_ms,
             vec_ms,
@@ -157,5 +193,8 @@ pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
             "ratio <= 0.001 (>= 1000x numpy.roots)",
             met_ratio(serial_ns_pt, roots_ns, 0.001),
         ),
-    ])
+    ]
+    .into_iter()
+    .chain(super::jury_delay::run(ctx)?)
+    .collect())
 }
