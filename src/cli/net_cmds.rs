@@ -213,10 +213,10 @@ pub fn stability_guard(s: &SessionArgs, allow: bool) -> Result<String> {
         p.verdict,
         pcfg.delays[0],
         p.max_root_modulus,
-        p.jury
-            .reason
-            .as_deref()
-            .map_or(String::new(), |r| format!("; Jury: {r}"))
+        format!(
+            "; decided by {:?}: {}",
+            p.decision.method, p.decision.reason
+        )
     );
     if p.verdict == sim::stability::Verdict::Stable {
         return Ok(what);
