@@ -155,16 +155,24 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
             }
         }
     };
+    // A netem run: `run` recorded the force path it predicted with (issue #14).
+    let (pcfg, fp_note) = super::netem_delay::apply_recorded(dir, pcfg)?;
+    let mut jitter_note = jitter_note;
+    if let Some(n) = fp_note {
+        jitter_note.push_str(&format!("\n            {n}"));
+    }
     let p = predict(&pcfg, Axis::X)?;
     let effective_delay = vec![EffectiveDelay::of(1, &u1), EffectiveDelay::of(2, &u2)];
-    let mut jitter_note = jitter_note;
     if let Some(m) = effective_delay[0].modal_age() {
-        if m != pcfg.delays[0] as u64 || effective_delay[0].c_held_ticks * 2 > u1.len() as u64 {
+        if m != pcfg.cross_delays()[0] as u64
+            || (!pcfg.has_force_path_delay()
+                && effective_delay[0].c_held_ticks * 2 > u1.len() as u64)
+        {
             jitter_note.push_str(&format!(
                 "\n            note: the run did not run the predicted loop: remote velocity \
                  mostly {m} ticks old (predicted d = {}), VE force held on {} of {} ticks; \
                  the prediction is for the nominal loop",
-                pcfg.delays[0],
+                pcfg.cross_delays()[0],
                 effective_delay[0].c_held_ticks,
                 u1.len()
             ));

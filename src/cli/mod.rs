@@ -10,6 +10,7 @@ pub mod loop_args;
 pub mod margin;
 pub mod net_cmds;
 pub mod netem;
+pub mod netem_delay;
 pub mod predict;
 pub mod report;
 pub mod reproduce;

@@ -366,6 +366,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             }
         }
     }
+    super::netem_delay::predict_before_run(a, &s, &dir)?;
     let spawn_client = |u: u8| -> Result<Kill> {
         let mut cmd = Command::new(&exe);
         with_secret(&mut cmd);
