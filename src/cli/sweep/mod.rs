@@ -245,6 +245,14 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
                         .unwrap_or("failed")
                         .to_string();
                     res.agree = c["agree"].as_bool();
+                    // The prediction `check` held the run against (for a netem run it
+                    // includes the force path `run` derived from the netem specs).
+                    if let (Some(v), Some(r)) =
+                        (c["predicted"].as_str(), c["max_root_modulus"].as_f64())
+                    {
+                        res.predicted = v.to_string();
+                        res.rho = r;
+                    }
                     res.replay_holds = c["replay"]["holds"].as_bool().unwrap_or(false);
                 }
             }
