@@ -103,6 +103,7 @@ mod tests {
         );
         let z = DelayArgs {
             axis: Some(Axis::Z),
+            ..DelayArgs::default()
         };
         assert!(z.axis_for(&y).is_err());
         assert_eq!(

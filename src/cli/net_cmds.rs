@@ -209,14 +209,8 @@ pub fn stability_guard(s: &SessionArgs, allow: bool) -> Result<String> {
     let pcfg = s.loop_config()?.prediction_config();
     let p = sim::predict::predict(&pcfg, sim::plant::Axis::X)?;
     let what = format!(
-        "predicted {} at d = {} (rho = {:.8}{})",
-        p.verdict,
-        pcfg.delays[0],
-        p.max_root_modulus,
-        format!(
-            "; decided by {:?}: {}",
-            p.decision.method, p.decision.reason
-        )
+        "predicted {} at d = {} (rho = {:.8}; decided by {:?}: {})",
+        p.verdict, pcfg.delays[0], p.max_root_modulus, p.decision.method, p.decision.reason
     );
     if p.verdict == sim::stability::Verdict::Stable {
         return Ok(what);
