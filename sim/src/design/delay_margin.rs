@@ -88,19 +88,31 @@ pub fn delay_margin(
         stable_again: Vec::new(),
         scanned_all: scan_all,
     };
-    for d in from..=to {
-        let v = verdict_at(template, axis, d)?;
-        match (m.first_unstable, v) {
-            (None, Verdict::Stable) => m.largest_stable = Some(d),
-            (None, other) => {
-                m.first_unstable = Some((d, other));
-                if !scan_all {
-                    break;
+    // Delays are judged in chunks in parallel and taken in order; a chunk may judge
+    // a few delays past the first non-stable one, which are then ignored.
+    use rayon::prelude::*;
+    const CHUNK: usize = 16;
+    let mut start = from;
+    while start <= to {
+        let end = (start + CHUNK - 1).min(to);
+        let vs: Vec<Result<Verdict, CharPolyError>> = (start..=end)
+            .into_par_iter()
+            .map(|d| verdict_at(template, axis, d))
+            .collect();
+        for (d, v) in (start..=end).zip(vs) {
+            match (m.first_unstable, v?) {
+                (None, Verdict::Stable) => m.largest_stable = Some(d),
+                (None, other) => {
+                    m.first_unstable = Some((d, other));
+                    if !scan_all {
+                        return Ok(m);
+                    }
                 }
+                (Some(_), Verdict::Stable) => m.stable_again.push(d),
+                (Some(_), _) => {}
             }
-            (Some(_), Verdict::Stable) => m.stable_again.push(d),
-            (Some(_), _) => {}
         }
+        start = end + 1;
     }
     Ok(m)
 }

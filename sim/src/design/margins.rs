@@ -97,16 +97,12 @@ pub fn evaluate(template: &LoopConfig, axis: Axis, ke: f64, be: f64) -> Option<P
         None
     } else if d + 1 > MAX_DELAY_SEARCH || v1 != Verdict::Stable {
         Some(d)
+    } else if d + 2 > MAX_DELAY_SEARCH {
+        Some(d + 1)
     } else {
-        let mut last = d + 1;
-        for dd in d + 2..=MAX_DELAY_SEARCH {
-            let p = char_poly(&with_delay(&c, dd), axis).ok()?;
-            if crate::stability::verdict(p.coeffs()) != Verdict::Stable {
-                break;
-            }
-            last = dd;
-        }
-        Some(last)
+        // Every delay from d + 2 up, in order (`delay_margin`'s exhaustive search).
+        let m = super::delay_margin::delay_margin(&c, axis, d + 2, MAX_DELAY_SEARCH, false).ok()?;
+        Some(m.largest_stable.unwrap_or(d + 1))
     };
     Some(PointReport {
         ke,
