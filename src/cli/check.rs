@@ -353,11 +353,7 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
             predicted: p.verdict,
             max_root_modulus: p.max_root_modulus,
             time_constant_s: p.dominant_pole.time_constant_s,
-            agree: sim::check::agreement::axis_agrees_realized(
-                p.verdict,
-                rho_r,
-                observed.observed,
-            ),
+            agree: sim::check::agreement::axis_agrees_realized(p.verdict, rho_r, observed.observed),
             observed_rho_per_tick: observed
                 .growth_rate_per_s
                 .is_finite()

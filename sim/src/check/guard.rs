@@ -45,11 +45,7 @@ pub fn stability_guard(cfg: &LoopConfig, allow_unstable: bool) -> Result<GuardNo
         };
         parts.push(format!(
             "{tag}predicted {} at d = {} (rho = {:.8}; decided by {:?}: {})",
-            p.verdict,
-            pcfg.delays[0],
-            p.max_root_modulus,
-            p.decision.method,
-            p.decision.reason
+            p.verdict, pcfg.delays[0], p.max_root_modulus, p.decision.method, p.decision.reason
         ));
     }
     let what = parts.join("; ");

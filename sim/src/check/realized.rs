@@ -128,14 +128,26 @@ pub fn impulse_response(
     sched: &Schedule,
     axis: usize,
 ) -> Result<Vec<f64>, RealizedError> {
+    impulse_response_at(cfg, sched, axis, 0)
+}
+
+/// [`impulse_response`] with the impulse at tick `at` instead of 0.
+pub fn impulse_response_at(
+    cfg: &LoopConfig,
+    sched: &Schedule,
+    axis: usize,
+    at: usize,
+) -> Result<Vec<f64>, RealizedError> {
     if axis > 2 {
         return Err(RealizedError::BadAxis(axis));
     }
     let mut c = cfg.clone();
-    c.profiles = [
-        ForceProfile::Samples(vec![1.0, 0.0]),
-        ForceProfile::Samples(vec![-1.0, 0.0]),
-    ];
+    let pulse = |a: f64| {
+        let mut v = vec![0.0; at + 2];
+        v[at] = a;
+        ForceProfile::Samples(v)
+    };
+    c.profiles = [pulse(1.0), pulse(-1.0)];
     c.force_limit_n = None;
     c.axes = [false; 3];
     c.axes[axis] = true;
@@ -187,7 +199,7 @@ pub fn realized_rate(
     }
     let t = cfg.period_s;
     if !lags_constant(sched, skip) {
-        return lyapunov(tail, peak, t, skip);
+        return lyapunov(cfg, sched, axis, skip);
     }
     // Use the response until it has fallen below the floor for good.
     let last = tail
@@ -242,19 +254,78 @@ fn time_constant(rho: f64, t: f64) -> f64 {
     }
 }
 
-/// The time-varying case of [`realized_rate`].
-fn lyapunov(tail: &[f64], peak: f64, t: f64, skip: usize) -> Result<RealizedRate, RealizedError> {
-    let dh: Vec<f64> = tail.windows(2).map(|w| (w[1] - w[0]) / peak).collect();
-    let dpeak = dh.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let last = dh
-        .iter()
-        .rposition(|v| v.abs() > FLOOR_REL * dpeak)
-        .map_or(0, |i| i + 1);
-    if last < 32 {
-        return Err(RealizedError::TooShort(last));
+/// Where the time-varying decay estimate stops: the per-tick change has fallen below
+/// this fraction of its peak (further down, the schedule's holds re-excite the decaying
+/// modes from the z = 1 offset at ~1e-10 of the peak, which is forcing, not growth).
+pub const DECAY_FLOOR_REL: f64 = 1e-9;
+
+/// Impulses injected at this many places along a time-varying schedule; the worst
+/// (largest) rate is reported.
+pub const IMPULSE_PLACES: usize = 4;
+
+/// The time-varying case of [`realized_rate`]: the worst rate over impulses at
+/// [`IMPULSE_PLACES`] places along the schedule.
+fn lyapunov(
+    cfg: &LoopConfig,
+    sched: &Schedule,
+    axis: usize,
+    skip: usize,
+) -> Result<RealizedRate, RealizedError> {
+    let n = sched.server.len();
+    let mut best: Option<RealizedRate> = None;
+    let mut last_err = RealizedError::NoResponse;
+    for k in 0..IMPULSE_PLACES {
+        let at = skip + k * n.saturating_sub(skip) / IMPULSE_PLACES;
+        let h = impulse_response_at(cfg, sched, axis, at)?;
+        let from = (at + skip).min(h.len());
+        match lyapunov_one(&h[from..], cfg.period_s, from) {
+            Ok(r) => {
+                if best
+                    .as_ref()
+                    .is_none_or(|b| r.rho_per_tick > b.rho_per_tick)
+                {
+                    best = Some(r);
+                }
+            }
+            Err(e) => last_err = e,
+        }
     }
-    let block = (last / 16).max(2);
-    let peaks: Vec<f64> = dh[..last]
+    best.ok_or(last_err)
+}
+
+/// The rate of one impulse response `tail` (from tick `start` on).
+fn lyapunov_one(tail: &[f64], t: f64, start: usize) -> Result<RealizedRate, RealizedError> {
+    let peak = tail.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if peak <= 0.0 || !peak.is_finite() {
+        return Err(RealizedError::NoResponse);
+    }
+    let dh: Vec<f64> = tail.windows(2).map(|w| (w[1] - w[0]) / peak).collect();
+    let (imax, dpeak) =
+        dh.iter().enumerate().fold(
+            (0, 0.0f64),
+            |(i, m), (j, v)| if v.abs() > m { (j, v.abs()) } else { (i, m) },
+        );
+    // The fit runs from the peak change until the change stays below the floor for
+    // 64 ticks (or to the end: a growing response never gets there).
+    let mut end = dh.len();
+    let mut quiet = 0;
+    for (j, v) in dh.iter().enumerate().skip(imax) {
+        if v.abs() < DECAY_FLOOR_REL * dpeak {
+            quiet += 1;
+            if quiet == 64 {
+                end = j + 1 - 64;
+                break;
+            }
+        } else {
+            quiet = 0;
+        }
+    }
+    let span = end - imax;
+    if span < 32 {
+        return Err(RealizedError::TooShort(span));
+    }
+    let block = (span / 16).max(2);
+    let peaks: Vec<f64> = dh[imax..end]
         .chunks(block)
         .filter(|c| c.len() == block)
         .map(|c| {
@@ -284,8 +355,8 @@ fn lyapunov(tail: &[f64], peak: f64, t: f64, skip: usize) -> Result<RealizedRate
     }
     let rho = (slope / block as f64).exp();
     // The offset C settles at, when the change decays (the z = 1 mode made visible).
-    let end = &tail[tail.len() - (tail.len() / 8).max(1)..];
-    let settled = end.iter().sum::<f64>() / end.len() as f64;
+    let end_c = &tail[tail.len() - (tail.len() / 8).max(1)..];
+    let settled = end_c.iter().sum::<f64>() / end_c.len() as f64;
     let bias = (rho < 1.0 && settled.abs() > 1e-9 * peak).then_some(settled);
     Ok(RealizedRate {
         rho_per_tick: rho,
@@ -295,12 +366,15 @@ fn lyapunov(tail: &[f64], peak: f64, t: f64, skip: usize) -> Result<RealizedRate
         bias_n_per_n: bias,
         fit_residual: (ss / k).sqrt(),
         envelope_rho_per_tick: Some(rho),
-        window_start_tick: skip as u64,
-        window_ticks: last as u64,
-        method: "time-varying schedule: top Lyapunov exponent from the log-linear slope of \
-                 the block peaks of the per-tick change of C_1 after an antisymmetric 1 N \
-                 impulse (fit_residual: RMS of log residuals); bias: the offset C_1 settles at"
-            .into(),
+        window_start_tick: (start + imax) as u64,
+        window_ticks: span as u64,
+        method: format!(
+            "time-varying schedule: Lyapunov rate from the log-linear slope of the block peaks \
+             of the per-tick change of C_1 after an antisymmetric 1 N impulse, from its peak \
+             until it stays below {DECAY_FLOOR_REL:e} of it; the worst of {IMPULSE_PLACES} \
+             impulses along the schedule (fit_residual: RMS of log residuals); bias: the \
+             offset C_1 settles at"
+        ),
     })
 }
 
