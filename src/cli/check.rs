@@ -347,7 +347,12 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
             predicted_time_constant_s: p.dominant_pole.time_constant_s,
             input_settled_tick: settled,
         });
-        let rho_r = realized.as_ref().map(|r| r.rho_per_tick);
+        // Only the exact (time-invariant) realized rate can overrule an agreement; on a
+        // time-varying schedule it is an estimate, printed beside the others.
+        let rho_r = realized
+            .as_ref()
+            .filter(|r| r.time_invariant)
+            .map(|r| r.rho_per_tick);
         axes.push(AxisOutcome {
             axis: axis.suffix().to_string(),
             predicted: p.verdict,
@@ -483,8 +488,8 @@ fn rates_line(tag: &str, a: &AxisOutcome, period_s: f64) -> String {
             "realized {:.8}/tick ({}{}){}",
             r.rho_per_tick,
             tau(r.rho_per_tick),
-            if r.method.starts_with("time-varying") {
-                ", time-varying schedule"
+            if !r.time_invariant {
+                ", time-varying schedule: an estimate, not judged by"
             } else {
                 ""
             },

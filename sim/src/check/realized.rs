@@ -83,6 +83,9 @@ pub struct RealizedRate {
     pub window_start_tick: u64,
     /// Ticks fitted.
     pub window_ticks: u64,
+    /// True on a time-invariant schedule (the pencil path: exact). On a time-varying
+    /// one the rate is an estimate that `check` reports but does not judge by.
+    pub time_invariant: bool,
     /// The definition, in one line (for check.json).
     pub method: String,
 }
@@ -240,6 +243,7 @@ pub fn realized_rate(
         envelope_rho_per_tick: envelope_rate(&y),
         window_start_tick: skip as u64,
         window_ticks: w as u64,
+        time_invariant: true,
         method: "time-invariant schedule: matrix pencil on the input-free loop's response \
                  to an antisymmetric 1 N impulse; largest visible mode, z = 1 bias mode apart"
             .into(),
@@ -255,9 +259,10 @@ fn time_constant(rho: f64, t: f64) -> f64 {
 }
 
 /// Where the time-varying decay estimate stops: the per-tick change has fallen below
-/// this fraction of its peak (further down, the schedule's holds re-excite the decaying
-/// modes from the z = 1 offset at ~1e-10 of the peak, which is forcing, not growth).
-pub const DECAY_FLOOR_REL: f64 = 1e-9;
+/// this fraction of its peak for 16 ticks (further down, the schedule's holds re-excite
+/// the decaying modes from the z = 1 offset, measured at 1e-10..1e-7 of the peak, which
+/// is forcing, not growth).
+pub const DECAY_FLOOR_REL: f64 = 1e-6;
 
 /// Impulses injected at this many places along a time-varying schedule; the worst
 /// (largest) rate is reported.
@@ -306,14 +311,14 @@ fn lyapunov_one(tail: &[f64], t: f64, start: usize) -> Result<RealizedRate, Real
             |(i, m), (j, v)| if v.abs() > m { (j, v.abs()) } else { (i, m) },
         );
     // The fit runs from the peak change until the change stays below the floor for
-    // 64 ticks (or to the end: a growing response never gets there).
+    // 16 ticks (or to the end: a growing response never gets there).
     let mut end = dh.len();
     let mut quiet = 0;
     for (j, v) in dh.iter().enumerate().skip(imax) {
         if v.abs() < DECAY_FLOOR_REL * dpeak {
             quiet += 1;
-            if quiet == 64 {
-                end = j + 1 - 64;
+            if quiet == 16 {
+                end = j + 1 - 16;
                 break;
             }
         } else {
@@ -321,7 +326,7 @@ fn lyapunov_one(tail: &[f64], t: f64, start: usize) -> Result<RealizedRate, Real
         }
     }
     let span = end - imax;
-    if span < 32 {
+    if span < 8 {
         return Err(RealizedError::TooShort(span));
     }
     let block = (span / 16).max(2);
@@ -368,6 +373,7 @@ fn lyapunov_one(tail: &[f64], t: f64, start: usize) -> Result<RealizedRate, Real
         envelope_rho_per_tick: Some(rho),
         window_start_tick: (start + imax) as u64,
         window_ticks: span as u64,
+        time_invariant: false,
         method: format!(
             "time-varying schedule: Lyapunov rate from the log-linear slope of the block peaks \
              of the per-tick change of C_1 after an antisymmetric 1 N impulse, from its peak \
