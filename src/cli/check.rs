@@ -268,8 +268,13 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
             }
         }
     };
-    let effective_delay = vec![EffectiveDelay::of(1, &u1), EffectiveDelay::of(2, &u2)];
+    // A netem run: `run` recorded the force path it predicted with (issue #14).
+    let (pcfg, fp_note) = super::netem_delay::apply_recorded(dir, pcfg)?;
     let mut jitter_note = jitter_note;
+    if let Some(n) = fp_note {
+        jitter_note.push_str(&format!("\n            {n}"));
+    }
+    let effective_delay = vec![EffectiveDelay::of(1, &u1), EffectiveDelay::of(2, &u2)];
     // Name the loop that ran when it is not the predicted one: for either user, fewer
     // than 99 % of ticks used the remote velocity at the predicted d, or the VE force
     // was held on more than 1 % of ticks.
@@ -278,11 +283,13 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         .filter(|e| {
             let at_d = e
                 .xj_age_ticks
-                .get(&pcfg.delays[e.user - 1].to_string())
+                .get(&pcfg.cross_delays()[e.user - 1].to_string())
                 .copied()
                 .unwrap_or(0);
             let with_sample = e.ticks - e.xj_age_ticks.get("none").copied().unwrap_or(0);
-            at_d * 100 < with_sample * 99 || e.c_held_ticks * 100 > e.ticks
+            // With a downlink delay every force is a held (older) one by design.
+            at_d * 100 < with_sample * 99
+                || (!pcfg.has_force_path_delay() && e.c_held_ticks * 100 > e.ticks)
         })
         .collect();
     if !differs.is_empty() {
@@ -295,7 +302,7 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
                     e.user,
                     e.modal_age().map_or("-".to_string(), |m| m.to_string()),
                     e.mean_age(),
-                    pcfg.delays[e.user - 1],
+                    pcfg.cross_delays()[e.user - 1],
                     e.c_held_ticks,
                     e.ticks
                 )
@@ -340,7 +347,12 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
             predicted_time_constant_s: p.dominant_pole.time_constant_s,
             input_settled_tick: settled,
         });
-        let rho_r = realized.as_ref().map(|r| r.rho_per_tick);
+        // Only the exact (time-invariant) realized rate can overrule an agreement; on a
+        // time-varying schedule it is an estimate, printed beside the others.
+        let rho_r = realized
+            .as_ref()
+            .filter(|r| r.time_invariant)
+            .map(|r| r.rho_per_tick);
         axes.push(AxisOutcome {
             axis: axis.suffix().to_string(),
             predicted: p.verdict,
@@ -476,8 +488,8 @@ fn rates_line(tag: &str, a: &AxisOutcome, period_s: f64) -> String {
             "realized {:.8}/tick ({}{}){}",
             r.rho_per_tick,
             tau(r.rho_per_tick),
-            if r.method.starts_with("time-varying") {
-                ", time-varying schedule"
+            if !r.time_invariant {
+                ", time-varying schedule: an estimate, not judged by"
             } else {
                 ""
             },

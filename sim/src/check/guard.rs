@@ -44,14 +44,8 @@ pub fn stability_guard(cfg: &LoopConfig, allow_unstable: bool) -> Result<GuardNo
             String::new()
         };
         parts.push(format!(
-            "{tag}predicted {} at d = {} (rho = {:.8}{})",
-            p.verdict,
-            pcfg.delays[0],
-            p.max_root_modulus,
-            p.jury
-                .reason
-                .as_deref()
-                .map_or(String::new(), |r| format!("; Jury: {r}"))
+            "{tag}predicted {} at d = {} (rho = {:.8}; decided by {:?}: {})",
+            p.verdict, pcfg.delays[0], p.max_root_modulus, p.decision.method, p.decision.reason
         ));
     }
     let what = parts.join("; ");

@@ -50,8 +50,8 @@ pub struct PointReport {
     pub max_stable_delay: Option<usize>,
 }
 
-/// How far the delay margin search goes, ticks.
-pub const MAX_DELAY_SEARCH: usize = 50;
+/// How far the delay margin search goes, ticks (the largest delay a loop may have).
+pub const MAX_DELAY_SEARCH: usize = crate::netloop::config::MAX_DELAY_TICKS;
 
 /// The result of a design.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -86,7 +86,7 @@ pub fn evaluate(template: &LoopConfig, axis: Axis, ke: f64, be: f64) -> Option<P
     c.couplings = [Coupling { ke, be }; 2];
     let at = |dd: usize| -> Option<(Verdict, f64)> {
         let p = char_poly(&with_delay(&c, dd), axis).ok()?;
-        let v = crate::stability::jury(&p).verdict;
+        let v = crate::stability::verdict(p.coeffs());
         Some((v, max_modulus(&p.roots())))
     };
     let (v0, r0) = at(d)?;
@@ -97,16 +97,12 @@ pub fn evaluate(template: &LoopConfig, axis: Axis, ke: f64, be: f64) -> Option<P
         None
     } else if d + 1 > MAX_DELAY_SEARCH || v1 != Verdict::Stable {
         Some(d)
+    } else if d + 2 > MAX_DELAY_SEARCH {
+        Some(d + 1)
     } else {
-        let mut last = d + 1;
-        for dd in d + 2..=MAX_DELAY_SEARCH {
-            let p = char_poly(&with_delay(&c, dd), axis).ok()?;
-            if crate::stability::jury(&p).verdict != Verdict::Stable {
-                break;
-            }
-            last = dd;
-        }
-        Some(last)
+        // Every delay from d + 2 up, in order (`delay_margin`'s exhaustive search).
+        let m = super::delay_margin::delay_margin(&c, axis, d + 2, MAX_DELAY_SEARCH, false).ok()?;
+        Some(m.largest_stable.unwrap_or(d + 1))
     };
     Some(PointReport {
         ke,
