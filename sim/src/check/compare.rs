@@ -160,7 +160,7 @@ mod tests {
         let r = check_replay(&c, &t.user1, &t.user2, &t.server, 1e-12).unwrap();
         assert!(r.holds, "{r:?}");
         assert_eq!((r.ticks, r.values_differing), (400, 0));
-        assert_eq!(r.values_compared, 400 * (2 * 6 + 4));
+        assert_eq!(r.values_compared, 400 * (2 * 7 + 4));
     }
 
     /// One value changed by 1e-6 relative fails the replay and is named.
