@@ -264,6 +264,9 @@ fn time_constant(rho: f64, t: f64) -> f64 {
 /// is forcing, not growth).
 pub const DECAY_FLOOR_REL: f64 = 1e-6;
 
+/// Smallest peak response, N per N of impulse, that a time-varying estimate is made from.
+pub const MIN_RESPONSE_N_PER_N: f64 = 1e-9;
+
 /// Impulses injected at this many places along a time-varying schedule; the worst
 /// (largest) rate is reported.
 pub const IMPULSE_PLACES: usize = 4;
@@ -282,7 +285,8 @@ fn lyapunov(
     for k in 0..IMPULSE_PLACES {
         let at = skip + k * n.saturating_sub(skip) / IMPULSE_PLACES;
         let h = impulse_response_at(cfg, sched, axis, at)?;
-        let from = (at + skip).min(h.len());
+        // The fit starts at the peak change, so no pure-delay start needs skipping here.
+        let from = at.min(h.len());
         match lyapunov_one(&h[from..], cfg.period_s, from) {
             Ok(r) => {
                 if best
@@ -301,7 +305,9 @@ fn lyapunov(
 /// The rate of one impulse response `tail` (from tick `start` on).
 fn lyapunov_one(tail: &[f64], t: f64, start: usize) -> Result<RealizedRate, RealizedError> {
     let peak = tail.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    if peak <= 0.0 || !peak.is_finite() {
+    // An impulse the schedule swallowed (placed on a tick a stalled client skipped)
+    // leaves only rounding: not a response to measure.
+    if peak <= MIN_RESPONSE_N_PER_N || !peak.is_finite() {
         return Err(RealizedError::NoResponse);
     }
     let dh: Vec<f64> = tail.windows(2).map(|w| (w[1] - w[0]) / peak).collect();
