@@ -28,15 +28,19 @@
 //!
 //! **Why not a plain renormalised power iteration.** A single propagated perturbation
 //! converges to the top mode only as `(|λ_2|/|λ_1|)^n`: at k = 30, Ke = 1, be = 14.8,
-//! d = 1 (ρ = 0.999330) a 0.998756 mode dominates the first ~20 000 ticks, longer than
-//! a run. The pencil separates the modes from a few hundred ticks and, on the nominal
-//! schedule, returns the predicted ρ to ~1e-9 (tests below).
+//! d = 1 (ρ = 0.999330, next mode 0.990017) a slope fit of the renormalised response
+//! read 0.998756 (no mode of the loop: a blend of the two) for ~20 000 ticks, longer
+//! than a run. The pencil separates the modes from a few hundred ticks and, on the nominal
+//! schedule, returns the predicted ρ to within 6.3e-12 at the five points of the tests
+//! below (measured by printing the error in `nominal_schedule_realizes_the_predicted_rho`;
+//! the test asserts 1e-6).
 //!
-//! On a time-varying schedule (real-time holds, jitter) the response is not exactly a
-//! modal sum. The pencil then gives the best time-invariant fit, and `fit_residual`
-//! (relative RMS residual of the modal fit) says how good that description is; the
-//! envelope growth of the response's last quarter is reported beside it
-//! (`envelope_rho_per_tick`) as a model-free cross-check.
+//! On a time-varying schedule (real-time holds, jitter) the response is not a modal sum
+//! and the pencil does not apply. The rate is then a Lyapunov estimate (`lyapunov`
+//! below): impulses at [`IMPULSE_PLACES`] places along the schedule, each fitted by the
+//! log-linear slope of the block peaks of its per-tick change, and the worst rate
+//! kept. It is marked `time_invariant: false`, and `check` prints it without judging
+//! by it (its bias and failure modes are in docs/experiments.md).
 
 use crate::lti::eig::eigenvalues;
 use crate::netloop::config::{ForceProfile, LoopConfig};
@@ -73,11 +77,12 @@ pub struct RealizedRate {
     /// Constant offset of `C_1` per newton of antisymmetric impulse, N/N, when a mode at
     /// z = 1 is visible (asymmetric schedules); None when `C` shows no such mode.
     pub bias_n_per_n: Option<f64>,
-    /// Relative RMS residual of the modal fit over the window (≈1e-12 on a
-    /// time-invariant schedule; large when the schedule varies).
+    /// Pencil path: relative RMS residual of the modal fit over the window. Lyapunov
+    /// path: RMS residual of the log block peaks about the fitted slope.
     pub fit_residual: f64,
-    /// Envelope growth per tick of the response's last quarter against the quarter
-    /// before it (model-free; None when the window is too short).
+    /// Model-free cross-check, per tick. Pencil path: peak |response| of the last
+    /// quarter against the quarter before it (None when the window is too short).
+    /// Lyapunov path: the estimate itself.
     pub envelope_rho_per_tick: Option<f64>,
     /// First tick of the fitted window.
     pub window_start_tick: u64,
