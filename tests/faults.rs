@@ -1,5 +1,5 @@
 //! Fault tests on the real processes at the main job's settings (real time, 1 kHz,
-//! `run`'s designed coupling Ke = 1050 N/m, be = 30 N·s/m, k = 10 N/m) and at the
+//! `run`'s designed coupling, computed as `run` does, k = 10 N/m) and at the
 //! thesis coupling (Ke = 1, be = 17): a client or the server is stopped (SIGSTOP,
 //! then SIGCONT) or killed (SIGKILL) mid-run. Everything asserted is read from the
 //! recordings, the exit codes and `session.json`: the largest step of the force
@@ -55,11 +55,28 @@ struct Coupling {
     be: f64,
 }
 
-/// `run`'s designed coupling for k = 10, d = 1, T = 1 ms.
-const DEFAULT: Coupling = Coupling {
-    ke: 1050.0,
-    be: 30.0,
-};
+/// `run`'s designed coupling for k = 10, d = 1, T = 1 ms, computed the way `run`
+/// computes it (same template, grid and widening), so the faults are tried where the
+/// main job runs whenever its design changes (Ke = 1300, be = 33 at the time of writing).
+fn default_coupling() -> Coupling {
+    use sim::plant::{Axis, PlantSpec};
+    let template = sim::netloop::LoopConfig::symmetric(
+        PlantSpec::Thesis(Axis::X),
+        0.001,
+        1,
+        0.0,
+        0.0,
+        10.0,
+        0.0,
+        1.0,
+    );
+    let (ke, be) = sim::design::main_job_grid();
+    let w = sim::design::recommend_widening(&template, &ke, &be, 3).expect("run's design");
+    Coupling {
+        ke: w.pick.ke,
+        be: w.pick.be,
+    }
+}
 /// The thesis's coupling.
 const THESIS: Coupling = Coupling { ke: 1.0, be: 17.0 };
 
@@ -314,7 +331,7 @@ fn end_reason(o: &Outcome) -> &str {
 #[test]
 fn a_client_stalled_300_ms_resynchronises_and_no_force_steps() {
     let name = "stall-client";
-    let o = faulted_run(name, Fault::StallClient(300), DEFAULT, true);
+    let o = faulted_run(name, Fault::StallClient(300), default_coupling(), true);
     assert_safe(&o, name);
     // The stalled client skipped the owed ticks and resynchronised once.
     let r2 = &o.rows[1];
@@ -360,7 +377,7 @@ fn a_client_stalled_at_the_thesis_coupling_without_a_secret_is_safe_too() {
 #[test]
 fn a_client_stalled_past_the_peer_timeout_learns_its_session_ended() {
     let name = "stall-client-long";
-    let o = faulted_run(name, Fault::StallClient(1500), DEFAULT, true);
+    let o = faulted_run(name, Fault::StallClient(1500), default_coupling(), true);
     assert_safe(&o, name);
     // The server ended the session (user 2 silent) and told both: the partner and,
     // on waking, the stalled client end early with exit 3.
@@ -374,7 +391,7 @@ fn a_client_stalled_past_the_peer_timeout_learns_its_session_ended() {
 #[test]
 fn a_stalled_server_fades_both_forces_and_the_run_goes_on() {
     let name = "stall-server";
-    let o = faulted_run(name, Fault::StallServer(300), DEFAULT, true);
+    let o = faulted_run(name, Fault::StallServer(300), default_coupling(), true);
     assert_safe(&o, name);
     for rows in &o.rows {
         assert_fades(rows, name);
@@ -386,7 +403,7 @@ fn a_stalled_server_fades_both_forces_and_the_run_goes_on() {
 #[test]
 fn the_partner_of_a_killed_client_fades_to_zero_force_within_trip_and_ramp() {
     let name = "kill-client";
-    let o = faulted_run(name, Fault::KillClient, DEFAULT, true);
+    let o = faulted_run(name, Fault::KillClient, default_coupling(), true);
     let r1 = &o.rows[0];
     assert!(contiguous(r1) && contiguous(&o.rows[1]));
     assert!(excess_step(r1) <= STEP_BOUND_N + 1e-9);
@@ -400,7 +417,7 @@ fn the_partner_of_a_killed_client_fades_to_zero_force_within_trip_and_ramp() {
 #[test]
 fn clients_notice_a_killed_server_fade_and_exit_3() {
     let name = "kill-server";
-    let o = faulted_run(name, Fault::KillServer, DEFAULT, true);
+    let o = faulted_run(name, Fault::KillServer, default_coupling(), true);
     assert_safe(&o, name);
     for rows in &o.rows {
         assert_fades(rows, name);
@@ -428,7 +445,7 @@ fn fault_table() {
     println!("| fault | coupling | secret | trials | largest F step, N (beyond the loop's own) | ticks to zero force | exits u1/u2/server | rows complete | check |");
     println!("|---|---|---|---|---|---|---|---|---|");
     for (label, fault) in faults {
-        for (cname, c) in [("default", DEFAULT), ("thesis", THESIS)] {
+        for (cname, c) in [("default", default_coupling()), ("thesis", THESIS)] {
             for secret in [true, false] {
                 let mut steps = Vec::new();
                 let mut fades = Vec::new();
