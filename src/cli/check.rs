@@ -373,13 +373,13 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         .iter()
         .map(|a| (a.predicted, a.observed.observed))
         .collect();
-    let mut j = sim::check::judge(&pairs, replay.holds, completeness.complete);
     // The realized loop can overrule an agreement of the verdict pair (see
-    // `axis_agrees_realized`); the status follows the same precedence as `judge`.
-    if j.status == CheckStatus::Agree && axes.iter().any(|a| a.agree == Some(false)) {
-        j.agree = Some(false);
-        j.status = CheckStatus::Disagree;
-    }
+    // `axis_agrees_realized`).
+    let axis_agree: Vec<Option<bool>> = axes.iter().map(|a| a.agree).collect();
+    let j = sim::check::agreement::overrule_by_realized(
+        sim::check::judge(&pairs, replay.holds, completeness.complete),
+        &axis_agree,
+    );
     let one = axes.len() == 1;
     let mut pred_lines = Vec::new();
     let mut obs_lines = Vec::new();

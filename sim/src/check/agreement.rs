@@ -109,6 +109,21 @@ pub fn axis_agrees_realized(
     }
 }
 
+/// Applies per-axis agreements that the realized rate may have turned into a
+/// disagreement ([`axis_agrees_realized`]) to a [`judge`]ment, with `judge`'s
+/// precedence: a disagreement outranks undecided and agree, never a failed replay or
+/// an incomplete run.
+pub fn overrule_by_realized(j: Judgement, axis_agree: &[Option<bool>]) -> Judgement {
+    let disagree = axis_agree.contains(&Some(false));
+    match j.status {
+        CheckStatus::Agree | CheckStatus::Undecided if disagree => Judgement {
+            agree: Some(false),
+            status: CheckStatus::Disagree,
+        },
+        _ => j,
+    }
+}
+
 /// The judgement of a whole run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Judgement {
@@ -228,5 +243,30 @@ mod tests {
             None
         );
         assert_eq!(realized_consistent(Some(f64::NAN), Converging), None);
+    }
+
+    #[test]
+    fn a_realized_disagreement_outranks_agree_and_undecided_only() {
+        let agree = Judgement {
+            agree: Some(true),
+            status: CheckStatus::Agree,
+        };
+        let undecided = Judgement {
+            agree: None,
+            status: CheckStatus::Undecided,
+        };
+        let incomplete = Judgement {
+            agree: Some(true),
+            status: CheckStatus::Incomplete,
+        };
+        let d = overrule_by_realized(agree, &[Some(true), Some(false)]);
+        assert_eq!(d.status, CheckStatus::Disagree);
+        assert_eq!(d.agree, Some(false));
+        let d = overrule_by_realized(undecided, &[None, Some(false)]);
+        assert_eq!(d.status, CheckStatus::Disagree);
+        assert_eq!(overrule_by_realized(incomplete, &[Some(false)]), incomplete);
+        // No disagreeing axis: the judgement stands.
+        assert_eq!(overrule_by_realized(agree, &[Some(true), None]), agree);
+        assert_eq!(overrule_by_realized(undecided, &[None]), undecided);
     }
 }
