@@ -413,7 +413,22 @@ impl Server {
         text: String,
         nonce_c: Option<protocol::auth::Nonce>,
     ) {
-        self.stats.reject(reject_name(reason));
+        self.refuse_as(reject_name(reason), from, sid, reason, text, nonce_c);
+    }
+
+    /// [`Server::refuse_bound`], counting the refused Join once under `why` (an
+    /// authentication failure counts as its `auth:` cause, not also as the Reject it
+    /// draws: a bad Join used to be counted under two names).
+    fn refuse_as(
+        &mut self,
+        why: &'static str,
+        from: SocketAddr,
+        sid: u64,
+        reason: RejectReason,
+        text: String,
+        nonce_c: Option<protocol::auth::Nonce>,
+    ) {
+        self.stats.reject(why);
         let packet = Packet::new(
             protocol::Header {
                 sender: protocol::Sender::Server,
@@ -472,10 +487,10 @@ impl Server {
                             ..
                         },
                     ) => {
-                        self.stats.reject(crate::auth_gate::BAD_JOIN);
                         let text = "this server requires the session secret".into();
                         let sid = p.header.session_id;
-                        self.refuse_bound(from, sid, RejectReason::Unauthorized, text, None);
+                        let why = crate::auth_gate::BAD_JOIN;
+                        self.refuse_as(why, from, sid, RejectReason::Unauthorized, text, None);
                     }
                     _ => self.stats.reject(why),
                 },
@@ -508,12 +523,24 @@ impl Server {
                 match gate.open_join(covered, tag, j) {
                     Ok(n) => nonce_c = Some(n),
                     Err(why) => {
-                        self.stats.reject(why);
                         let text = "join not authenticated (wrong or missing secret)".into();
-                        self.refuse_bound(from, sid, RejectReason::Unauthorized, text, None);
+                        self.refuse_as(why, from, sid, RejectReason::Unauthorized, text, None);
                         return;
                     }
                 }
+            }
+            // The header rules of docs/wire.md hold for a Join too: sender 1 or 2 (never
+            // the server's 0), and a config hash of 0 or this server's config's hash.
+            // Neither was checked before: a Join from sender 0 took a slot, and one
+            // expecting another config was welcomed into this one.
+            let expect = protocol::Expect {
+                session_id: sid,
+                config_hash: protocol::config_hash(&self.opts.config),
+            };
+            if let Err(r) = protocol::validate(&pkt.header, pkt.kind(), &expect) {
+                let text = format!("join refused: {r}");
+                self.refuse_bound(from, sid, r.reject_reason(), text, nonce_c);
+                return;
             }
             self.join(sid, j, from, now, nonce_c);
             return;

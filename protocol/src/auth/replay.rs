@@ -3,8 +3,10 @@
 //! runs before the MAC (it is cheap and rejects duplicates); [`ReplayWindow::accept`]
 //! runs only after the MAC verified, so forged packets never move the window.
 
-/// Width of the window: a packet up to this many numbers older than the newest
-/// accepted one is still accepted once.
+/// Width of the window, entries: the newest accepted number and the 63 below it. A
+/// packet up to `WINDOW - 1` = 63 numbers older than the newest accepted one is still
+/// accepted once; one 64 or more older is refused (an earlier comment said "up to this
+/// many", one too many).
 pub const WINDOW: u64 = 64;
 
 /// Why a sequence number is refused.
