@@ -7,8 +7,8 @@ use sim::stability::Verdict;
 use sim::transient::figures::{figures_5, FIGURES};
 use sim::transient::metrics::Unavailable;
 use sim::transient::tables::{
-    table_5_1, table_5_2, tables_4, tables_5, thesis_config, Cell, Ours, TransientRow, MP_REL_TOL,
-    THESIS_STEP_TIME_S,
+    table_5_1, table_5_2, tables_4, tables_5, thesis_config, Agreement, Cell, Ours, TransientRow,
+    MP_REL_TOL, THESIS_PERIOD_S, THESIS_STEP_TIME_S, TIME_REL_TOL,
 };
 use sim::transient::thesis_data::TABLE_5_1;
 
@@ -132,16 +132,17 @@ fn tables_5_structure() {
     }
 }
 
-/// Observation (not our definition): the printed t_delay is, in all 25 rows, the
-/// first sample at which C1 reaches 0.1 % of its final value, and not the classical
-/// 50 % time that we report. The 0.1 % was read off the table, so it is documented,
-/// not adopted.
+/// The thesis never defines t_delay. The reading "first sample at or above 0.1 % of
+/// the final value" reproduces all 25 printed values, so the t_delay column shows it
+/// (and agrees exactly in every row); the classical 50 % time, column t_50, matches
+/// only 2 printed values, so that reading would not reproduce the table.
 #[test]
 fn printed_t_delay_is_the_first_sample_above_0p1_percent() {
-    let mut n = 0;
+    let (mut n, mut t50_matches) = (0, 0);
     for t in tables_5().unwrap() {
         for r in &t.rows {
-            let printed = cell(r, "t_delay").thesis_printed.unwrap();
+            let td = cell(r, "t_delay");
+            let printed = td.thesis_printed.unwrap();
             let onset = r.onset_0p1pct_s.unwrap() + THESIS_STEP_TIME_S;
             assert!(
                 (printed - onset).abs() < 1e-9,
@@ -149,10 +150,60 @@ fn printed_t_delay_is_the_first_sample_above_0p1_percent() {
                 t.id,
                 r.config.k_n_per_m
             );
+            assert!(td.abs_error.unwrap().abs() < 1e-9);
+            assert_eq!(td.agreement, Agreement::Agrees);
+            let t50 = cell(r, "t_50");
+            assert_eq!(t50.thesis_printed, None);
+            assert_eq!(t50.agreement, Agreement::NotCompared);
+            if (t50.ours_thesis_clock.unwrap() - printed).abs() < 1e-9 {
+                t50_matches += 1;
+            }
             n += 1;
         }
     }
     assert_eq!(n, 25);
+    assert_eq!(
+        t50_matches, 2,
+        "the 50 % time matches 2 printed t_delay values"
+    );
+}
+
+/// The index must not call a relative error of 1.0 "agrees": a time that agrees only
+/// by the one-sample tolerance is `WithinOneSample`; with the tolerance check replaced
+/// by a constant, one of these fails.
+#[test]
+fn one_sample_apart_is_not_plain_agreement() {
+    let mut kinds = std::collections::BTreeMap::new();
+    for t in tables_5().unwrap() {
+        for r in &t.rows {
+            for c in &r.cells {
+                *kinds.entry(format!("{:?}", c.agreement)).or_insert(0) += 1;
+                match c.agreement {
+                    Agreement::Agrees if c.unit == "s" => assert!(
+                        c.abs_error.unwrap().abs() <= 1e-9
+                            || c.rel_error.is_none_or(|e| e <= TIME_REL_TOL),
+                        "{} k={} {}: {c:?}",
+                        t.id,
+                        r.config.k_n_per_m,
+                        c.column
+                    ),
+                    Agreement::Agrees => assert_eq!(c.agrees, Some(true)),
+                    Agreement::WithinOneSample => {
+                        assert_eq!(c.agrees, Some(true));
+                        assert!(c.rel_error.unwrap() > TIME_REL_TOL, "{c:?}");
+                        assert!(c.abs_error.unwrap().abs() <= THESIS_PERIOD_S + 1e-9);
+                    }
+                    Agreement::Differs => assert_eq!(c.agrees, Some(false)),
+                    Agreement::NotCompared => assert_eq!(c.agrees, None),
+                }
+            }
+        }
+    }
+    println!("Tables 5-x cells by agreement: {kinds:?}");
+    assert!(
+        kinds.contains_key("Agrees") && kinds.contains_key("Differs"),
+        "{kinds:?}"
+    );
 }
 
 /// Tables 4-x: the pairs are Jury-stable except Table 4-5's Ke = 0 (marginal); the

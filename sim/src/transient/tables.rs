@@ -172,8 +172,28 @@ pub struct Cell {
     pub rel_error: Option<f64>,
     /// Whether they agree (module docs), None when there is nothing to compare.
     pub agrees: Option<bool>,
+    /// How they agree: [`Agreement::WithinOneSample`] marks a time that agrees only
+    /// by the one-sample tolerance while its relative error exceeds [`TIME_REL_TOL`]
+    /// (e.g. 0.02 s against 0.01 s: relative error 1.0), which the index must not
+    /// print as plain agreement.
+    pub agreement: Agreement,
     /// Why they differ, or what a "-" means here.
     pub note: Option<String>,
+}
+
+/// The kind of agreement of a [`Cell`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Agreement {
+    /// Within the column's tolerance (times: relative error ≤ [`TIME_REL_TOL`], or
+    /// equal to 1e-9 s).
+    Agrees,
+    /// A time one sample period or less apart, with a relative error above
+    /// [`TIME_REL_TOL`]: the same to the table's resolution, not an agreement of value.
+    WithinOneSample,
+    /// Outside the tolerance.
+    Differs,
+    /// Nothing to compare (a "-" on either side, or not derivable).
+    NotCompared,
 }
 
 /// One row of Tables 5-1..5-5.
@@ -226,9 +246,14 @@ pub const READING_TS: &str =
 /// Reading of t_r.
 pub const READING_TR: &str =
     "time C1 first reaches 90 % of its final value, s after the step (the thesis's t_r; tr(10-90 %) and tr(0-100 %) are in `metrics`)";
-/// Reading of t_delay.
+/// Reading of t_delay. The thesis never defines it. This reading reproduces all 25
+/// printed values (`sim/tests/thesis_transient.rs`); the classical 50 % time matches
+/// 2 of them and is its own column, [`READING_T50`].
 pub const READING_TDELAY: &str =
-    "classical delay time: C1 first reaches 50 % of its final value, s after the step";
+    "first sample at or above 0.1 % of C1's final value, s after the step (the thesis never defines t_delay; this reading reproduces all 25 printed values, the classical 50 % time only 2: it is column t_50)";
+/// Reading of t_50, the classical delay time (not a thesis column).
+pub const READING_T50: &str =
+    "classical delay time: C1 first reaches 50 % of its final value, s after the step (not a thesis column; shown beside the thesis's t_delay)";
 /// Reading of e(∞).
 pub const READING_EINF: &str =
     "R1 − C1ss, N, with C1ss from the final-value theorem on the loop (steady_state_c1)";
@@ -289,7 +314,29 @@ fn cell(
         abs_error,
         rel_error,
         agrees,
+        agreement: agreement_of(agrees, is_time, abs_error, rel_error),
         note,
+    }
+}
+
+fn agreement_of(
+    agrees: Option<bool>,
+    is_time: bool,
+    abs_error: Option<f64>,
+    rel_error: Option<f64>,
+) -> Agreement {
+    match agrees {
+        None => Agreement::NotCompared,
+        Some(false) => Agreement::Differs,
+        Some(true) => {
+            let exact = abs_error.is_some_and(|e| e.abs() <= 1e-9);
+            let rel_ok = rel_error.is_none_or(|r| r <= TIME_REL_TOL);
+            if is_time && !exact && !rel_ok {
+                Agreement::WithinOneSample
+            } else {
+                Agreement::Agrees
+            }
+        }
     }
 }
 
@@ -451,28 +498,49 @@ pub fn transient_row(
         true,
         time_agrees,
     ));
+    let onset_ours = match onset {
+        Some(v) => Ours::Value(v),
+        None => Ours::Unavailable {
+            reason: "C1 never reaches 0.1 % of its final value in the record".into(),
+        },
+    };
     let mut td = cell(
         "t_delay",
         "s",
         READING_TDELAY,
-        ours_of(&m.delay_50pct_s),
+        onset_ours,
         p.tdelay,
         true,
         time_agrees,
     );
     if td.abs_error.is_some_and(|e| e.abs() > 1e-9) {
-        let extra = onset.map_or(String::new(), |o| {
-            format!(
-                "; C1 first reaches 0.1 % of its final value at {:.2} s on the thesis clock",
-                o + THESIS_STEP_TIME_S
-            )
-        });
         let head = td.note.map_or(String::new(), |n| format!("{n}; "));
         td.note = Some(format!(
-            "{head}the printed t_delay is not the 50 % time{extra}"
+            "{head}the printed t_delay is not the 0.1 % onset here"
         ));
     }
     cells.push(td);
+    let mut t50 = cell(
+        "t_50",
+        "s",
+        READING_T50,
+        ours_of(&m.delay_50pct_s),
+        None,
+        true,
+        time_agrees,
+    );
+    t50.note = Some(match p.tdelay {
+        Some(t) => format!(
+            "not a thesis column; the printed t_delay {t} s is {} the 50 % time",
+            if t50.ours_thesis_clock.is_some_and(|o| (o - t).abs() <= 1e-9) {
+                "also"
+            } else {
+                "not"
+            }
+        ),
+        None => "not a thesis column".into(),
+    });
+    cells.push(t50);
     let mut notes = thesis_notes(p, table);
     for band in [0.05, 0.02] {
         let gap = ((r1 - m.final_value).abs() - band * r1.abs()).abs();

@@ -5,7 +5,7 @@ use super::Section;
 use anyhow::Result;
 use sim::passivity::{thesis_region_rows, thesis_tables, TwoPortOptions};
 use sim::plant::Axis;
-use sim::transient::tables::{tables_4, tables_5, Ours};
+use sim::transient::tables::{tables_4, tables_5, Agreement, Ours};
 use std::path::Path;
 
 fn num(v: Option<f64>) -> String {
@@ -259,10 +259,13 @@ fn tables_5_md(dir: &Path) -> Result<Section> {
                     o,
                     num(c.thesis_printed),
                     rel(c.rel_error),
-                    match c.agrees {
-                        Some(true) => "yes",
-                        Some(false) => "**no**",
-                        None => "–",
+                    // A one-sample tolerance with a relative error above 1 % (0.02 s
+                    // against 0.01 s is 1.0) is not printed as plain agreement.
+                    match c.agreement {
+                        Agreement::Agrees => "yes",
+                        Agreement::WithinOneSample => "one sample apart",
+                        Agreement::Differs => "**no**",
+                        Agreement::NotCompared => "–",
                     },
                     cell(c.note.as_deref().unwrap_or(""))
                 ));
