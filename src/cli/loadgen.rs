@@ -12,6 +12,14 @@
 //! uplink, or never. Server CPU comes from
 //! `/proc/<pid>/stat` (utime + stime) over the measured window, divided by the
 //! datagrams the server handled (2 in + 2 out per session tick).
+//!
+//! Right after each server measurement the same users drive the bare relay floor
+//! ([`floor`]: a `recvmmsg`/`sendmmsg` loop that only patches the kind byte), so the
+//! server's ns per datagram stands beside the least any server could cost on this
+//! machine, from the same run; both are also given as sessions per core (a session is
+//! 4000 datagrams/s).
+
+mod floor;
 
 use super::child_server::ServerProc;
 use anyhow::{bail, Context, Result};
@@ -399,26 +407,43 @@ struct Point {
     max_us: f64,
     server_cpu_pct: f64,
     server_ns_per_packet: f64,
+    /// The bare relay floor ([`floor`]) under the same users, same run: ns per
+    /// datagram, and its late-reply %.
+    floor_ns_per_packet: f64,
+    floor_late_pct: f64,
     overruns: u64,
 }
 
-fn measure(n: usize, a: &LoadgenArgs) -> Result<Point> {
-    let warm = 200u64;
-    let ticks = (a.seconds * 1000.0).round() as u64;
-    let total = warm + ticks;
-    let (srv, addr) = spawn_server(total + 2000)?;
-    let pid = srv.0.id();
-    let mut users = join_all(addr, 1000, n)?;
+/// What one drive of the users measured.
+struct Drive {
+    sent: SendResult,
+    recvd: RecvResult,
+    pending: Pending,
+    wall_s: f64,
+}
+
+/// Drives `users` for `warm + ticks` ticks on the sender threads and the receiver,
+/// while `during` runs on its own thread (the floor relay, or nothing) until the
+/// drive ends; returns the drive and what `during` returned.
+fn drive<T: Send>(
+    users: &mut [User],
+    a: &LoadgenArgs,
+    warm: u64,
+    total: u64,
+    during: impl FnOnce(&AtomicBool) -> T + Send,
+) -> Result<(Drive, T)> {
+    let n = users.len() / 2;
     let fds: Vec<libc::c_int> = users.iter().map(|u| u.sock.as_raw_fd()).collect();
     let pending = Pending::new(users.len());
     let stop = AtomicBool::new(false);
+    let stop_during = AtomicBool::new(false);
     let origin = Instant::now();
     let threads = a.threads.clamp(1, n.max(1));
     // Whole sessions per sender thread.
     let per = n.div_ceil(threads) * 2;
-    let cpu0 = cpu_seconds(pid)?;
     let t0 = Instant::now();
-    let (sent, recvd) = std::thread::scope(|sc| -> Result<(SendResult, RecvResult)> {
+    let (sent, recvd, t) = std::thread::scope(|sc| -> Result<(SendResult, RecvResult, T)> {
+        let bg = sc.spawn(|| during(&stop_during));
         let rx = sc.spawn(|| recv_loop(&fds, &pending, origin, warm, &stop));
         let senders: Vec<_> = users
             .chunks_mut(per.max(2))
@@ -445,22 +470,93 @@ fn measure(n: usize, a: &LoadgenArgs) -> Result<Point> {
         stop.store(true, Ordering::Release);
         let recvd = rx
             .join()
-            .map_err(|_| anyhow::anyhow!("receiver panicked"))??;
+            .map_err(|_| anyhow::anyhow!("receiver panicked"))?;
+        stop_during.store(true, Ordering::Release);
+        let t = bg
+            .join()
+            .map_err(|_| anyhow::anyhow!("relay thread panicked"))?;
+        let recvd = recvd?;
         match first_err {
             Some(e) => Err(e),
-            None => Ok((sent, recvd)),
+            None => Ok((sent, recvd, t)),
         }
     })?;
-    let wall = t0.elapsed().as_secs_f64();
-    let cpu = cpu_seconds(pid)? - cpu0;
-    drop(srv);
-    // Uplinks never answered.
-    let unanswered = pending
+    let wall_s = t0.elapsed().as_secs_f64();
+    Ok((
+        Drive {
+            sent,
+            recvd,
+            pending,
+            wall_s,
+        },
+        t,
+    ))
+}
+
+/// Replies never received (uplinks still pending after the drive).
+fn unanswered(pending: &Pending, warm: u64) -> u64 {
+    pending
         .slots
         .iter()
         .map(|s| s.load(Ordering::Acquire))
         .filter(|&v| v != 0 && unpack(v).0 >= warm)
-        .count() as u64;
+        .count() as u64
+}
+
+/// `n` sessions' users talking to the floor relay at `addr` (no Join: the floor
+/// answers any datagram).
+fn floor_users(addr: SocketAddr, n: usize) -> Result<Vec<User>> {
+    let mut users = Vec::with_capacity(2 * n);
+    for s in 0..n as u64 {
+        for sender in [Sender::User1, Sender::User2] {
+            let sock = UdpSocket::bind("127.0.0.1:0")?;
+            sock.connect(addr)?;
+            sock.set_nonblocking(true)?;
+            users.push(User {
+                sock,
+                out: Outbox {
+                    sender,
+                    session_id: 1000 + s,
+                    config_hash: 0,
+                    next_seq: 1,
+                },
+            });
+        }
+    }
+    Ok(users)
+}
+
+/// The floor under `n` sessions: (ns per datagram it moved, late-reply %).
+fn measure_floor(n: usize, a: &LoadgenArgs, warm: u64, total: u64) -> Result<(f64, f64)> {
+    let relay = floor::Floor::bind()?;
+    let mut users = floor_users(relay.addr, n)?;
+    let (d, r) = drive(&mut users, a, warm, total, |stop| relay.run(stop))?;
+    let (cpu_s, moved) = r?;
+    let late = d.recvd.late + d.sent.lost + unanswered(&d.pending, warm);
+    Ok((
+        cpu_s * 1e9 / moved.max(1) as f64,
+        100.0 * late as f64 / d.sent.expected.max(1) as f64,
+    ))
+}
+
+fn measure(n: usize, a: &LoadgenArgs) -> Result<Point> {
+    let warm = 200u64;
+    let ticks = (a.seconds * 1000.0).round() as u64;
+    let total = warm + ticks;
+    let (srv, addr) = spawn_server(total + 2000)?;
+    let pid = srv.0.id();
+    let mut users = join_all(addr, 1000, n)?;
+    let cpu0 = cpu_seconds(pid)?;
+    let (d, ()) = drive(&mut users, a, warm, total, |_| ())?;
+    let cpu = cpu_seconds(pid)? - cpu0;
+    drop(srv);
+    let Drive {
+        sent,
+        recvd,
+        pending,
+        wall_s: wall,
+    } = d;
+    let unanswered = unanswered(&pending, warm);
     let mut rtt = recvd.rtt_us;
     rtt.sort_by(|a, b| a.total_cmp(b));
     let q = |f: f64| super::bench::pct(&rtt, f);
@@ -475,6 +571,8 @@ fn measure(n: usize, a: &LoadgenArgs) -> Result<Point> {
             recvd.errors
         );
     }
+    // The floor right after, under the same users and load generator.
+    let (floor_ns, floor_late) = measure_floor(n, a, warm, total)?;
     Ok(Point {
         sessions: n,
         late_pct: 100.0 * late as f64 / sent.expected.max(1) as f64,
@@ -483,6 +581,8 @@ fn measure(n: usize, a: &LoadgenArgs) -> Result<Point> {
         max_us: q(1.0),
         server_cpu_pct: 100.0 * cpu / wall,
         server_ns_per_packet: cpu * 1e9 / packets,
+        floor_ns_per_packet: floor_ns,
+        floor_late_pct: floor_late,
         overruns: sent.timer_overruns,
     })
 }
@@ -502,8 +602,19 @@ pub fn run(a: &LoadgenArgs) -> Result<std::process::ExitCode> {
     let mut pts = Vec::new();
     if !a.json {
         println!(
-            "{:>8} {:>8} {:>9} {:>9} {:>9} {:>10} {:>12} {:>9}",
-            "sessions", "late %", "p50 us", "p99 us", "max us", "server %", "ns/packet", "overruns"
+            "{:>8} {:>8} {:>9} {:>9} {:>9} {:>10} {:>12} {:>9} {:>10} {:>12} {:>10} {:>12}",
+            "sessions",
+            "late %",
+            "p50 us",
+            "p99 us",
+            "max us",
+            "server %",
+            "ns/packet",
+            "overruns",
+            "floor ns",
+            "floor late %",
+            "sess/core",
+            "floor s/core"
         );
     }
     for &n in &ns {
@@ -513,7 +624,7 @@ pub fn run(a: &LoadgenArgs) -> Result<std::process::ExitCode> {
         let p = measure(n, a)?;
         if !a.json {
             println!(
-                "{:>8} {:>8.3} {:>9.0} {:>9.0} {:>9.0} {:>10.1} {:>12.0} {:>9}",
+                "{:>8} {:>8.3} {:>9.0} {:>9.0} {:>9.0} {:>10.1} {:>12.0} {:>9} {:>10.0} {:>12.3} {:>10.0} {:>12.0}",
                 p.sessions,
                 p.late_pct,
                 p.p50_us,
@@ -521,7 +632,11 @@ pub fn run(a: &LoadgenArgs) -> Result<std::process::ExitCode> {
                 p.max_us,
                 p.server_cpu_pct,
                 p.server_ns_per_packet,
-                p.overruns
+                p.overruns,
+                p.floor_ns_per_packet,
+                p.floor_late_pct,
+                floor::sessions_per_core(p.server_ns_per_packet),
+                floor::sessions_per_core(p.floor_ns_per_packet)
             );
         }
         pts.push(p);
@@ -536,6 +651,9 @@ pub fn run(a: &LoadgenArgs) -> Result<std::process::ExitCode> {
                     "sessions": p.sessions, "late_pct": p.late_pct, "p50_us": p.p50_us,
                     "p99_us": p.p99_us, "max_us": p.max_us, "server_cpu_pct": p.server_cpu_pct,
                     "server_ns_per_packet": p.server_ns_per_packet, "timer_overruns": p.overruns,
+                    "floor_ns_per_packet": p.floor_ns_per_packet, "floor_late_pct": p.floor_late_pct,
+                    "server_sessions_per_core": floor::sessions_per_core(p.server_ns_per_packet),
+                    "floor_sessions_per_core": floor::sessions_per_core(p.floor_ns_per_packet),
                 })
             })
             .collect();
@@ -549,6 +667,18 @@ pub fn run(a: &LoadgenArgs) -> Result<std::process::ExitCode> {
             a.threads,
             best.map_or("none".to_string(), |n| n.to_string())
         );
+        // The target in datagram terms: 200 sessions are 800 000 datagrams/s.
+        if let Some(p) = pts.iter().max_by_key(|p| p.sessions) {
+            let need = |ns: f64| 200.0 * 4000.0 * ns * 1e-9;
+            println!(
+                "200 sessions = 800 000 datagrams/s: {:.2} cores at the server's {:.0} ns/datagram, {:.2} at the bare relay floor's {:.0} ns (measured at {} sessions; this VM has 2 shared vCPUs, and the load generator runs on them too)",
+                need(p.server_ns_per_packet),
+                p.server_ns_per_packet,
+                need(p.floor_ns_per_packet),
+                p.floor_ns_per_packet,
+                p.sessions
+            );
+        }
     }
     Ok(std::process::ExitCode::SUCCESS)
 }
