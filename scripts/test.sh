@@ -3,6 +3,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo fmt --all -- --check
-cargo clippy --workspace --all-targets -- -D warnings
+# --release: the lint pass then shares the build scripts and proc macros (serde_derive,
+# clap_derive, thiserror-impl, ...) with the release build below instead of compiling
+# them a second time in the dev profile.
+cargo clippy --release --workspace --all-targets -- -D warnings
 cargo build --release --bin hapticnet
 cargo test --workspace --release

@@ -96,7 +96,11 @@ fn a_join_from_sender_0_or_for_another_config_is_refused() {
     assert_ne!(hash, 0);
     // Another config's hash: ConfigMismatch, slot 2 stays free ...
     let r = answer(addr, &join(Sender::User2, 7, SlotRequest::Two, hash ^ 1));
-    assert_eq!(reject_reason(&r), Some(RejectReason::ConfigMismatch), "{r:?}");
+    assert_eq!(
+        reject_reason(&r),
+        Some(RejectReason::ConfigMismatch),
+        "{r:?}"
+    );
     // ... and the right hash takes it, from a user that says it is user 2.
     let w2 = answer(addr, &join(Sender::User2, 7, SlotRequest::Two, hash));
     assert!(

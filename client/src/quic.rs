@@ -14,8 +14,8 @@ use std::path::Path;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-/// ALPN protocol id of hapticnet over QUIC (the server's `server::quic::ALPN`).
-pub const ALPN: &[u8] = b"hapticnet/0";
+/// ALPN protocol id of hapticnet over QUIC (defined once, in `protocol::quic`).
+pub use protocol::quic::ALPN;
 
 /// Why a QUIC link could not be set up.
 #[derive(Debug, thiserror::Error)]
@@ -135,13 +135,6 @@ impl ServerCertVerifier for PinVerifier {
     }
 }
 
-/// rustls' *ring* provider (deprecated in rustls 0.23.48 for lacking post-quantum key
-/// exchange; chosen to avoid the aws-lc-rs C build, see docs/security.md, "QUIC").
-#[allow(deprecated)]
-fn ring_provider() -> rustls::crypto::CryptoProvider {
-    rustls::crypto::ring::default_provider()
-}
-
 /// An open QUIC link: the endpoint (kept alive with it) and the connection.
 #[derive(Debug)]
 pub struct QuicLink {
@@ -174,30 +167,17 @@ pub async fn connect(
         "[::]:0".parse().expect("literal")
     };
     let mut endpoint = quinn::Endpoint::client(bind)?;
-    let provider = Arc::new(ring_provider());
     let verifier = Arc::new(PinVerifier {
         want: pin,
-        algs: provider.signature_verification_algorithms,
+        algs: protocol::quic::signature_algorithms(),
         seen: Mutex::new(None),
     });
-    let mut tls = rustls::ClientConfig::builder_with_provider(provider)
-        .with_protocol_versions(&[&rustls::version::TLS13])?
-        .dangerous()
-        .with_custom_certificate_verifier(verifier.clone())
-        .with_no_client_auth();
-    tls.alpn_protocols = vec![ALPN.to_vec()];
+    // ALPN, transport and TLS settings are the server's too: `protocol::quic`.
+    let tls = protocol::quic::client_tls(verifier.clone());
     let crypto = quinn::crypto::rustls::QuicClientConfig::try_from(tls)
         .map_err(|e| QuicError::Connect(e.to_string()))?;
     let mut cc = quinn::ClientConfig::new(Arc::new(crypto));
-    let mut t = quinn::TransportConfig::default();
-    t.max_concurrent_bidi_streams(0u8.into())
-        .max_concurrent_uni_streams(0u8.into())
-        .max_idle_timeout(Some(
-            quinn::IdleTimeout::try_from(Duration::from_secs(10)).expect("10 s fits"),
-        ))
-        .keep_alive_interval(Some(Duration::from_secs(1)))
-        .datagram_receive_buffer_size(Some(1 << 20));
-    cc.transport_config(Arc::new(t));
+    cc.transport_config(Arc::new(protocol::quic::transport_config()));
     endpoint.set_default_client_config(cc);
     let connecting = endpoint
         .connect(target, "localhost")

@@ -48,6 +48,8 @@ mod error;
 mod hash;
 mod message;
 mod outbox;
+#[cfg(feature = "quic")]
+pub mod quic;
 mod validate;
 
 pub use codec::{decode, decode_header, encode, encode_into, encode_into_vec};

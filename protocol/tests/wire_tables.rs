@@ -99,7 +99,11 @@ fn every_table_chains_and_ends_at_its_stated_size() {
                 a: o0.a + z0.a,
                 b: o0.b + z0.b,
             };
-            assert_eq!(end, *o1, "{}: {f0} ends at {end:?}, {f1} starts at {o1:?}", t.heading);
+            assert_eq!(
+                end, *o1,
+                "{}: {f0} ends at {end:?}, {f1} starts at {o1:?}",
+                t.heading
+            );
         }
         let (o, z, _) = t.rows.last().unwrap();
         let end = Lin {
@@ -133,7 +137,10 @@ fn each_kind_table_ends_at_the_encoded_sample_length() {
         };
         let end = if kind == MessageKind::Heartbeat {
             // The header alone: the Header table.
-            let t = ts.iter().find(|t| t.heading.starts_with("Header (")).unwrap();
+            let t = ts
+                .iter()
+                .find(|t| t.heading.starts_with("Header ("))
+                .unwrap();
             let (o, z, _) = t.rows.last().unwrap();
             o.a + z.a
         } else {
@@ -144,7 +151,10 @@ fn each_kind_table_ends_at_the_encoded_sample_length() {
             let (o, z, _) = t.rows.last().unwrap();
             o.a + z.a + (o.b + z.b) * var
         };
-        assert_eq!(end, len, "{kind:?}: the doc's table ends at {end}, the encoder writes {len}");
+        assert_eq!(
+            end, len,
+            "{kind:?}: the doc's table ends at {end}, the encoder writes {len}"
+        );
     }
 }
 
@@ -183,7 +193,11 @@ fn the_documented_hash_range_reproduces_the_welcome_hash() {
         (first.a + first.b * p) as usize,
         (last.a + last.b * p) as usize,
     );
-    assert_eq!(b + 1, w.len(), "the range should end at the Welcome's last byte");
+    assert_eq!(
+        b + 1,
+        w.len(),
+        "the range should end at the Welcome's last byte"
+    );
     let want = config_hash(&sample_config());
     assert_eq!(fnv1a64(&w[a..=b]), want);
     // The second profile ends 25 bytes earlier: that range does not give the hash.

@@ -21,17 +21,8 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use tokio::sync::mpsc;
 
-/// ALPN protocol id of hapticnet over QUIC.
-pub const ALPN: &[u8] = b"hapticnet/0";
-
 /// Most QUIC connections at once (handshakes included); more are refused.
 pub const MAX_CONNECTIONS: usize = 256;
-
-/// Every hapticnet datagram, authentication trailer included, fits in one QUIC
-/// DATAGRAM frame at QUIC's minimum path MTU (1200-byte packets leave ~1150 bytes of
-/// payload after header, AEAD tag and frame header).
-const _: () =
-    assert!(protocol::MAX_PACKET_LEN + protocol::auth::NONCE_LEN + protocol::auth::TAG_LEN <= 1100);
 
 /// Datagrams queued between the connection tasks and the server loop; a full queue
 /// drops (like a full UDP receive buffer).
@@ -108,40 +99,14 @@ impl ServerCert {
     }
 }
 
-/// Transport settings shared by both ends: datagrams only, no streams from peers.
-fn transport_config() -> quinn::TransportConfig {
-    let mut t = quinn::TransportConfig::default();
-    t.max_concurrent_bidi_streams(0u8.into())
-        .max_concurrent_uni_streams(0u8.into())
-        .max_idle_timeout(Some(
-            quinn::IdleTimeout::try_from(Duration::from_secs(10)).expect("10 s fits"),
-        ))
-        .keep_alive_interval(Some(Duration::from_secs(1)))
-        .datagram_receive_buffer_size(Some(1 << 20));
-    t
-}
-
-/// rustls' *ring* provider. rustls 0.23.48 deprecates it for lacking post-quantum key
-/// exchange; it is used on purpose: the aws-lc-rs provider needs a C/cmake build, and
-/// the pinned certificate, not the key exchange's future-proofing, is what this
-/// transport relies on (docs/security.md, "QUIC").
-#[allow(deprecated)]
-pub fn ring_provider() -> rustls::crypto::CryptoProvider {
-    rustls::crypto::ring::default_provider()
-}
-
-/// A QUIC endpoint listening on `addr` with `cert` (TLS 1.3, ring provider).
+/// A QUIC endpoint listening on `addr` with `cert` (TLS 1.3, `protocol::quic`).
 pub fn endpoint(addr: SocketAddr, cert: &ServerCert) -> Result<quinn::Endpoint, QuicError> {
-    let provider = Arc::new(ring_provider());
-    let mut tls = rustls::ServerConfig::builder_with_provider(provider)
-        .with_protocol_versions(&[&rustls::version::TLS13])?
-        .with_no_client_auth()
-        .with_single_cert(cert.chain.clone(), cert.key.clone_key())?;
-    tls.alpn_protocols = vec![ALPN.to_vec()];
+    // ALPN, transport and TLS settings are the client's too: `protocol::quic`.
+    let tls = protocol::quic::server_tls(cert.chain.clone(), cert.key.clone_key())?;
     let crypto = quinn::crypto::rustls::QuicServerConfig::try_from(tls)
         .map_err(|e| QuicError::Config(e.to_string()))?;
     let mut sc = quinn::ServerConfig::with_crypto(Arc::new(crypto));
-    sc.transport_config(Arc::new(transport_config()));
+    sc.transport_config(Arc::new(protocol::quic::transport_config()));
     Ok(quinn::Endpoint::server(sc, addr)?)
 }
 

@@ -289,22 +289,13 @@ const MAX_JOIN_TIMEOUT_S: f64 = 3600.0;
 /// Receive buffer asked for on the server's socket: a flood of hostile datagrams must
 /// not crowd the legitimate 1 kHz packets out of the kernel's queue while the server
 /// is descheduled (the kernel caps it at `net.core.rmem_max`).
-const RECEIVE_BUFFER_BYTES: i32 = 4 << 20;
+const RECEIVE_BUFFER_BYTES: usize = 4 << 20;
 
-fn grow_receive_buffer(sock: &tokio::net::UdpSocket, bytes: i32) {
-    use std::os::fd::AsRawFd;
-    // SAFETY: setsockopt(2) on a socket we own, with a pointer to a live i32.
-    let rc = unsafe {
-        libc::setsockopt(
-            sock.as_raw_fd(),
-            libc::SOL_SOCKET,
-            libc::SO_RCVBUF,
-            (&bytes as *const i32).cast(),
-            std::mem::size_of::<i32>() as libc::socklen_t,
-        )
-    };
-    if rc != 0 {
-        tracing::warn!("SO_RCVBUF: {}", std::io::Error::last_os_error());
+/// SO_RCVBUF through `socket2` (already in the dependency tree via tokio) instead of
+/// a hand-written `setsockopt`: no `unsafe`, and the same call on every platform.
+fn grow_receive_buffer(sock: &tokio::net::UdpSocket, bytes: usize) {
+    if let Err(e) = socket2::SockRef::from(sock).set_recv_buffer_size(bytes) {
+        tracing::warn!("SO_RCVBUF: {e}");
     }
 }
 

@@ -5,7 +5,7 @@
 //! Then, in the same session, plain Python of the same per-tick arithmetic
 //! (`bench/python/loop_python.py`, the script `hapticnet bench` runs and checks bit for
 //! bit) and the ratio against criterion's mean of `step_into`.
-//! Run: `cargo bench -p sim --bench offline`.
+//! Run: `cargo bench --manifest-path bench/criterion/Cargo.toml --bench offline`.
 
 mod common;
 

@@ -6,7 +6,7 @@
 //! Then, in the same session, the numpy baseline of the same algorithm
 //! (`bench/python/jury_numpy.py`: the vectorised Jury map, and `numpy.roots` per point)
 //! on the same A, B, C, and the ratio against criterion's mean of `serial`.
-//! Run: `cargo bench -p sim --bench region`.
+//! Run: `cargo bench --manifest-path bench/criterion/Cargo.toml --bench region`.
 
 mod common;
 

@@ -16,7 +16,7 @@ use std::process::{Command, Stdio};
 pub fn out_dir() -> PathBuf {
     let target = std::env::var_os("CARGO_TARGET_DIR")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../target")));
+        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/target")));
     target.join("criterion")
 }
 
@@ -52,7 +52,7 @@ pub fn mean_s(group: &str, id: &str) -> Option<f64> {
 
 /// Runs `bench/python/<script>` with `request` as JSON on stdin; its JSON answer.
 pub fn python(script: &str, request: &serde_json::Value) -> Result<serde_json::Value, String> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../bench/python/").to_string() + script;
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../python/").to_string() + script;
     let exe = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
     let mut child = Command::new(&exe)
         .arg(&path)
