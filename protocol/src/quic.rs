@@ -9,8 +9,10 @@
 //! `ServerConfig`/`ClientConfig::builder_with_protocol_versions`, which take the
 //! process-default provider that rustls installs from its crate features. The
 //! workspace enables exactly one, `ring` (the aws-lc-rs provider needs a C/cmake
-//! build; docs/security.md, "QUIC"), so the provider is the same *ring* one as before;
-//! `quic_configs_build_with_the_ring_provider` checks that.
+//! build; docs/security.md, "QUIC"), so the provider is the same *ring* one as before
+//! (`quic_configs_build_from_the_crate_feature_provider` checks that one is installed
+//! and usable; a second provider feature would make rustls refuse to pick, and the test
+//! fail).
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -87,11 +89,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn quic_configs_build_with_the_ring_provider() {
+    fn quic_configs_build_from_the_crate_feature_provider() {
         let algs = signature_algorithms();
         assert!(!algs.supported_schemes().is_empty());
         let provider = rustls::crypto::CryptoProvider::get_default().expect("installed");
-        // The ring provider's suites: TLS 1.3 AES-GCM and ChaCha20 ones, nothing else.
+        // TLS 1.3 suites are there (AES-GCM and ChaCha20 in ring's default set).
         let names: Vec<String> = provider
             .cipher_suites
             .iter()

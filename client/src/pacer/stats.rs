@@ -1,41 +1,38 @@
-//! Allocation-free lateness histogram.
-//!
-//! A hand-rolled fixed-bucket histogram is used instead of the
-//! `hdrhistogram` crate: the value range is known (0–100 ms), the bucket
-//! layout below gives exactly the resolution the 1 kHz loop needs, and it
-//! keeps the dependency tree small. The only allocation is the bucket array,
-//! made once in [`LatenessStats::new`].
+//! Allocation-free lateness histogram, on the `hdrhistogram` crate (already linked
+//! for the netem proxy's delay quantiles). Session 5 replaced a home-made
+//! fixed-bucket histogram (1 µs buckets to 1 ms, 100 µs buckets to 100 ms, one
+//! overflow bucket) with it: the same 1 µs resolution below 2 ms, 3 significant
+//! digits above (8 µs at 15 ms where the old buckets were 100 µs wide), and no
+//! overflow bucket below 100 s. The only allocation is the counts array, made once in
+//! [`LatenessStats::new`]; recording never resizes it (bounds fixed, values beyond
+//! them saturate, while `max_us` stays exact).
 
 use std::fmt;
 use std::time::Duration;
 
+use hdrhistogram::Histogram;
+
 use super::schedule::{as_us, TickTiming};
 
-/// Upper end of the 1 µs-resolution region, in µs.
-const FINE_LIMIT_US: usize = 1_000;
-/// Width of a coarse bucket, in µs.
-const COARSE_WIDTH_US: usize = 100;
-/// Upper end of the coarse region, in µs; larger values go to the overflow
-/// bucket.
-const COARSE_LIMIT_US: usize = 100_000;
-const COARSE_BUCKETS: usize = (COARSE_LIMIT_US - FINE_LIMIT_US) / COARSE_WIDTH_US;
-const OVERFLOW: usize = FINE_LIMIT_US + COARSE_BUCKETS;
-const BUCKETS: usize = OVERFLOW + 1;
+/// Largest lateness the histogram resolves, µs (100 s); larger ones are counted at
+/// this value (their exact size is still in `max_us` and `mean_us`).
+const HIGHEST_US: u64 = 100_000_000;
+/// Significant digits of the histogram: values below 2048 µs are exact to 1 µs.
+const SIGFIG: u8 = 3;
 
 /// Histogram of per-tick lateness, in µs, with miss/skip counters.
 ///
-/// Buckets: 1 µs wide from 0 to 1 ms, 100 µs wide from 1 ms to 100 ms, and
-/// one overflow bucket above 100 ms (whose samples are still reflected
-/// exactly in `max_us` and `mean_us`). Recording is O(1) and never
-/// allocates; the ~16 KiB bucket array is allocated once at construction.
+/// Samples are recorded as whole µs (`floor`) into an `hdrhistogram` with 3
+/// significant digits up to 100 s. Recording is O(1) and never allocates; the
+/// counts array (~130 KiB) is allocated once at construction.
 ///
-/// Percentiles use the nearest-rank rule and report the **upper edge** of
-/// the bucket holding that sample, clamped to the largest value recorded —
-/// i.e. a bound that is at most one bucket width (1 µs below 1 ms, 100 µs
-/// up to 100 ms) above the true value.
+/// Percentiles use the nearest-rank rule and report the **exclusive upper edge**
+/// of the histogram bucket holding that sample, clamped to the largest value
+/// recorded — a bound at most one bucket width above the true value: 1 µs below
+/// 2048 µs, 0.1 % above.
 #[derive(Debug, Clone)]
 pub struct LatenessStats {
-    buckets: Box<[u64]>,
+    hist: Histogram<u64>,
     count: u64,
     sum_us: f64,
     max_us: f64,
@@ -50,7 +47,8 @@ impl LatenessStats {
     /// count as missed when they exceed `miss_threshold`.
     pub fn new(miss_threshold: Duration) -> Self {
         Self {
-            buckets: vec![0; BUCKETS].into_boxed_slice(),
+            hist: Histogram::new_with_bounds(1, HIGHEST_US, SIGFIG)
+                .expect("constant bounds 1..1e8 with 3 digits are valid"),
             count: 0,
             sum_us: 0.0,
             max_us: 0.0,
@@ -91,7 +89,8 @@ impl LatenessStats {
     fn add_sample(&mut self, late_us: f64) -> f64 {
         // `max` also maps NaN to 0.
         let v = late_us.max(0.0);
-        self.buckets[bucket_of(v)] += 1;
+        // Float→int casts saturate; `saturating_record` clamps to the bounds.
+        self.hist.saturating_record(v as u64);
         self.count += 1;
         self.sum_us += v;
         self.max_us = self.max_us.max(v);
@@ -101,8 +100,10 @@ impl LatenessStats {
     /// Adds all samples and counters of `other` into `self` (the miss
     /// threshold of `self` is kept).
     pub fn merge(&mut self, other: &LatenessStats) {
-        for (a, b) in self.buckets.iter_mut().zip(other.buckets.iter()) {
-            *a += *b;
+        // Same bounds on both sides (every instance is made by `new`), so `add`
+        // cannot run out of range; a failure would leave `self` unchanged.
+        if self.hist.add(&other.hist).is_err() {
+            return;
         }
         self.count += other.count;
         self.sum_us += other.sum_us;
@@ -114,7 +115,7 @@ impl LatenessStats {
 
     /// Clears all samples and counters, keeping the allocation.
     pub fn reset(&mut self) {
-        self.buckets.fill(0);
+        self.hist.reset();
         self.count = 0;
         self.sum_us = 0.0;
         self.max_us = 0.0;
@@ -178,11 +179,14 @@ impl LatenessStats {
         }
         let q = if q.is_nan() { 0.0 } else { q.clamp(0.0, 1.0) };
         let rank = ((q * self.count as f64).ceil() as u64).clamp(1, self.count);
+        // Nearest rank over the histogram's buckets (its own `value_at_quantile`
+        // rounds the rank differently near 0 and 1).
         let mut seen = 0u64;
-        for (i, &n) in self.buckets.iter().enumerate() {
-            seen += n;
+        for v in self.hist.iter_recorded() {
+            seen += v.count_since_last_iteration();
             if seen >= rank {
-                return upper_edge_us(i).min(self.max_us);
+                let edge = self.hist.highest_equivalent(v.value_iterated_to()) + 1;
+                return (edge as f64).min(self.max_us);
             }
         }
         self.max_us
@@ -261,31 +265,6 @@ impl fmt::Display for LatenessSummary {
     }
 }
 
-/// Bucket index for a non-negative lateness in µs.
-fn bucket_of(v_us: f64) -> usize {
-    // Float→int casts saturate, so huge values land in the overflow bucket.
-    let v = v_us as usize;
-    if v < FINE_LIMIT_US {
-        v
-    } else if v < COARSE_LIMIT_US {
-        FINE_LIMIT_US + (v - FINE_LIMIT_US) / COARSE_WIDTH_US
-    } else {
-        OVERFLOW
-    }
-}
-
-/// Exclusive upper edge of bucket `i`, in µs (infinite for the overflow
-/// bucket).
-fn upper_edge_us(i: usize) -> f64 {
-    if i < FINE_LIMIT_US {
-        (i + 1) as f64
-    } else if i < OVERFLOW {
-        (FINE_LIMIT_US + (i - FINE_LIMIT_US + 1) * COARSE_WIDTH_US) as f64
-    } else {
-        f64::INFINITY
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -308,23 +287,19 @@ mod tests {
     }
 
     #[test]
-    fn bucket_layout() {
-        assert_eq!(bucket_of(0.0), 0);
-        assert_eq!(bucket_of(0.99), 0);
-        assert_eq!(bucket_of(999.9), 999);
-        assert_eq!(bucket_of(1000.0), 1000);
-        assert_eq!(bucket_of(1099.0), 1000);
-        assert_eq!(bucket_of(1100.0), 1001);
-        assert_eq!(bucket_of(99_999.0), OVERFLOW - 1);
-        assert_eq!(bucket_of(100_000.0), OVERFLOW);
-        assert_eq!(bucket_of(1e300), OVERFLOW);
-        assert_eq!(upper_edge_us(999), 1000.0);
-        assert_eq!(upper_edge_us(1000), 1100.0);
-        assert_eq!(upper_edge_us(OVERFLOW - 1), 100_000.0);
-        for i in 0..OVERFLOW {
-            // Every bucket's lower edge maps back to that bucket.
-            let lower = if i == 0 { 0.0 } else { upper_edge_us(i - 1) };
-            assert_eq!(bucket_of(lower), i);
+    fn resolution_is_1_us_below_2048_and_0p1_percent_above() {
+        for v in [0.0, 0.99, 999.9, 1000.0, 1099.0, 2047.0] {
+            let mut s = stats();
+            s.record(v);
+            s.record(1e7); // so the clamp to the max does not hide the edge
+            assert_eq!(s.quantile_us(0.5), v.floor() + 1.0, "{v}");
+        }
+        for v in [2048.0, 15_000.0, 99_999.0, 1e6, 9.9e7] {
+            let mut s = stats();
+            s.record(v);
+            s.record(1e8);
+            let edge = s.quantile_us(0.5);
+            assert!(edge > v && edge <= v * 1.001 + 1.0, "{v}: {edge}");
         }
     }
 
@@ -365,7 +340,9 @@ mod tests {
         assert_eq!(s.p99_us(), 4.0);
         // p99.9 → rank 9990 is still a 3.2 µs sample.
         assert_eq!(s.p999_us(), 4.0);
-        assert_eq!(s.quantile_us(0.9991), 15_100.0);
+        // 15 000 µs lies in an 8 µs wide bucket [15 000, 15 008) (the old
+        // fixed buckets were 100 µs wide there: 15 100).
+        assert_eq!(s.quantile_us(0.9991), 15_008.0);
         assert_eq!(s.max_us(), 22_000.0);
         assert_eq!(s.missed(), 10);
         assert_eq!(s.max_stall_us(), 22_000.0);
