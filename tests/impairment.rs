@@ -29,9 +29,7 @@ fn lockstep_tick_jitter_replays_and_equals_offline() {
     assert!(ages.iter().all(|a| (1.0..=4.0).contains(a)), "{ages:?}");
     assert!(ages.iter().any(|a| *a > 1.0), "jitter had no effect");
     let off = dir.join("offline");
-    let mut sim_args = vec![
-        "simulate", "--k", "10", "--ke", "1", "--be", "17", "--ticks", "500",
-    ];
+    let mut sim_args = vec!["simulate", "--preset", "thesis", "--ticks", "500"];
     sim_args.extend(jit);
     run_ok(&sim_args, &off);
     let a = column(&dir.join("user1.csv"), "C_x");

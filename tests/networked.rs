@@ -13,9 +13,7 @@ fn lockstep_thesis_preset_equals_offline_simulation_bit_for_bit() {
     // Independent offline simulation of the same loop.
     let sim_dir = dir.join("offline");
     run_ok(
-        &[
-            "simulate", "--k", "10", "--ke", "1", "--be", "17", "--ticks", "500",
-        ],
+        &["simulate", "--preset", "thesis", "--ticks", "500"],
         &sim_dir,
     );
     let net = column(&dir.join("user1.csv"), "C_x");
@@ -165,7 +163,9 @@ fn bad_arguments_are_clear_errors() {
 #[test]
 fn predict_json_has_the_documented_fields() {
     let out = Command::new(bin())
-        .args(["predict", "--k", "1", "--ke", "322", "--be", "0", "--json"])
+        .args([
+            "predict", "--k", "1", "--ke", "322", "--be", "0", "--period", "0.01", "--json",
+        ])
         .output()
         .unwrap();
     assert!(out.status.success());
@@ -303,7 +303,18 @@ fn client_killed_mid_run_server_ends_session_and_records_it() {
 #[test]
 fn design_k30_recommends_a_margined_point_and_flags_the_thesis_pick() {
     let dir = tmp("design");
-    let text = run_ok(&["design", "--k", "30", "--grid", "400:4:25:0.25"], &dir);
+    let text = run_ok(
+        &[
+            "design",
+            "--preset",
+            "thesis",
+            "--k",
+            "30",
+            "--grid",
+            "400:4:25:0.25",
+        ],
+        &dir,
+    );
     assert!(
         text.contains("the thesis's pick sits on its boundary"),
         "{text}"

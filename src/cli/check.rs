@@ -1,6 +1,7 @@
 //! `hapticnet check RUN_DIR`: replay the recording against the model, compare the
 //! observed behaviour with the prediction, write `check.json`.
 
+use super::run_files::RunFiles;
 use anyhow::{Context, Result};
 use clap::Args;
 use sim::check::{classify, CheckStatus, ClassifyInput, Completeness, ServerEnd};
@@ -14,8 +15,12 @@ use std::path::{Path, PathBuf};
 /// Arguments of `check`.
 #[derive(Debug, Args)]
 pub struct CheckArgs {
-    /// Run directory with manifest.json, user1.csv, user2.csv, server.csv.
-    pub run_dir: PathBuf,
+    /// Run directory with manifest.json, user1.csv, user2.csv, server.csv and
+    /// session.json; or, for a session started by hand, the directories that hold
+    /// them (each client's --out and the server's session-N), read as they are. Each
+    /// file must be in exactly one; check.json and the plots go to the first.
+    #[arg(required = true, num_args = 1..)]
+    pub run_dirs: Vec<PathBuf>,
     /// Relative tolerance of the replay.
     #[arg(long, default_value_t = 1e-12)]
     pub tolerance: f64,
@@ -76,6 +81,9 @@ pub struct AxisOutcome {
     pub realized_error: Option<String>,
     /// Observed per-tick rate `exp(λ·T)` of the deciding fit (None if no fit).
     pub observed_rho_per_tick: Option<f64>,
+    /// The observed rate held against the exact realized one, with its tolerance
+    /// (None: no fit, or the realized rate is an estimate or marginal).
+    pub rate_check: Option<sim::check::RateCheck>,
     /// This axis's agreement (None: undecided).
     pub agree: Option<bool>,
 }
@@ -173,12 +181,12 @@ impl EffectiveDelay {
 
 /// Reads one recorded file; a missing or unreadable file is no rows plus a reason.
 fn read_or_reason<T>(
-    dir: &Path,
+    files: &RunFiles,
     name: &str,
     parse: fn(&[&str]) -> Result<T, String>,
     problems: &mut Vec<String>,
 ) -> Vec<T> {
-    match recorder::read_rows(&dir.join(name), parse) {
+    match recorder::read_rows(&files.path(name), parse) {
         Ok(v) => v,
         Err(e) => {
             problems.push(format!("{name}: unreadable ({e})"));
@@ -188,8 +196,8 @@ fn read_or_reason<T>(
 }
 
 /// The server's `session.json` in the run directory: its end reason and text.
-fn server_end(dir: &Path, problems: &mut Vec<String>) -> Option<ServerEnd> {
-    let text = std::fs::read_to_string(dir.join("session.json")).ok()?;
+fn server_end(files: &RunFiles, problems: &mut Vec<String>) -> Option<ServerEnd> {
+    let text = std::fs::read_to_string(files.path("session.json")).ok()?;
     match serde_json::from_str::<serde_json::Value>(&text) {
         Ok(v) => Some(ServerEnd {
             reason: v["end_reason"].as_str().unwrap_or("").to_string(),
@@ -205,16 +213,22 @@ fn server_end(dir: &Path, problems: &mut Vec<String>) -> Option<ServerEnd> {
 
 /// Checks a run directory.
 pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
-    let man = std::fs::read_to_string(dir.join("manifest.json"))
-        .with_context(|| format!("{}: no manifest.json", dir.display()))?;
+    check_files(&RunFiles::one(dir), tolerance)
+}
+
+/// Checks a run whose files may be spread over several directories.
+pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
+    let dir = files.out_dir();
+    let man = std::fs::read_to_string(files.path("manifest.json"))
+        .with_context(|| format!("{}: no manifest.json", files.describe()))?;
     let man: serde_json::Value = serde_json::from_str(&man).context("manifest.json is not JSON")?;
     let cfg: LoopConfig =
         serde_json::from_value(man["config"].clone()).context("manifest.json: bad config")?;
     let mut problems = Vec::new();
-    let u1 = read_or_reason(dir, "user1.csv", UserRow::parse, &mut problems);
-    let u2 = read_or_reason(dir, "user2.csv", UserRow::parse, &mut problems);
-    let sv = read_or_reason(dir, "server.csv", ServerRow::parse, &mut problems);
-    let end = server_end(dir, &mut problems);
+    let u1 = read_or_reason(files, "user1.csv", UserRow::parse, &mut problems);
+    let u2 = read_or_reason(files, "user2.csv", UserRow::parse, &mut problems);
+    let sv = read_or_reason(files, "server.csv", ServerRow::parse, &mut problems);
+    let end = server_end(files, &mut problems);
     let ticks = |r: &[UserRow]| r.iter().map(|r| r.tick).collect::<Vec<u64>>();
     let (t1, t2) = (ticks(&u1), ticks(&u2));
     let ts: Vec<u64> = sv.iter().map(|r| r.tick).collect();
@@ -353,16 +367,23 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
             .as_ref()
             .filter(|r| r.time_invariant)
             .map(|r| r.rho_per_tick);
+        let observed_rho = observed
+            .growth_rate_per_s
+            .is_finite()
+            .then(|| (observed.growth_rate_per_s * cfg.period_s).exp());
         axes.push(AxisOutcome {
             axis: axis.suffix().to_string(),
             predicted: p.verdict,
             max_root_modulus: p.max_root_modulus,
             time_constant_s: p.dominant_pole.time_constant_s,
-            agree: sim::check::agreement::axis_agrees_realized(p.verdict, rho_r, observed.observed),
-            observed_rho_per_tick: observed
-                .growth_rate_per_s
-                .is_finite()
-                .then(|| (observed.growth_rate_per_s * cfg.period_s).exp()),
+            agree: sim::check::agreement::axis_agrees_with_rates(
+                p.verdict,
+                rho_r,
+                observed.observed,
+                observed_rho,
+            ),
+            rate_check: sim::check::rate_check(rho_r, observed_rho),
+            observed_rho_per_tick: observed_rho,
             realized,
             realized_error,
             observed,
@@ -504,9 +525,10 @@ fn rates_line(tag: &str, a: &AxisOutcome, period_s: f64) -> String {
         (None, Some(e)) => format!("realized not computed ({e})"),
         (None, None) => "realized not computed".to_string(),
     };
-    let observed = match a.observed_rho_per_tick {
-        Some(r) => format!("observed {r:.8}/tick ({})", tau(r)),
-        None => "observed: no fit".to_string(),
+    let observed = match (a.observed_rho_per_tick, &a.rate_check) {
+        (Some(r), Some(c)) => format!("observed {r:.8}/tick ({}); {}", tau(r), c.describe()),
+        (Some(r), None) => format!("observed {r:.8}/tick ({})", tau(r)),
+        (None, _) => "observed: no fit".to_string(),
     };
     format!(
         "rates{tag}: predicted {:.8}/tick ({}), {realized}, {observed}",
@@ -519,13 +541,14 @@ fn rates_line(tag: &str, a: &AxisOutcome, period_s: f64) -> String {
 /// agree, 1 replay fails or disagree, 3 undecided or marginal, 4 incomplete (2 is
 /// an error: unreadable manifest, bad arguments).
 pub fn run(a: &CheckArgs) -> Result<std::process::ExitCode> {
-    let o = check_dir(&a.run_dir, a.tolerance)?;
+    let files = RunFiles::new(&a.run_dirs)?;
+    let o = check_files(&files, a.tolerance)?;
     println!("{}", o.summary);
     for p in &o.plots {
         println!("plot: {}", p.display());
     }
     std::fs::write(
-        a.run_dir.join("check.json"),
+        files.out_dir().join("check.json"),
         serde_json::to_string_pretty(&o)?,
     )?;
     Ok(std::process::ExitCode::from(o.exit_code))

@@ -16,24 +16,10 @@ use std::path::{Path, PathBuf};
 /// Arguments of `design`.
 #[derive(Debug, Args)]
 pub struct DesignArgs {
-    /// Plant: thesis-x|y|z, derived-x|y|z, first-order[:K,m,b], tf:NUM/DEN.
-    #[arg(long, default_value = "thesis-x")]
-    pub plant: String,
-    /// VE spring k, N/m.
-    #[arg(long)]
-    pub k: f64,
-    /// VE damper b, N·s/m.
-    #[arg(long, default_value_t = 0.0)]
-    pub b: f64,
-    /// Design delay d, ticks.
-    #[arg(long, default_value_t = 1)]
-    pub delay: usize,
-    /// Sample period T, s.
-    #[arg(long, default_value_t = 0.01)]
-    pub period: f64,
-    /// Plant input gain Ks.
-    #[arg(long, default_value_t = 1.0)]
-    pub ks: f64,
+    /// The loop to design a coupling for (the shared loop flags, defaults and
+    /// presets; the coupling is what is designed).
+    #[command(flatten)]
+    pub plant_loop: super::loop_args::PlantLoopArgs,
     /// Damping margin ε: every pole inside radius 1 − ε at delay d.
     #[arg(long, default_value_t = 0.001)]
     pub epsilon: f64,
@@ -165,6 +151,7 @@ fn margin_class(m: Option<usize>) -> u8 {
 /// Returns the JSON summary for design.json.
 fn write_margin_map(
     a: &DesignArgs,
+    p: &super::loop_args::LoopParams,
     template: &LoopConfig,
     axis: Axis,
     grid: &Grid,
@@ -213,7 +200,7 @@ fn write_margin_map(
     let map = RegionMap {
         title: format!(
             "delay margin (ticks, cross path, searched to {to}): {} k = {} N/m, b = {} N·s/m, T = {} s",
-            a.plant, a.k, a.b, a.period
+            p.plant, p.k, p.b, p.period
         ),
         x_label: "Ke (N/m)".into(),
         y_label: "be (N·s/m)".into(),
@@ -255,13 +242,18 @@ fn write_margin_map(
 
 /// Runs `design`.
 pub fn run(a: &DesignArgs) -> Result<std::process::ExitCode> {
-    let plant = PlantSpec::parse(&a.plant).context("--plant")?;
+    let p = a.plant_loop.resolve_without_coupling();
+    anyhow::ensure!(
+        p.delay2.is_none(),
+        "--delay2: design designs one coupling for both users at one cross delay"
+    );
+    let plant = PlantSpec::parse(&p.plant).context("--plant")?;
     let axis = a.delay_args.axis_for(&plant)?;
     anyhow::ensure!(
         a.epsilon.is_finite() && a.epsilon > 0.0 && a.epsilon < 1.0,
         "--epsilon must be in (0, 1)"
     );
-    let mut template = LoopConfig::symmetric(plant, a.period, a.delay, 1.0, 0.0, a.k, a.b, a.ks);
+    let mut template = LoopConfig::symmetric(plant, p.period, p.delay, 1.0, 0.0, p.k, p.b, p.ks);
     template.validate().context("invalid loop parameters")?;
     a.delay_args.apply(&mut template)?;
     if template.has_force_path_delay() {
@@ -285,11 +277,11 @@ pub fn run(a: &DesignArgs) -> Result<std::process::ExitCode> {
     bar.finish_and_clear();
     println!(
         "{} on axis {axis:?}, T = {} s, k = {} N/m, b = {} N·s/m, d = {}: {} grid points in {:.2} s",
-        a.plant,
-        a.period,
-        a.k,
-        a.b,
-        a.delay,
+        p.plant,
+        p.period,
+        p.k,
+        p.b,
+        p.delay,
         grid.len(),
         t0.elapsed().as_secs_f64()
     );
@@ -311,7 +303,7 @@ pub fn run(a: &DesignArgs) -> Result<std::process::ExitCode> {
                 r.max_stable_delay.unwrap_or(d.delay) - d.delay,
                 1.0 - r.rho_d,
                 d.epsilon,
-                a.period / -r.rho_d.ln(),
+                p.period / -r.rho_d.ln(),
                 if d.recommended_on_grid_edge {
                     "; on the grid's edge: a larger grid may do better"
                 } else {
@@ -326,7 +318,7 @@ pub fn run(a: &DesignArgs) -> Result<std::process::ExitCode> {
         }
         None => println!("recommended: none — no grid point meets every margin"),
     }
-    let thesis = thesis_pick(a.k, a.b).and_then(|(ke, be)| evaluate(&template, axis, ke, be));
+    let thesis = thesis_pick(p.k, p.b).and_then(|(ke, be)| evaluate(&template, axis, ke, be));
     if let Some(t) = &thesis {
         println!("thesis pick: {}", describe(t, d.delay));
         if t.verdict_d == sim::stability::Verdict::Stable
@@ -347,7 +339,7 @@ pub fn run(a: &DesignArgs) -> Result<std::process::ExitCode> {
     let map = RegionMap {
         title: format!(
             "{} k = {} N/m, b = {} N·s/m, T = {} s, d = {}",
-            a.plant, a.k, a.b, a.period, a.delay
+            p.plant, p.k, p.b, p.period, p.delay
         ),
         x_label: "Ke (N/m)".into(),
         y_label: "be (N·s/m)".into(),
@@ -369,10 +361,10 @@ pub fn run(a: &DesignArgs) -> Result<std::process::ExitCode> {
         map.write(&a.out.join(f))?;
     }
     write_csv(&a.out.join("map.csv"), &d)?;
-    let margin_json = write_margin_map(a, &template, axis, &grid)?;
+    let margin_json = write_margin_map(a, &p, &template, axis, &grid)?;
     let json = serde_json::json!({
-        "plant": a.plant, "axis": format!("{axis:?}"), "period_s": a.period, "k": a.k, "b": a.b,
-        "ks": a.ks, "delay": a.delay, "epsilon": a.epsilon,
+        "plant": p.plant, "axis": format!("{axis:?}"), "period_s": p.period, "k": p.k, "b": p.b,
+        "ks": p.ks, "delay": p.delay, "epsilon": a.epsilon,
         "uplink_ticks": template.uplink, "downlink_ticks": template.downlink,
         "grid": {"ke_min": grid.ke.first(), "ke_max": grid.ke.last(), "ke_points": grid.ke.len(),
                  "be_min": grid.be.first(), "be_max": grid.be.last(), "be_points": grid.be.len()},

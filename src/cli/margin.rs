@@ -14,27 +14,11 @@ use sim::plant::{Axis, PlantSpec};
 /// Arguments of `margin`.
 #[derive(Debug, Args)]
 pub struct MarginArgs {
-    /// Plant: thesis-x|y|z, derived-x|y|z, first-order[:K,m,b], tf:NUM/DEN.
-    #[arg(long, default_value = "thesis-x")]
-    pub plant: String,
-    /// VE spring k, N/m.
-    #[arg(long, allow_negative_numbers = true)]
-    pub k: f64,
-    /// VE damper b, N·s/m.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub b: f64,
-    /// Coupling spring Ke, N/m.
-    #[arg(long, allow_negative_numbers = true)]
-    pub ke: f64,
-    /// Coupling damper be, N·s/m.
-    #[arg(long, allow_negative_numbers = true)]
-    pub be: f64,
-    /// Sample period T, s.
-    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
-    pub period: f64,
-    /// Plant input gain Ks.
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-    pub ks: f64,
+    /// The loop and its coupling (the shared loop flags; without --ke/--be the
+    /// coupling `run` designs). The delay is what is searched: --from/--to, not
+    /// --delay.
+    #[command(flatten)]
+    pub loop_args: super::loop_args::LoopArgs,
     /// First delay searched, ticks.
     #[arg(long, default_value_t = 1)]
     pub from: usize,
@@ -59,9 +43,19 @@ fn rho_at(template: &LoopConfig, axis: Axis, d: usize) -> Result<f64> {
 
 /// Runs `margin`.
 pub fn run(a: &MarginArgs) -> Result<std::process::ExitCode> {
-    let plant = PlantSpec::parse(&a.plant).context("--plant")?;
+    anyhow::ensure!(
+        a.loop_args.plant_loop.delay.is_none() && a.loop_args.plant_loop.delay2.is_none(),
+        "margin searches the delay: give --from/--to, not --delay/--delay2"
+    );
+    let p = a.loop_args.resolve()?;
+    if let super::loop_args::CouplingSource::Designed(note) = &p.coupling_source {
+        if !a.json {
+            println!("{note}");
+        }
+    }
+    let plant = PlantSpec::parse(&p.plant).context("--plant")?;
     let axis = a.delay_args.axis_for(&plant)?;
-    let mut template = LoopConfig::symmetric(plant, a.period, a.from, a.ke, a.be, a.k, a.b, a.ks);
+    let mut template = LoopConfig::symmetric(plant, p.period, a.from, p.ke, p.be, p.k, p.b, p.ks);
     template.validate().context("invalid loop parameters")?;
     a.delay_args.apply(&mut template)?;
     let covered = if template.has_force_path_delay() {
@@ -81,11 +75,11 @@ pub fn run(a: &MarginArgs) -> Result<std::process::ExitCode> {
         .first_unstable
         .map(|(d, _)| rho_at(&template, axis, d))
         .transpose()?;
-    let ms = |d: usize| d as f64 * a.period * 1e3;
+    let ms = |d: usize| d as f64 * p.period * 1e3;
     if a.json {
         let j = serde_json::json!({
-            "plant": a.plant, "axis": axis.suffix(), "period_s": a.period, "k": a.k, "b": a.b,
-            "ke": a.ke, "be": a.be, "ks": a.ks,
+            "plant": p.plant, "axis": axis.suffix(), "period_s": p.period, "k": p.k, "b": p.b,
+            "ke": p.ke, "be": p.be, "ks": p.ks,
             "delays_covered": covered, "uplink_ticks": template.uplink, "downlink_ticks": template.downlink,
             "search": m,
             "largest_stable_ms": m.largest_stable.map(ms),
@@ -98,7 +92,7 @@ pub fn run(a: &MarginArgs) -> Result<std::process::ExitCode> {
     }
     println!(
         "{} axis {}, T = {} s, k = {} N/m, b = {} N·s/m, Ke = {} N/m, be = {} N·s/m; d searched over {}..={} ticks: {covered}",
-        a.plant, axis.suffix(), a.period, a.k, a.b, a.ke, a.be, m.from, m.to
+        p.plant, axis.suffix(), p.period, p.k, p.b, p.ke, p.be, m.from, m.to
     );
     match m.largest_stable {
         Some(n) => println!(

@@ -1,152 +1,12 @@
 //! `hapticnet server` and `hapticnet client`.
 
-use super::loop_args::{parse_profile, LoopArgs};
+pub use super::session_args::{SessionArgs, SessionParams};
 use anyhow::{Context, Result};
 use clap::Args;
-use protocol::{SessionConfig, SlotRequest, TimingMode};
-use sim::netloop::LoopConfig;
+use protocol::SlotRequest;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
-
-/// Session parameters the server hands out (thesis defaults; T = 1 ms real time).
-#[derive(Debug, Clone, Args)]
-pub struct SessionArgs {
-    /// VE spring k, N/m.
-    #[arg(long, default_value_t = 10.0)]
-    pub k: f64,
-    /// VE damper b, N·s/m.
-    #[arg(long, default_value_t = 0.0)]
-    pub b: f64,
-    /// Coupling spring Ke, N/m.
-    #[arg(long, default_value_t = 1.0)]
-    pub ke: f64,
-    /// Coupling damper be, N·s/m.
-    #[arg(long, default_value_t = 17.0)]
-    pub be: f64,
-    /// Cross-path delay d, ticks (>= 1 over the network).
-    #[arg(long, default_value_t = 1)]
-    pub delay: u32,
-    /// Plant input gain Ks.
-    #[arg(long, default_value_t = 1.0)]
-    pub ks: f64,
-    /// Period T, s.
-    #[arg(long, default_value_t = 0.001)]
-    pub period: f64,
-    /// Plant name.
-    #[arg(long, default_value = "thesis-x")]
-    pub plant: String,
-    /// Axes: x or xyz.
-    #[arg(long, default_value = "x")]
-    pub axes: String,
-    /// lockstep or realtime.
-    #[arg(long, default_value = "realtime")]
-    pub mode: String,
-    /// Run length, s.
-    #[arg(long, default_value_t = 5.0)]
-    pub duration: f64,
-    /// Human force of user 1: step:A[@TICK], ramp:SLOPE[@TICK], sine:A,HZ[,PHASE].
-    #[arg(long, default_value = "step:1")]
-    pub profile1: String,
-    /// Human force of user 2.
-    #[arg(long, default_value = "step:-1")]
-    pub profile2: String,
-    /// Tick-domain jitter of the relayed velocity.
-    #[command(flatten)]
-    pub jitter: super::loop_args::JitterArgs,
-}
-
-impl SessionArgs {
-    /// The loop config these arguments describe (validated).
-    pub fn loop_config(&self) -> Result<LoopConfig> {
-        anyhow::ensure!(
-            self.delay >= 1,
-            "--delay must be >= 1 over the network (got {})",
-            self.delay
-        );
-        let mut c = LoopArgs {
-            k: self.k,
-            b: self.b,
-            ke: self.ke,
-            be: self.be,
-            delay: self.delay as usize,
-            delay2: None,
-            ks: self.ks,
-            period: self.period,
-            plant: self.plant.clone(),
-        }
-        .to_config()?;
-        c.axes = match self.axes.as_str() {
-            "x" => [true, false, false],
-            "xyz" => [true, true, true],
-            o => anyhow::bail!("--axes: expected x or xyz, got '{o}'"),
-        };
-        c.profiles = [
-            parse_profile(&self.profile1)?,
-            parse_profile(&self.profile2)?,
-        ];
-        c.force_limit_n = Some(sim::netloop::PHANTOM_MAX_FORCE_N);
-        c.jitter = self.jitter.to_jitter()?;
-        c.validate().context("invalid session parameters")?;
-        Ok(c)
-    }
-
-    /// These arguments as command-line flags (for spawning a server with them).
-    pub fn to_flags(&self) -> Vec<String> {
-        let mut f = Vec::new();
-        for (name, v) in [
-            ("--k", self.k.to_string()),
-            ("--b", self.b.to_string()),
-            ("--ke", self.ke.to_string()),
-            ("--be", self.be.to_string()),
-            ("--delay", self.delay.to_string()),
-            ("--ks", self.ks.to_string()),
-            ("--period", self.period.to_string()),
-            ("--plant", self.plant.clone()),
-            ("--axes", self.axes.clone()),
-            ("--mode", self.mode.clone()),
-            ("--duration", self.duration.to_string()),
-            ("--profile1", self.profile1.clone()),
-            ("--profile2", self.profile2.clone()),
-        ] {
-            // `--flag=value` so that values starting with '-' are not taken as flags.
-            f.push(format!("{name}={v}"));
-        }
-        f.extend(self.jitter.to_flags());
-        f
-    }
-
-    /// The wire config.
-    pub fn wire(&self) -> Result<SessionConfig> {
-        let c = self.loop_config()?;
-        anyhow::ensure!(
-            self.mode == "lockstep" || self.jitter.tick_jitter.is_none(),
-            "--tick-jitter is a lockstep experiment; in real time impair the network with --netem-up/--netem-down (and use --playout for a jitter buffer)"
-        );
-        let timing = match self.mode.as_str() {
-            "lockstep" => TimingMode::Lockstep,
-            "realtime" => TimingMode::Realtime,
-            o => anyhow::bail!("--mode: expected lockstep or realtime, got '{o}'"),
-        };
-        anyhow::ensure!(
-            self.duration.is_finite() && self.duration > 0.0,
-            "--duration must be > 0 s"
-        );
-        let ticks = (self.duration / self.period).round();
-        let max = sim::netloop::config::MAX_RUN_TICKS;
-        anyhow::ensure!(
-            ticks <= max as f64,
-            "--duration {} s is {ticks:.0} ticks at T = {} s; at most {max} ticks per run",
-            self.duration,
-            self.period
-        );
-        Ok(protocol::convert::from_loop_config(
-            &c,
-            timing,
-            ticks as u64,
-        ))
-    }
-}
 
 /// How the datagrams travel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -214,7 +74,7 @@ pub struct ServerArgs {
 /// active axis of the session config at its effective delay; an error unless every
 /// axis is stable or `allow` is set. Returns the note recorded
 /// in each session's `session.json`.
-pub fn stability_guard(s: &SessionArgs, allow: bool) -> Result<String> {
+pub fn stability_guard(s: &SessionParams, allow: bool) -> Result<String> {
     // The decision lives in sim (every active axis); this shell only logs it.
     let note = sim::check::stability_guard(&s.loop_config()?, allow)?;
     if note.unstable {
@@ -228,8 +88,16 @@ pub fn stability_guard(s: &SessionArgs, allow: bool) -> Result<String> {
 
 /// Runs `server` until SIGINT/SIGTERM.
 pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
-    let wire = a.session.wire()?;
-    let stability = stability_guard(&a.session, a.allow_unstable)?;
+    let session = a.session.resolve()?;
+    let wire = session.wire()?;
+    let stability = stability_guard(&session, a.allow_unstable)?;
+    // The operator sees what this server hosts and what is predicted for it (on
+    // stderr: `run` reads only the address lines from stdout).
+    if let super::loop_args::CouplingSource::Designed(note) = &session.lp.coupling_source {
+        eprintln!("server config: {note}");
+    }
+    eprintln!("server config: hosting {}", session.describe());
+    eprintln!("server prediction: {stability}");
     let secret = a.secret.resolve()?;
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()

@@ -104,7 +104,7 @@ pub fn apply_recorded(
 /// that `check` holds the run against it. Nothing when netem adds no delay.
 pub fn predict_before_run(
     a: &super::run::RunArgs,
-    s: &super::net_cmds::SessionArgs,
+    s: &super::session_args::SessionParams,
     dir: &Path,
 ) -> Result<()> {
     let specs = [
@@ -114,7 +114,7 @@ pub fn predict_before_run(
             a.netem_down2.as_deref().or(a.netem_down.as_deref()),
         ],
     ];
-    let Some(fp) = from_netem(specs, s.period)? else {
+    let Some(fp) = from_netem(specs, s.lp.period)? else {
         return Ok(());
     };
     let (pcfg, note) = {

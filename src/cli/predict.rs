@@ -1,6 +1,6 @@
 //! `hapticnet predict`.
 
-use super::loop_args::LoopArgs;
+use super::loop_args::{CouplingSource, LoopArgs, LoopParams};
 use anyhow::Result;
 use clap::Args;
 use sim::predict::{predict, Prediction};
@@ -39,7 +39,11 @@ struct PredictJson<'a> {
 
 /// Runs `predict`.
 pub fn run(a: &PredictArgs) -> Result<std::process::ExitCode> {
-    let mut cfg = a.loop_args.to_config()?;
+    let l = a.loop_args.resolve()?;
+    if let (CouplingSource::Designed(note), false) = (&l.coupling_source, a.json) {
+        println!("{note}");
+    }
+    let mut cfg = l.to_config()?;
     a.delay_args.apply(&mut cfg)?;
     let axis = a.delay_args.axis_for(&cfg.plants[0])?;
     let p = predict(&cfg, axis)?;
@@ -63,13 +67,13 @@ pub fn run(a: &PredictArgs) -> Result<std::process::ExitCode> {
         };
         println!("{}", serde_json::to_string_pretty(&j)?);
     } else {
-        print_summary(&a.loop_args, &p);
+        print_summary(&l, &p);
     }
     Ok(std::process::ExitCode::SUCCESS)
 }
 
 /// A short readable summary of a prediction.
-pub fn print_summary(l: &LoopArgs, p: &Prediction) {
+pub fn print_summary(l: &LoopParams, p: &Prediction) {
     println!(
         "plant {} (axis {})  T = {} s  d = {}  Ks = {}  k = {} N/m  b = {} N·s/m  Ke = {} N/m  be = {} N·s/m",
         l.plant, p.axis.suffix(), l.period, l.delay, l.ks, l.k, l.b, l.ke, l.be

@@ -1,7 +1,7 @@
 //! `hapticnet run`: the main job. Spawns a server and two clients on localhost as
 //! separate processes, records the run, checks it against the prediction.
 
-use super::net_cmds::SessionArgs;
+use super::session_args::{SessionArgs, SessionParams};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use sim::check::CheckStatus;
@@ -14,15 +14,10 @@ use std::time::{Duration, Instant};
 /// Arguments of `run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// `thesis`: T = 0.01 s, k = 10, Ke = 1, be = 17, d = 1, lockstep, 30 s.
-    #[arg(long)]
-    pub preset: Option<String>,
-    /// lockstep or realtime (default realtime; thesis preset: lockstep).
-    #[arg(long)]
-    pub mode: Option<String>,
-    /// Run length, s (default 5; thesis preset 30).
-    #[arg(long)]
-    pub duration: Option<f64>,
+    /// The session: loop, profiles, mode and length (the flags `server` takes, with
+    /// the same defaults).
+    #[command(flatten)]
+    pub session: SessionArgs,
     /// Run directory (default runs/<timestamp>).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -34,40 +29,6 @@ pub struct RunArgs {
     /// without it the clients record and `check` is left to the operator.
     #[arg(long, requires = "server")]
     pub server_out: Option<PathBuf>,
-    /// VE spring k, N/m.
-    #[arg(long)]
-    pub k: Option<f64>,
-    /// VE damper b, N·s/m.
-    #[arg(long)]
-    pub b: Option<f64>,
-    /// Coupling spring Ke, N/m (default: designed).
-    #[arg(long)]
-    pub ke: Option<f64>,
-    /// Coupling damper be, N·s/m (default: designed).
-    #[arg(long)]
-    pub be: Option<f64>,
-    /// Delay d, ticks.
-    #[arg(long)]
-    pub delay: Option<u32>,
-    /// Period T, s.
-    #[arg(long)]
-    pub period: Option<f64>,
-    /// Plant name.
-    #[arg(long)]
-    pub plant: Option<String>,
-    /// Active axes: x or xyz (default x).
-    #[arg(long)]
-    pub axes: Option<String>,
-    /// User 1's human force profile (`step:A[@TICK]`, `ramp:..`, `sine:..`; default
-    /// step:1).
-    #[arg(long)]
-    pub profile1: Option<String>,
-    /// User 2's human force profile (default step:-1).
-    #[arg(long)]
-    pub profile2: Option<String>,
-    /// Tick-domain jitter of the relayed velocity.
-    #[command(flatten)]
-    pub jitter: super::loop_args::JitterArgs,
     /// Impair both clients' uplinks in-process, netem syntax (each client its own
     /// link and seed).
     #[arg(long)]
@@ -132,85 +93,12 @@ fn stop_children(children: [&mut Kill; 3]) {
     }
 }
 
-fn session_args(a: &RunArgs) -> Result<SessionArgs> {
-    let thesis = match a.preset.as_deref() {
-        None => false,
-        Some("thesis") => true,
-        Some(o) => bail!("unknown preset '{o}' (known: thesis)"),
-    };
-    let mut s = SessionArgs {
-        k: 10.0,
-        b: 0.0,
-        ke: 1.0,
-        be: 17.0,
-        delay: 1,
-        ks: 1.0,
-        period: if thesis { 0.01 } else { 0.001 },
-        plant: "thesis-x".into(),
-        axes: "x".into(),
-        mode: if thesis {
-            "lockstep".into()
-        } else {
-            "realtime".into()
-        },
-        duration: if thesis { 30.0 } else { 5.0 },
-        profile1: "step:1".into(),
-        profile2: "step:-1".into(),
-        jitter: a.jitter.clone(),
-    };
-    if let Some(v) = a.k {
-        s.k = v;
-    }
-    if let Some(v) = a.b {
-        s.b = v;
-    }
-    if let Some(v) = a.delay {
-        s.delay = v;
-    }
-    if let Some(v) = a.period {
-        s.period = v;
-    }
-    if let Some(v) = &a.plant {
-        s.plant = v.clone();
-    }
-    if let Some(v) = &a.mode {
-        s.mode = v.clone();
-    }
-    if let Some(v) = a.duration {
-        s.duration = v;
-    }
-    if let Some(v) = &a.axes {
-        s.axes = v.clone();
-    }
-    if let Some(v) = &a.profile1 {
-        s.profile1 = v.clone();
-    }
-    if let Some(v) = &a.profile2 {
-        s.profile2 = v.clone();
-    }
-    if !thesis && (a.ke.is_none() || a.be.is_none()) {
-        let template = s.loop_config()?;
-        let (ke, be) = sim::design::main_job_grid();
-        let w = sim::design::recommend_widening(&template, &ke, &be, 3)
-            .context("no (Ke, be) on the design grid is stable with a one-tick margin")?;
-        let r = w.pick;
-        println!(
-            "design: Ke = {} N/m, be = {} N·s/m (rho = {:.4} at d = {}, {:.4} at d + 1){}",
-            r.ke,
-            r.be,
-            r.rho_d,
-            s.delay,
-            r.rho_d_plus_1,
-            super::margin::design_note(&template, &w)
-        );
-        s.ke = r.ke;
-        s.be = r.be;
-    }
-    if let Some(v) = a.ke {
-        s.ke = v;
-    }
-    if let Some(v) = a.be {
-        s.be = v;
+/// The session `run` hosts: the shared defaults, with the coupling designed (and the
+/// design printed) unless --ke/--be or a preset give it.
+fn session_params(a: &RunArgs) -> Result<SessionParams> {
+    let s = a.session.resolve()?;
+    if let super::loop_args::CouplingSource::Designed(note) = &s.lp.coupling_source {
+        println!("{note}");
     }
     Ok(s)
 }
@@ -221,26 +109,7 @@ fn refuse_loop_flags_with_server(a: &RunArgs) -> Result<()> {
     let Some(addr) = a.server else {
         return Ok(());
     };
-    let given: Vec<&str> = [
-        ("--preset", a.preset.is_some()),
-        ("--mode", a.mode.is_some()),
-        ("--duration", a.duration.is_some()),
-        ("--k", a.k.is_some()),
-        ("--b", a.b.is_some()),
-        ("--ke", a.ke.is_some()),
-        ("--be", a.be.is_some()),
-        ("--delay", a.delay.is_some()),
-        ("--period", a.period.is_some()),
-        ("--plant", a.plant.is_some()),
-        ("--axes", a.axes.is_some()),
-        ("--profile1", a.profile1.is_some()),
-        ("--profile2", a.profile2.is_some()),
-        ("--tick-jitter", a.jitter.tick_jitter.is_some()),
-        ("--playout", a.jitter.playout.is_some()),
-    ]
-    .into_iter()
-    .filter_map(|(f, on)| on.then_some(f))
-    .collect();
+    let given = a.session.given();
     anyhow::ensure!(
         given.is_empty(),
         "--server {addr} runs that server's own config; {} would be ignored. Drop {}, or \
@@ -312,12 +181,18 @@ impl Progress {
 /// Runs the main job.
 pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     refuse_loop_flags_with_server(a)?;
-    let s = session_args(a)?;
-    s.wire()?; // validate before spawning anything
-    if a.server.is_none() {
-        // Refuse before anything is spawned: the spawned server would refuse too.
-        super::net_cmds::stability_guard(&s, a.allow_unstable)?;
-    }
+    // With --server the server's own config runs: nothing here is designed or
+    // predicted for it (the clients take the loop from its Welcome).
+    let own = match a.server {
+        None => {
+            let s = session_params(a)?;
+            s.wire()?; // validate before spawning anything
+                       // Refuse before anything is spawned: the spawned server would refuse too.
+            super::net_cmds::stability_guard(&s, a.allow_unstable)?;
+            Some(s)
+        }
+        Some(_) => None,
+    };
     let dir = a.out.clone().unwrap_or_else(|| {
         let t = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -353,6 +228,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     let addr = match a.server {
         Some(addr) => addr,
         None => {
+            let s = own.as_ref().context("own session")?;
             let mut cmd = Command::new(&exe);
             with_secret(&mut cmd);
             super::children::die_with_parent(&mut cmd);
@@ -410,18 +286,18 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             ((t ^ (u64::from(std::process::id()) << 32)) & 0x0000_ffff_ffff_ffff) | 1
         }
     };
-    if a.server.is_some() {
-        println!(
-            "server at {addr} ({}); session {sid} with the server's config, recording to {}",
-            a.transport.name(),
-            dir.display()
-        );
-    } else {
+    if let Some(s) = &own {
         println!(
             "server at {addr} ({}); running {} s in {} mode, recording to {}",
             a.transport.name(),
             s.duration,
             s.mode,
+            dir.display()
+        );
+    } else {
+        println!(
+            "server at {addr} ({}); session {sid} with the server's config, recording to {}",
+            a.transport.name(),
             dir.display()
         );
     }
@@ -450,7 +326,14 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             }
         }
     }
-    super::netem_delay::predict_before_run(a, &s, &dir)?;
+    match &own {
+        Some(s) => super::netem_delay::predict_before_run(a, s, &dir)?,
+        None if a.netem_up.is_some() || a.netem_down.is_some() => println!(
+            "netem: no prediction before the run (the server's config is not known here); \
+             `check` predicts the loop it recorded"
+        ),
+        None => {}
+    }
     let spawn_client = |u: u8| -> Result<Kill> {
         let mut cmd = Command::new(&exe);
         with_secret(&mut cmd);
@@ -478,9 +361,15 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     };
     let mut c1 = spawn_client(1)?;
     let mut c2 = spawn_client(2)?;
-    let limit = Instant::now() + Duration::from_secs_f64(s.duration * 20.0 + 60.0);
+    // Our own server's run has a known length; an external server's clients end on
+    // their own (join timeout, peer timeout, the server's Leave).
+    let limit = Instant::now()
+        + match &own {
+            Some(s) => Duration::from_secs_f64(s.duration * 20.0 + 60.0),
+            None => Duration::from_secs(24 * 3600),
+        };
     let mut failed = Vec::new();
-    let ticks = (s.duration / s.period).round() as u64;
+    let ticks = own.as_ref().map_or(0, SessionParams::ticks);
     let mut progress = Progress::new(dir.join("user1.csv"), ticks);
     let mut stopped = None;
     for (name, c) in [("client 1", &mut c1), ("client 2", &mut c2)] {

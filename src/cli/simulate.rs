@@ -10,6 +10,9 @@ use std::path::PathBuf;
 pub struct SimulateArgs {
     #[command(flatten)]
     pub loop_args: LoopArgs,
+    /// The human force profiles (default: the thesis's ±1 N steps at tick 0).
+    #[command(flatten)]
+    pub profiles: super::profile_args::ProfileArgs,
     #[command(flatten)]
     pub jitter: super::loop_args::JitterArgs,
     /// Number of ticks to simulate.
@@ -22,7 +25,16 @@ pub struct SimulateArgs {
 
 /// Runs `simulate`.
 pub fn run(a: &SimulateArgs) -> Result<std::process::ExitCode> {
-    let mut cfg = a.loop_args.to_config()?;
+    let l = a.loop_args.resolve()?;
+    if let super::loop_args::CouplingSource::Designed(note) = &l.coupling_source {
+        println!("{note}");
+    }
+    let mut cfg = l.to_config()?;
+    let [p1, p2] = a.profiles.resolve();
+    cfg.profiles = [
+        super::profile_args::parse_profile(&p1).context("--profile1")?,
+        super::profile_args::parse_profile(&p2).context("--profile2")?,
+    ];
     cfg.jitter = a.jitter.to_jitter()?;
     cfg.validate()?;
     let max = sim::netloop::config::MAX_RUN_TICKS;

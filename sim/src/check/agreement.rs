@@ -109,6 +109,24 @@ pub fn axis_agrees_realized(
     }
 }
 
+/// [`axis_agrees_realized`], and the observed rate held against the exact realized
+/// one ([`super::rate_tolerance`]): an agreement whose observed rate is not
+/// consistent with the loop that ran (a slower decay or a faster growth than its
+/// slowest mode allows) is a disagreement. `realized_rho` must be the exact
+/// (time-invariant) rate or None.
+pub fn axis_agrees_with_rates(
+    predicted: Verdict,
+    realized_rho: Option<f64>,
+    observed: Observed,
+    observed_rho: Option<f64>,
+) -> Option<bool> {
+    let a = axis_agrees_realized(predicted, realized_rho, observed);
+    match super::rate_tolerance::rate_check(realized_rho, observed_rho) {
+        Some(c) if a == Some(true) && !c.consistent => Some(false),
+        _ => a,
+    }
+}
+
 /// Applies per-axis agreements that the realized rate may have turned into a
 /// disagreement ([`axis_agrees_realized`]) to a [`judge`]ment, with `judge`'s
 /// precedence: a disagreement outranks undecided and agree, never a failed replay or
@@ -243,6 +261,44 @@ mod tests {
             None
         );
         assert_eq!(realized_consistent(Some(f64::NAN), Converging), None);
+    }
+
+    #[test]
+    fn an_inconsistent_observed_rate_turns_agreement_into_disagreement() {
+        use Observed::*;
+        let r = Some(0.99);
+        // Matching, or faster: the agreement stands.
+        assert_eq!(
+            axis_agrees_with_rates(Verdict::Stable, r, Converging, Some(0.99)),
+            Some(true)
+        );
+        assert_eq!(
+            axis_agrees_with_rates(Verdict::Stable, r, Converging, Some(0.95)),
+            Some(true)
+        );
+        // Decaying five times slower than the loop that ran can: no.
+        assert_eq!(
+            axis_agrees_with_rates(Verdict::Stable, r, Converging, Some(0.99f64.powf(0.2))),
+            Some(false)
+        );
+        // No exact realized rate or no fit: the verdict pair decides.
+        assert_eq!(
+            axis_agrees_with_rates(Verdict::Stable, None, Converging, Some(0.9999)),
+            Some(true)
+        );
+        assert_eq!(
+            axis_agrees_with_rates(Verdict::Stable, r, Converging, None),
+            Some(true)
+        );
+        // Never turns a disagreement or undecided into agreement.
+        assert_eq!(
+            axis_agrees_with_rates(Verdict::Stable, r, Diverging, Some(0.99)),
+            Some(false)
+        );
+        assert_eq!(
+            axis_agrees_with_rates(Verdict::Marginal, r, Converging, Some(0.99)),
+            None
+        );
     }
 
     #[test]

@@ -6,6 +6,7 @@ pub mod classify;
 pub mod compare;
 pub mod completeness;
 pub mod guard;
+pub mod rate_tolerance;
 pub mod realized;
 
 pub use agreement::{judge, CheckStatus, Judgement};
@@ -13,4 +14,5 @@ pub use classify::{classify, Classification, ClassifyInput, Observed};
 pub use compare::{check_replay, check_replay_with_watchdog, ReplayReport};
 pub use completeness::{assess, Completeness, CompletenessInput, FileTicks, ServerEnd};
 pub use guard::{stability_guard, GuardError, GuardNote};
+pub use rate_tolerance::{rate_check, RateCheck};
 pub use realized::{realized_rate, RealizedRate};

@@ -204,21 +204,27 @@ pub fn expand(
     if mode != "lockstep" && mode != "realtime" {
         bail!("mode: expected lockstep or realtime, got '{mode}'");
     }
-    let period = f
-        .period
-        .unwrap_or(if mode == "lockstep" { 0.01 } else { 0.001 });
-    let plant = f.plant.clone().unwrap_or_else(|| "thesis-x".into());
+    // A sweep's defaults are the thesis preset's loop (the thesis's stability
+    // boundaries are what a sweep studies), T = 1 ms in real time; the values are the
+    // shared ones of `loop_args::defaults`.
+    use crate::cli::loop_args::defaults as dflt;
+    let period = f.period.unwrap_or(if mode == "lockstep" {
+        dflt::THESIS_PERIOD_S
+    } else {
+        dflt::PERIOD_S
+    });
+    let plant = f.plant.clone().unwrap_or_else(|| dflt::PLANT.into());
     let vals = |a: &Option<Axis>, def: f64, name: &str| -> Result<Vec<f64>> {
         match a {
             None => Ok(vec![def]),
             Some(a) => a.values().with_context(|| name.to_string()),
         }
     };
-    let ks = vals(&f.k, 10.0, "k")?;
-    let bs = vals(&f.b, 0.0, "b")?;
-    let kes = vals(&f.ke, 1.0, "ke")?;
-    let bes = vals(&f.be, 17.0, "be")?;
-    let ds = vals(&f.delay, 1.0, "delay")?;
+    let ks = vals(&f.k, dflt::K_N_PER_M, "k")?;
+    let bs = vals(&f.b, dflt::B_NS_PER_M, "b")?;
+    let kes = vals(&f.ke, dflt::THESIS_KE_N_PER_M, "ke")?;
+    let bes = vals(&f.be, dflt::THESIS_BE_NS_PER_M, "be")?;
+    let ds = vals(&f.delay, dflt::DELAY_TICKS as f64, "delay")?;
     let jits = opt_list(&f.tick_jitter, "none");
     let ups = opt_list(&f.netem_up, "");
     let downs = opt_list(&f.netem_down, "");

@@ -10,7 +10,11 @@ use grid::{Axis, RunSpec, SweepFile};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-/// Arguments of `sweep` (flags override the TOML file).
+/// Arguments of `sweep` (flags override the TOML file). A sweep's defaults differ
+/// from the other commands' on purpose: it studies the thesis's stability boundary,
+/// so an axis not given takes the thesis preset's value (lockstep, T = 0.01 s,
+/// k = 10 N/m, Ke = 1 N/m, be = 17 N·s/m, d = 1; T = 1 ms in real time), from
+/// `loop_args::defaults`.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
     /// A TOML file with the grid (keys as the flags; axes as lists or
@@ -21,22 +25,22 @@ pub struct SweepArgs {
     /// lockstep, T = 0.01 s.
     #[arg(long)]
     pub flagship: bool,
-    /// lockstep or realtime.
+    /// lockstep or realtime [default: lockstep].
     #[arg(long)]
     pub mode: Option<String>,
-    /// Period T, s.
+    /// Period T, s [default: 0.01 in lockstep (the thesis preset), 0.001 in real time].
     #[arg(long)]
     pub period: Option<f64>,
-    /// VE spring values: `A,B` or `FROM:TO:STEP`, N/m.
+    /// VE spring values: `A,B` or `FROM:TO:STEP`, N/m [default: 10].
     #[arg(long)]
     pub k: Option<String>,
     /// VE damper values, N·s/m.
     #[arg(long)]
     pub b: Option<String>,
-    /// Coupling Ke values, N/m.
+    /// Coupling Ke values, N/m [default: 1, the thesis preset's].
     #[arg(long)]
     pub ke: Option<String>,
-    /// Coupling be values, N·s/m.
+    /// Coupling be values, N·s/m [default: 17, the thesis preset's].
     #[arg(long)]
     pub be: Option<String>,
     /// Delays d, ticks.

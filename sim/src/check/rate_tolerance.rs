@@ -1,0 +1,127 @@
+//! The observed rate against the realized one, with a stated tolerance.
+//!
+//! The realized rate ρ_r ([`super::realized`]) is the slowest-decaying (or fastest
+//! growing) mode of the loop that ran, in the modes C can see. The observed rate
+//! ρ_o is the deciding fit's `exp(λ·T)` ([`super::classify`]): the log-slope of
+//! the envelope of the per-tick change of C. An envelope that is a sum of the loop's
+//! modes decays no slower than its slowest mode, and grows no faster than its
+//! fastest-growing one; it decays *faster* when a faster mode dominates the window
+//! (the slowest mode barely excited, or a blend, as at k = 30, be = 14.8, where the
+//! 0.999330 and 0.990017 modes mix). So the sound test is one-sided, on the rates
+//! σ = ln ρ per tick:
+//!
+//! - **consistent** when `σ_o ≤ σ_r + RATE_TOL·|σ_r|`: the recording decays at least
+//!   (1 − RATE_TOL)× as fast as the loop that ran allows (stable), or grows at most
+//!   (1 + RATE_TOL)× as fast (unstable). A recording that decays slower than any mode
+//!   of the replayed loop is not that loop: a disagreement.
+//! - **matches** when also `|σ_o/σ_r − 1| ≤ RATE_TOL`: the fit found the slowest mode.
+//!   Reported, not judged by: a faster observed decay is no contradiction.
+//!
+//! Only an exact realized rate (a time-invariant schedule: lockstep, no jitter) is
+//! held to this; on a time-varying schedule the realized rate is an estimate.
+//! RATE_TOL = 10 %: the block-maximum envelope of an oscillating mode and the fit's
+//! window put a few per cent of slack on σ_o (measured on the lockstep corpus,
+//! `docs/experiments.md`, "three rates"); 10 % is that slack with a margin, and far
+//! below the 50× slower decay of the loaded real-time run that motivated the rule.
+
+use serde::{Deserialize, Serialize};
+
+/// Relative tolerance on the per-tick rate σ = ln ρ.
+pub const RATE_TOL: f64 = 0.10;
+
+/// Realized ρ within this distance of 1 gives no rate to compare with.
+pub const MARGINAL_RHO_TOL: f64 = 1e-6;
+
+/// The observed rate held against the realized one.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RateCheck {
+    /// σ_o / σ_r: 1 when the fit found the slowest mode; above 1 (stable) when the
+    /// recording decays faster; below 1 − RATE_TOL (stable) when slower than the loop
+    /// that ran can.
+    pub ratio: f64,
+    /// The tolerance applied ([`RATE_TOL`]).
+    pub tolerance: f64,
+    /// σ_o ≤ σ_r + tolerance·|σ_r| (see the module docs).
+    pub consistent: bool,
+    /// |σ_o/σ_r − 1| ≤ tolerance.
+    pub matches: bool,
+}
+
+/// Holds the observed per-tick rate against the realized one; None when either is
+/// missing, not finite or not positive, or ρ_r is within [`MARGINAL_RHO_TOL`] of 1.
+pub fn rate_check(realized_rho: Option<f64>, observed_rho: Option<f64>) -> Option<RateCheck> {
+    let r = realized_rho.filter(|r| r.is_finite() && *r > 0.0)?;
+    let o = observed_rho.filter(|o| o.is_finite() && *o > 0.0)?;
+    if (r - 1.0).abs() <= MARGINAL_RHO_TOL {
+        return None;
+    }
+    let (sr, so) = (r.ln(), o.ln());
+    let ratio = so / sr;
+    Some(RateCheck {
+        ratio,
+        tolerance: RATE_TOL,
+        consistent: so <= sr + RATE_TOL * sr.abs(),
+        matches: (ratio - 1.0).abs() <= RATE_TOL,
+    })
+}
+
+impl RateCheck {
+    /// One phrase for the check's summary.
+    pub fn describe(&self) -> String {
+        let what = if self.matches {
+            "matches the realized rate"
+        } else if self.consistent {
+            "faster than the realized rate (a faster mode dominates the fit window)"
+        } else {
+            "NOT consistent with the loop that ran: slower decay or faster growth than its slowest mode allows"
+        };
+        format!(
+            "observed/realized rate ratio {:.3} (tolerance {:.0} %): {what}",
+            self.ratio,
+            self.tolerance * 100.0
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_matching_rate_is_consistent_and_matches() {
+        let c = rate_check(Some(0.99), Some(0.99f64.powf(1.05))).unwrap();
+        assert!(c.consistent && c.matches, "{c:?}");
+        assert!((c.ratio - 1.05).abs() < 1e-12);
+        let c = rate_check(Some(1.01), Some(1.01f64.powf(0.95))).unwrap();
+        assert!(c.consistent && c.matches, "{c:?}");
+    }
+
+    #[test]
+    fn a_slower_decay_than_the_loop_allows_is_inconsistent() {
+        // The loaded real-time run: 50x slower decay than predicted.
+        let c = rate_check(Some(0.9146), Some(0.9146f64.powf(0.02))).unwrap();
+        assert!(!c.consistent && !c.matches, "{c:?}");
+        // Just outside the tolerance.
+        let c = rate_check(Some(0.99), Some(0.99f64.powf(0.89))).unwrap();
+        assert!(!c.consistent, "{c:?}");
+        // Growth faster than the realized top rate.
+        let c = rate_check(Some(1.01), Some(1.01f64.powf(1.2))).unwrap();
+        assert!(!c.consistent, "{c:?}");
+    }
+
+    #[test]
+    fn a_faster_decay_is_consistent_but_does_not_match() {
+        let c = rate_check(Some(0.999330), Some(0.998756)).unwrap();
+        assert!(c.consistent && !c.matches, "{c:?}");
+        assert!(c.ratio > 1.5);
+    }
+
+    #[test]
+    fn nothing_to_compare_gives_none() {
+        assert_eq!(rate_check(None, Some(0.9)), None);
+        assert_eq!(rate_check(Some(0.9), None), None);
+        assert_eq!(rate_check(Some(1.0 + 1e-7), Some(0.9)), None);
+        assert_eq!(rate_check(Some(f64::NAN), Some(0.9)), None);
+        assert_eq!(rate_check(Some(0.9), Some(0.0)), None);
+    }
+}
