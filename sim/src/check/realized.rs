@@ -62,6 +62,11 @@ pub const FLOOR_REL: f64 = 1e-12;
 pub const MAX_MODES: usize = 80;
 /// Longest window fitted, ticks.
 pub const MAX_WINDOW_TICKS: usize = 4000;
+/// A modal fit this good (relative RMS residual) is taken; a worse one is retried on
+/// half the window.
+pub const PENCIL_GOOD_RESIDUAL: f64 = 1e-8;
+/// Shortest window the pencil is retried on, ticks.
+pub const MIN_PENCIL_WINDOW_TICKS: usize = 250;
 
 /// The realized rate of one axis (see module docs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -214,13 +219,47 @@ pub fn realized_rate(
         .iter()
         .rposition(|v| v.abs() > FLOOR_REL * peak)
         .map_or(0, |i| i + 1);
-    let w = last.min(MAX_WINDOW_TICKS);
-    if w < 24 {
-        return Err(RealizedError::TooShort(w));
+    let w_max = last.min(MAX_WINDOW_TICKS);
+    if w_max < 24 {
+        return Err(RealizedError::TooShort(w_max));
     }
+    // The modal model is exact on a time-invariant schedule, so its residual says
+    // whether the pencil found the modes. On a long window a slow mode's energy can
+    // bury the fast ones below the rank tolerance (a 4000-tick window at k = 30,
+    // be = 14.0 gave a 3e-4 residual and a rate 1.8e-5 off); the window is then
+    // halved, down to [`MIN_PENCIL_WINDOW_TICKS`], and the best-fitting one kept.
+    // Each window is normalised by its own peak (a growing response normalised by a
+    // later, larger peak left its early window below the visibility threshold).
+    let mut best: Option<(
+        usize,
+        f64,
+        Vec<Complex<f64>>,
+        usize,
+        Vec<(Complex<f64>, f64)>,
+        f64,
+    )> = None;
+    let mut w = w_max;
+    loop {
+        let pk = tail[..w].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if pk > 0.0 {
+            let y: Vec<f64> = tail[..w].iter().map(|v| v / pk).collect();
+            let (lambdas, modes) = pencil(&y);
+            let (amps, resid) = amplitudes(&y, &lambdas);
+            if best.as_ref().is_none_or(|b| resid < b.5) {
+                best = Some((w, pk, lambdas, modes, amps, resid));
+            }
+        }
+        if best.as_ref().is_some_and(|b| b.5 <= PENCIL_GOOD_RESIDUAL)
+            || w / 2 < MIN_PENCIL_WINDOW_TICKS
+        {
+            break;
+        }
+        w /= 2;
+    }
+    let Some((w, peak, lambdas, modes, amps, fit_residual)) = best else {
+        return Err(RealizedError::NoResponse);
+    };
     let y: Vec<f64> = tail[..w].iter().map(|v| v / peak).collect();
-    let (lambdas, modes) = pencil(&y);
-    let (amps, fit_residual) = amplitudes(&y, &lambdas);
     let mut rho = 0.0f64;
     let mut dom = Complex::new(0.0, 0.0);
     let mut bias = None;

@@ -121,3 +121,24 @@ fn errors_are_typed() {
         RealizedError::TooShort(_)
     ));
 }
+
+/// Across the flagship's be range and on runs long enough that the fit window is the
+/// longest one (6000 ticks), the realized rate is still the predicted one: a 4000-tick
+/// window once buried the fast modes below the rank tolerance (be = 13.6 and 14.0 were
+/// 9.1e-6 and 1.8e-5 off) and a growing response normalised by a peak after the
+/// window lost its mode (be = 15.2 read 1.01 too low).
+#[test]
+fn long_runs_across_the_flagship_range_realize_the_predicted_rho() {
+    for ticks in [3000u64, 6000] {
+        for be in [11.6, 12.0, 12.6, 13.0, 13.6, 14.0, 14.4, 14.8, 15.2, 15.6] {
+            let cfg = thesis(30.0, 1.0, be, 1);
+            let r = nominal_realized(&cfg, ticks);
+            let p = predicted(&cfg);
+            assert!(
+                (r.rho_per_tick - p).abs() < 1e-6,
+                "ticks {ticks} be {be}: realized {} predicted {p} ({r:?})",
+                r.rho_per_tick
+            );
+        }
+    }
+}
