@@ -230,33 +230,43 @@ pub fn realized_rate(
     // halved, down to [`MIN_PENCIL_WINDOW_TICKS`], and the best-fitting one kept.
     // Each window is normalised by its own peak (a growing response normalised by a
     // later, larger peak left its early window below the visibility threshold).
-    let mut best: Option<(
-        usize,
-        f64,
-        Vec<Complex<f64>>,
-        usize,
-        Vec<(Complex<f64>, f64)>,
-        f64,
-    )> = None;
+    let mut best: Option<PencilFit> = None;
     let mut w = w_max;
     loop {
         let pk = tail[..w].iter().fold(0.0f64, |m, v| m.max(v.abs()));
         if pk > 0.0 {
             let y: Vec<f64> = tail[..w].iter().map(|v| v / pk).collect();
             let (lambdas, modes) = pencil(&y);
-            let (amps, resid) = amplitudes(&y, &lambdas);
-            if best.as_ref().is_none_or(|b| resid < b.5) {
-                best = Some((w, pk, lambdas, modes, amps, resid));
+            let (amps, residual) = amplitudes(&y, &lambdas);
+            if best.as_ref().is_none_or(|b| residual < b.residual) {
+                best = Some(PencilFit {
+                    window: w,
+                    peak: pk,
+                    lambdas,
+                    modes,
+                    amps,
+                    residual,
+                });
             }
         }
-        if best.as_ref().is_some_and(|b| b.5 <= PENCIL_GOOD_RESIDUAL)
+        if best
+            .as_ref()
+            .is_some_and(|b| b.residual <= PENCIL_GOOD_RESIDUAL)
             || w / 2 < MIN_PENCIL_WINDOW_TICKS
         {
             break;
         }
         w /= 2;
     }
-    let Some((w, peak, lambdas, modes, amps, fit_residual)) = best else {
+    let Some(PencilFit {
+        window: w,
+        peak,
+        lambdas,
+        modes,
+        amps,
+        residual: fit_residual,
+    }) = best
+    else {
         return Err(RealizedError::NoResponse);
     };
     let y: Vec<f64> = tail[..w].iter().map(|v| v / peak).collect();
@@ -432,6 +442,22 @@ fn lyapunov_one(tail: &[f64], t: f64, start: usize) -> Result<RealizedRate, Real
              offset C_1 settles at"
         ),
     })
+}
+
+/// One window's modal fit.
+struct PencilFit {
+    /// Ticks fitted.
+    window: usize,
+    /// The window's peak |response| (the normalisation).
+    peak: f64,
+    /// The modes.
+    lambdas: Vec<Complex<f64>>,
+    /// Their number (the numerical rank).
+    modes: usize,
+    /// Per mode: (amplitude at the window start, reach).
+    amps: Vec<(Complex<f64>, f64)>,
+    /// Relative RMS residual.
+    residual: f64,
 }
 
 /// The modes of `y` by the matrix pencil (module docs, step 2) and their count.
