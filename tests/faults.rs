@@ -108,7 +108,12 @@ fn lines(p: &Path) -> usize {
 
 /// Runs a 3 s real-time session with `fault` injected once user 2 has recorded 500
 /// rows.
+/// One real-time session at a time: seven 1 kHz sessions (21 processes) at once on
+/// two cores measure the scheduler, not the fault policy.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn faulted_run(name: &str, fault: Fault, c: Coupling, secret: bool) -> Outcome {
+    let _one_at_a_time = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = common::tmp(&format!("faults-{name}"));
     std::fs::create_dir_all(&dir).unwrap();
     let ke = c.ke.to_string();

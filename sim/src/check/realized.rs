@@ -115,6 +115,10 @@ pub enum RealizedError {
     /// The response stayed zero (the schedule never closes the loop).
     #[error("realized rate: the impulse response is zero on this schedule")]
     NoResponse,
+    /// The modal fit found no visible mode other than z = 1 (a rate of 0 would be a
+    /// claim, not a measurement).
+    #[error("realized rate: no visible mode besides z = 1 (fit residual {0:.1e})")]
+    NoVisibleMode(f64),
 }
 
 /// Largest age, ticks, of any sample the schedule uses.
@@ -286,6 +290,9 @@ pub fn realized_rate(
             rho = m;
             dom = *l;
         }
+    }
+    if rho == 0.0 {
+        return Err(RealizedError::NoVisibleMode(fit_residual));
     }
     Ok(RealizedRate {
         rho_per_tick: rho,
