@@ -486,8 +486,28 @@ pub struct Downlink {
     /// The other user's tick that `xj` belongs to, or [`NO_TICK`](crate::NO_TICK) when
     /// the server has no sample from them yet (then `xj` is 0).
     pub xj_tick: u64,
-    /// Application flag bits.
+    /// Application flag bits; bits 16..=31 are the force's age
+    /// ([`Downlink::c_age_ticks`]).
     pub flags: u32,
+}
+
+/// Shift of the force's age in [`Downlink::flags`] (bits 16..=31).
+pub const DOWNLINK_C_AGE_SHIFT: u32 = 16;
+
+impl Downlink {
+    /// The age of `c` in VE ticks: `c` is the VE force of VE tick `tick − age`, where
+    /// `tick` is the header's (a lockstep server's downlink delay line, issue #14;
+    /// 0 without one).
+    pub fn c_age_ticks(&self) -> u64 {
+        u64::from(self.flags >> DOWNLINK_C_AGE_SHIFT)
+    }
+
+    /// `flags` with the force's age set to `age` ticks (at most 65 535; larger is
+    /// clamped, beyond any supported delay).
+    pub fn with_c_age(flags: u32, age: usize) -> u32 {
+        let a = age.min(0xffff) as u32;
+        (flags & 0xffff) | (a << DOWNLINK_C_AGE_SHIFT)
+    }
 }
 
 /// The message kind, header byte 6.

@@ -37,6 +37,9 @@ pub struct ServerOptions {
     /// The stability guard's note on the config (prediction, and whether it was
     /// hosted with `--allow-unstable`), recorded in every `session.json`.
     pub stability: String,
+    /// Lockstep force-path delay lines (issue #14): uplink `u_i` and downlink `w_i`
+    /// per user, ticks (`[[0, 0], [0, 0]]`: none). Recorded in every `session.json`.
+    pub force_path_ticks: [[usize; 2]; 2],
 }
 
 /// Counters the server reports at exit.
@@ -212,8 +215,17 @@ pub(crate) async fn serve_on<D: Datagrams>(
     opts: ServerOptions,
     shutdown: impl Future<Output = ()>,
 ) -> std::io::Result<ServerStats> {
-    let cfg = protocol::convert::to_loop_config_server(&opts.config)
+    let mut cfg = protocol::convert::to_loop_config_server(&opts.config)
         .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e.to_string()))?;
+    [cfg.uplink, cfg.downlink] = opts.force_path_ticks;
+    let bad = |e: String| std::io::Error::new(std::io::ErrorKind::InvalidInput, e);
+    cfg.validate().map_err(|e| bad(e.to_string()))?;
+    if cfg.has_force_path_delay() && opts.config.timing != protocol::TimingMode::Lockstep {
+        return Err(bad(
+            "server-side uplink/downlink delay lines are a lockstep experiment; in real              time the network's own delay is the force path (--netem-up/--netem-down)"
+                .into(),
+        ));
+    }
     let gate = opts.secret.clone().map(Gate::new);
     if gate.is_none() {
         tracing::warn!(
@@ -393,6 +405,10 @@ fn finish(l: Live, stats: &mut ServerStats, stability: &str) {
         "rows_recorded": rows,
         "rows_dropped": dropped,
         "watchdog_transitions": l.session.watchdog_transitions(),
+        "force_path": {
+            "uplink_ticks": l.session.force_path_ticks().0,
+            "downlink_ticks": l.session.force_path_ticks().1,
+        },
     });
     let path = l.dir.join("session.json");
     if let Err(e) = std::fs::write(&path, format!("{summary:#}\n")) {

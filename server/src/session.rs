@@ -173,6 +173,8 @@ pub struct Session {
     ticks_refused: u64,
     /// Hold/fade of each user's `Y` while that user is silent.
     fade: [ForceWatchdog; 2],
+    /// Lockstep force-path delay lines (`cfg.uplink`, `cfg.downlink`; issue #14).
+    lines: crate::force_path::ForcePathLines,
 }
 
 impl Session {
@@ -184,7 +186,6 @@ impl Session {
             id,
             hash: protocol::config_hash(&wire),
             wire,
-            cfg,
             peers: [None, None],
             last_heard_ms: [0, 0],
             started: false,
@@ -206,7 +207,14 @@ impl Session {
             start_ms: None,
             ticks_refused: 0,
             fade: [ForceWatchdog::new(wd), ForceWatchdog::new(wd)],
+            lines: crate::force_path::ForcePathLines::new(&cfg),
+            cfg,
         }
+    }
+
+    /// The session's force-path delays `(uplink u_i, downlink w_i)`, ticks.
+    pub fn force_path_ticks(&self) -> ([usize; 2], [usize; 2]) {
+        (self.lines.uplink_ticks(), self.lines.downlink_ticks())
     }
 
     /// Real time: bounds tick claims by the server's own clock. Tick `n` starts
@@ -535,7 +543,19 @@ impl Session {
         // Hold, then fade, a silent user's Y (bit-exact pass-through otherwise).
         let y1v = self.fade[0].apply_stale(self.silent[0], yv(y1)).force;
         let y2v = self.fade[1].apply_stale(self.silent[1], yv(y2)).force;
+        // Lockstep force-path delays: the VE uses Y_i[m − u_i] (pass-through at u = 0).
+        let (y1v, y2v) = (self.lines.up(0, y1v), self.lines.up(1, y2v));
         let (c1, c2, v) = ve_step(&mut self.ve, &self.cfg.ve, self.cfg.period_s, y1v, y2v);
+        // ... and user i applies C_i[m − w_i] at its tick m.
+        let c_sent = [self.lines.down(0, c1), self.lines.down(1, c2)];
+        let y_tick = |k: usize, s: Option<Slotted>| {
+            if self.lines.is_empty() {
+                s.map(|s| s.tick)
+            } else {
+                self.lines.up_tick(k, m)
+            }
+        };
+        let (y1_tick, y2_tick) = (y_tick(0, y1), y_tick(1, y2));
         let held = y1.is_none_or(|s| s.tick != m) || y2.is_none_or(|s| s.tick != m);
         let stale_flags = if self.silent[0] { FLAG_Y1_STALE } else { 0 }
             | if self.silent[1] { FLAG_Y2_STALE } else { 0 };
@@ -546,8 +566,8 @@ impl Session {
             y2: y2v,
             v,
             c1,
-            y1_tick: y1.map(|s| s.tick),
-            y2_tick: y2.map(|s| s.tick),
+            y1_tick,
+            y2_tick,
             flags: if held {
                 sim::netloop::record::FLAG_Y_HELD
             } else {
@@ -558,7 +578,8 @@ impl Session {
                 0
             } | stale_flags,
         });
-        let d = self.wire.delay_ticks as u64;
+        // The relay's cross path: d + u_j + w_i (d itself without force-path delays).
+        let cross = self.cfg.cross_delays().map(|c| c as u64);
         let realtime = self.wire.timing == TimingMode::Realtime;
         for i in 0..2 {
             let j = 1 - i;
@@ -573,15 +594,15 @@ impl Session {
             // In real time the relay sends the newest sample and the client's playout
             // buffer (if any) does the rest.
             let want = match &self.cfg.jitter {
-                Some(jit) if !realtime => jit.source_tick(i, d as usize, m + 1).0,
-                _ => (m + 1).checked_sub(d),
+                Some(jit) if !realtime => jit.source_tick(i, cross[i] as usize, m + 1).0,
+                _ => (m + 1).checked_sub(cross[i]),
             };
             let xj = want.and_then(|t| self.hist[j].at_or_before(t));
             let dl = Downlink {
-                c: if i == 0 { c1 } else { c2 },
+                c: c_sent[i],
                 xj: xj.map(|s| s.x).unwrap_or([0.0; 3]),
                 xj_tick: xj.map(|s| s.tick).unwrap_or(NO_TICK),
-                flags: 0,
+                flags: Downlink::with_c_age(0, self.lines.downlink_ticks()[i]),
             };
             self.sent[i][(m % RESEND_RING as u64) as usize] = Some((m, dl));
             self.send(out, i, m, Message::Downlink(dl));

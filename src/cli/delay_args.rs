@@ -23,7 +23,7 @@ pub struct DelayArgs {
     pub downlink_ticks: Option<[usize; 2]>,
 }
 
-fn parse_pair(s: &str) -> Result<[usize; 2], String> {
+pub(crate) fn parse_pair(s: &str) -> Result<[usize; 2], String> {
     let v: Vec<usize> = s
         .split(',')
         .map(|t| t.trim().parse::<usize>().map_err(|e| format!("'{t}': {e}")))

@@ -6,6 +6,7 @@ pub mod child_server;
 pub mod children;
 pub mod delay_args;
 pub mod design;
+pub mod force_path_args;
 pub mod loadgen;
 pub mod loop_args;
 pub mod margin;

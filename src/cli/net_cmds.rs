@@ -54,6 +54,9 @@ pub struct SessionArgs {
     /// Tick-domain jitter of the relayed velocity.
     #[command(flatten)]
     pub jitter: super::loop_args::JitterArgs,
+    /// Lockstep force-path delay lines (issue #14).
+    #[command(flatten)]
+    pub force_path: super::force_path_args::ForcePathArgs,
 }
 
 impl SessionArgs {
@@ -87,6 +90,7 @@ impl SessionArgs {
         ];
         c.force_limit_n = Some(sim::netloop::PHANTOM_MAX_FORCE_N);
         c.jitter = self.jitter.to_jitter()?;
+        self.force_path.apply(&mut c);
         c.validate().context("invalid session parameters")?;
         Ok(c)
     }
@@ -113,6 +117,7 @@ impl SessionArgs {
             f.push(format!("{name}={v}"));
         }
         f.extend(self.jitter.to_flags());
+        f.extend(self.force_path.to_flags());
         f
     }
 
@@ -123,6 +128,7 @@ impl SessionArgs {
             self.mode == "lockstep" || self.jitter.tick_jitter.is_none(),
             "--tick-jitter is a lockstep experiment; in real time impair the network with --netem-up/--netem-down (and use --playout for a jitter buffer)"
         );
+        self.force_path.check_mode(&self.mode)?;
         let timing = match self.mode.as_str() {
             "lockstep" => TimingMode::Lockstep,
             "realtime" => TimingMode::Realtime,
@@ -248,6 +254,10 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
             secret,
             watchdog_ms: a.watchdog_ms,
             stability,
+            force_path_ticks: {
+                let c = a.session.loop_config()?;
+                [c.uplink, c.downlink]
+            },
         };
         use std::io::Write;
         let stats = match a.transport {

@@ -73,12 +73,52 @@ pub fn from_netem(specs: [[Option<&str>; 2]; 2], period_s: f64) -> Result<Option
     Ok((fp.uplink != [0, 0] || fp.downlink != [0, 0]).then_some(fp))
 }
 
-/// `pcfg` with the force-path delays recorded in `dir` (if any), and a note.
+/// The lockstep server's delay lines recorded in the run's `session.json`
+/// (`force_path`), when any is nonzero: `(uplink, downlink)` ticks.
+fn server_lines(dir: &Path) -> Result<Option<([usize; 2], [usize; 2])>> {
+    let Ok(text) = std::fs::read_to_string(dir.join("session.json")) else {
+        return Ok(None);
+    };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return Ok(None); // the completeness check reports an unreadable session.json
+    };
+    let fp = &v["force_path"];
+    if fp.is_null() {
+        return Ok(None);
+    }
+    let pair = |k: &str| -> Result<[usize; 2]> {
+        serde_json::from_value(fp[k].clone())
+            .with_context(|| format!("session.json: force_path.{k} is not two tick counts"))
+    };
+    let (u, w) = (pair("uplink_ticks")?, pair("downlink_ticks")?);
+    Ok((u != [0, 0] || w != [0, 0]).then_some((u, w)))
+}
+
+/// `pcfg` with the force-path delays recorded in `dir` (if any), and a note: the
+/// lockstep server's delay lines (`session.json`), or the netem force path `run`
+/// predicted with ([`FILE`]).
 pub fn apply_recorded(
     dir: &Path,
     mut pcfg: sim::netloop::LoopConfig,
 ) -> Result<(sim::netloop::LoopConfig, Option<String>)> {
     let p = dir.join(FILE);
+    if let Some((u, w)) = server_lines(dir)? {
+        anyhow::ensure!(
+            !p.exists(),
+            "{} has both the server's delay lines (session.json) and a netem force path ({FILE});              one run has one force path",
+            dir.display()
+        );
+        pcfg.uplink = u;
+        pcfg.downlink = w;
+        pcfg.jitter = None;
+        pcfg.validate().context("session.json: force_path")?;
+        return Ok((
+            pcfg,
+            Some(format!(
+                "predicted with the server's lockstep delay lines (uplink {u:?}, downlink {w:?} ticks)"
+            )),
+        ));
+    }
     if !p.exists() {
         return Ok((pcfg, None));
     }

@@ -68,6 +68,9 @@ pub struct RunArgs {
     /// Tick-domain jitter of the relayed velocity.
     #[command(flatten)]
     pub jitter: super::loop_args::JitterArgs,
+    /// Lockstep force-path delay lines on the server (issue #14).
+    #[command(flatten)]
+    pub force_path: super::force_path_args::ForcePathArgs,
     /// Impair both clients' uplinks in-process, netem syntax (each client its own
     /// link and seed).
     #[arg(long)]
@@ -157,6 +160,7 @@ fn session_args(a: &RunArgs) -> Result<SessionArgs> {
         profile1: "step:1".into(),
         profile2: "step:-1".into(),
         jitter: a.jitter.clone(),
+        force_path: a.force_path.clone(),
     };
     if let Some(v) = a.k {
         s.k = v;
@@ -237,6 +241,8 @@ fn refuse_loop_flags_with_server(a: &RunArgs) -> Result<()> {
         ("--profile2", a.profile2.is_some()),
         ("--tick-jitter", a.jitter.tick_jitter.is_some()),
         ("--playout", a.jitter.playout.is_some()),
+        ("--uplink-ticks", a.force_path.uplink_ticks.is_some()),
+        ("--downlink-ticks", a.force_path.downlink_ticks.is_some()),
     ]
     .into_iter()
     .filter_map(|(f, on)| on.then_some(f))

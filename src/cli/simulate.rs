@@ -12,6 +12,9 @@ pub struct SimulateArgs {
     pub loop_args: LoopArgs,
     #[command(flatten)]
     pub jitter: super::loop_args::JitterArgs,
+    /// Force-path delays (issue #14), as a lockstep server's delay lines make them.
+    #[command(flatten)]
+    pub force_path: super::force_path_args::ForcePathArgs,
     /// Number of ticks to simulate.
     #[arg(long, default_value_t = 3000)]
     pub ticks: u64,
@@ -24,6 +27,7 @@ pub struct SimulateArgs {
 pub fn run(a: &SimulateArgs) -> Result<std::process::ExitCode> {
     let mut cfg = a.loop_args.to_config()?;
     cfg.jitter = a.jitter.to_jitter()?;
+    a.force_path.apply(&mut cfg);
     cfg.validate()?;
     let max = sim::netloop::config::MAX_RUN_TICKS;
     anyhow::ensure!(a.ticks <= max, "--ticks {}: at most {max}", a.ticks);

@@ -23,6 +23,9 @@ pub(super) struct Inbox {
     pub(super) played: Option<(u64, [f64; 3])>,
     pub(super) c: [f64; 3],
     pub(super) c_tick: Option<u64>,
+    /// The age of `c`, VE ticks (a lockstep server's downlink delay line, issue #14):
+    /// `c` is the VE force of VE tick `c_tick − c_age`.
+    pub(super) c_age: u64,
     pub(super) future: [Option<(u64, protocol::Downlink)>; FUTURE_SLOTS],
 }
 
@@ -35,6 +38,7 @@ impl Inbox {
             played: None,
             c: [0.0; 3],
             c_tick: None,
+            c_age: 0,
             future: [None; FUTURE_SLOTS],
         }
     }
@@ -43,6 +47,7 @@ impl Inbox {
         if self.c_tick.is_none_or(|old| tick > old) {
             self.c = d.c;
             self.c_tick = Some(tick);
+            self.c_age = d.c_age_ticks();
         }
         if d.xj_tick != NO_TICK && self.xj_tick.is_none_or(|old| d.xj_tick > old) {
             self.xj = d.xj;
@@ -56,6 +61,12 @@ impl Inbox {
     /// Playout buffer of `delay` ticks at tick `n`: the sample of tick n − delay if it
     /// has arrived, else the newest older one (or the last one played): the sample,
     /// its tick, and whether it was late for the buffer. Never goes back in time.
+    /// The VE tick whose force `c` is (None: none yet, or the downlink delay line had
+    /// not filled): what the row records as `c_tick`, so the replay uses that tick.
+    pub(super) fn c_source_tick(&self) -> Option<u64> {
+        self.c_tick.and_then(|t| t.checked_sub(self.c_age))
+    }
+
     pub(super) fn playout(&mut self, n: u64, delay: u64) -> ([f64; 3], Option<u64>, bool) {
         let Some(want) = n.checked_sub(delay) else {
             return ([0.0; 3], None, false);

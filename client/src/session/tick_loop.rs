@@ -262,13 +262,13 @@ pub(super) fn run_loop(
             y,
             c,
             xj_tick: used_xj_tick,
-            c_tick: inbox.c_tick,
+            c_tick: inbox.c_source_tick(),
             late_us,
             flags,
             po_energy_j: act.po_energy_j,
             f: act.force_n,
         });
-        last_used = (used_xj_tick, inbox.c_tick, c);
+        last_used = (used_xj_tick, inbox.c_source_tick(), c);
         n += 1;
         // Further safety layers: a velocity limit and the passivity observer.
         let fast = x.iter().any(|v| v.abs() > p.velocity_limit_m_s);

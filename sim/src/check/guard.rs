@@ -43,8 +43,19 @@ pub fn stability_guard(cfg: &LoopConfig, allow_unstable: bool) -> Result<GuardNo
         } else {
             String::new()
         };
+        // With force-path delays (issue #14) the loop is named by its delays too.
+        let fp = if pcfg.has_force_path_delay() {
+            format!(
+                " with uplink {:?}, downlink {:?} ticks (cross paths {:?})",
+                pcfg.uplink,
+                pcfg.downlink,
+                pcfg.cross_delays()
+            )
+        } else {
+            String::new()
+        };
         parts.push(format!(
-            "{tag}predicted {} at d = {} (rho = {:.8}; decided by {:?}: {})",
+            "{tag}predicted {} at d = {}{fp} (rho = {:.8}; decided by {:?}: {})",
             p.verdict, pcfg.delays[0], p.max_root_modulus, p.decision.method, p.decision.reason
         ));
     }
