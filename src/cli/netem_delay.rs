@@ -19,6 +19,11 @@ pub struct ForcePath {
     pub downlink: [usize; 2],
     /// How they were derived (mean delays, jitter).
     pub note: String,
+    /// The netem specs `[user][up, down]` they came from: `check` derives the ticks
+    /// again at the recorded period (with `run --server` the server's period is not
+    /// known before the run). Absent in files of earlier versions.
+    #[serde(default)]
+    pub specs: Option<[[Option<String>; 2]; 2]>,
 }
 
 /// Mean delay in ticks of one netem spec, and its description.
@@ -60,6 +65,7 @@ pub fn from_netem(specs: [[Option<&str>; 2]; 2], period_s: f64) -> Result<Option
         uplink: [0, 0],
         downlink: [0, 0],
         note: String::new(),
+        specs: Some(specs.map(|u| u.map(|d| d.map(String::from)))),
     };
     let mut notes = Vec::new();
     for (u, [up, down]) in specs.iter().enumerate() {
@@ -122,10 +128,34 @@ pub fn apply_recorded(
     if !p.exists() {
         return Ok((pcfg, None));
     }
-    let fp: ForcePath = serde_json::from_str(
+    let mut fp: ForcePath = serde_json::from_str(
         &std::fs::read_to_string(&p).with_context(|| format!("read {}", p.display()))?,
     )
     .with_context(|| format!("{}: not a force path", p.display()))?;
+    let mode = std::fs::read_to_string(dir.join("manifest.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|m| m["mode"].as_str().map(String::from));
+    if mode.as_deref() == Some("lockstep") {
+        // Each lockstep tick waits for its data: the netem delay is not in the loop.
+        return Ok((
+            pcfg,
+            Some(format!(
+                "netem delay in a lockstep run is not in the loop ({}); predicted without it",
+                fp.note
+            )),
+        ));
+    }
+    if let Some(specs) = fp.specs.clone() {
+        // The ticks at the period the run really had.
+        let s = specs.each_ref().map(|u| u.each_ref().map(|d| d.as_deref()));
+        fp = from_netem(s, pcfg.period_s)?.unwrap_or(ForcePath {
+            uplink: [0, 0],
+            downlink: [0, 0],
+            note: "no netem delay".into(),
+            specs: None,
+        });
+    }
     pcfg.uplink = fp.uplink;
     pcfg.downlink = fp.downlink;
     pcfg.jitter = None;
@@ -139,14 +169,16 @@ pub fn apply_recorded(
     ))
 }
 
-/// `run`'s prediction of a netem run, before it starts: the force path from the
-/// netem specs (user 2's own flags override), printed and written to [`FILE`] so
-/// that `check` holds the run against it. Nothing when netem adds no delay.
+/// `run`'s prediction of a netem run, before anything is spawned: the force path
+/// from the netem specs (user 2's own flags override), printed, and judged by the
+/// stability guard on every active axis — an error (the run is refused) when it is
+/// not stable unless `allow_unstable`. Returns the force path for [`write`]; None
+/// when netem adds no delay, or in lockstep, where a network delay only slows the run
+/// (each tick waits for its data) and the loop stays the nominal one.
 pub fn predict_before_run(
     a: &super::run::RunArgs,
     s: &super::net_cmds::SessionArgs,
-    dir: &Path,
-) -> Result<()> {
+) -> Result<Option<ForcePath>> {
     let specs = [
         [a.netem_up.as_deref(), a.netem_down.as_deref()],
         [
@@ -155,29 +187,53 @@ pub fn predict_before_run(
         ],
     ];
     let Some(fp) = from_netem(specs, s.period)? else {
-        return Ok(());
+        return Ok(None);
     };
-    let (pcfg, note) = {
-        let base = s.loop_config()?.prediction_config();
-        let mut c = base.clone();
-        c.uplink = fp.uplink;
-        c.downlink = fp.downlink;
-        c.jitter = None;
-        c.validate().context("netem force path")?;
-        (c, fp.note.clone())
+    if a.server.is_some() {
+        // The running server's config (period, mode, coupling) is not known here.
+        println!(
+            "netem force path: {}; the running server's config is not known before the \
+             run, so `check` predicts with it at the recorded period (no guard before the run)",
+            fp.note
+        );
+        return Ok(Some(fp));
+    }
+    if s.mode == "lockstep" {
+        println!(
+            "netem delay in lockstep: every tick waits for its data, so the loop is the              nominal one (no force path predicted; {})",
+            fp.note
+        );
+        return Ok(None);
+    }
+    let pcfg = with_force_path(&s.loop_config()?, &fp)?;
+    let guard = sim::check::stability_guard(&pcfg, a.allow_unstable);
+    let text = match &guard {
+        Ok(n) => n.text.clone(),
+        Err(e) => e.to_string(),
     };
-    let p = sim::predict::predict(&pcfg, sim::plant::Axis::X)?;
-    println!(
-        "netem prediction (before the run): {} (rho = {:.8}) for cross paths {:?} ticks, uplink {:?}, downlink {:?}; {note}",
-        p.verdict,
-        p.max_root_modulus,
-        pcfg.cross_delays(),
-        fp.uplink,
-        fp.downlink
-    );
-    std::fs::write(dir.join(FILE), serde_json::to_string_pretty(&fp)?)
-        .with_context(|| format!("write {}", dir.join(FILE).display()))?;
-    Ok(())
+    println!("netem prediction (before the run): {text}; {}", fp.note);
+    guard.map_err(|e| anyhow::anyhow!("netem force path: {e}"))?;
+    Ok(Some(fp))
+}
+
+/// `cfg`'s prediction loop with the force path `fp` (validated).
+pub fn with_force_path(
+    cfg: &sim::netloop::LoopConfig,
+    fp: &ForcePath,
+) -> Result<sim::netloop::LoopConfig> {
+    let mut c = cfg.prediction_config();
+    c.uplink = fp.uplink;
+    c.downlink = fp.downlink;
+    c.jitter = None;
+    c.validate().context("netem force path")?;
+    Ok(c)
+}
+
+/// Writes `fp` to [`FILE`] in the run directory, so that `check` holds the run
+/// against the loop it was predicted for.
+pub fn write(fp: &ForcePath, dir: &Path) -> Result<()> {
+    std::fs::write(dir.join(FILE), serde_json::to_string_pretty(fp)?)
+        .with_context(|| format!("write {}", dir.join(FILE).display()))
 }
 
 #[cfg(test)]

@@ -324,6 +324,9 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         // Refuse before anything is spawned: the spawned server would refuse too.
         super::net_cmds::stability_guard(&s, a.allow_unstable)?;
     }
+    // A netem run's force path is predicted, and refused when unstable, before
+    // anything is spawned or written (issue #14).
+    let netem_fp = super::netem_delay::predict_before_run(a, &s)?;
     let dir = a.out.clone().unwrap_or_else(|| {
         let t = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -333,6 +336,9 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     });
     ensure_fresh_dir(&dir)?;
     std::fs::create_dir_all(&dir).with_context(|| format!("create {}", dir.display()))?;
+    if let Some(fp) = &netem_fp {
+        super::netem_delay::write(fp, &dir)?;
+    }
     let exe = std::env::current_exe().context("locate own binary")?;
     // Children die with run: SIGINT/SIGTERM are forwarded, kill -9 reaches them by
     // PR_SET_PDEATHSIG (`children.rs`).
@@ -456,7 +462,6 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             }
         }
     }
-    super::netem_delay::predict_before_run(a, &s, &dir)?;
     let spawn_client = |u: u8| -> Result<Kill> {
         let mut cmd = Command::new(&exe);
         with_secret(&mut cmd);
