@@ -12,9 +12,24 @@ pub struct PredictArgs {
     pub loop_args: LoopArgs,
     #[command(flatten)]
     pub delay_args: super::delay_args::DelayArgs,
-    /// Print one JSON object instead of a summary.
+    /// Predict every active axis, each with its own plant, as `run --axes` runs them
+    /// and the stability guard and `check` judge them: `x` or `xyz` (a plant name that
+    /// fixes an axis, `thesis-x`, names the family then, as in `run`). Not with --axis.
+    #[arg(long, conflicts_with = "axis")]
+    pub axes: Option<String>,
+    /// Print one JSON object instead of a summary (with --axes: an array, one per axis).
     #[arg(long)]
     pub json: bool,
+}
+
+/// The axes `--axes` names.
+fn parse_axes(s: &str) -> Result<Vec<sim::plant::Axis>> {
+    use sim::plant::Axis;
+    match s {
+        "x" => Ok(vec![Axis::X]),
+        "xyz" => Ok(Axis::ALL.to_vec()),
+        o => anyhow::bail!("--axes: expected x or xyz, got '{o}'"),
+    }
 }
 
 /// The JSON document `predict --json` prints.
@@ -41,9 +56,48 @@ struct PredictJson<'a> {
 pub fn run(a: &PredictArgs) -> Result<std::process::ExitCode> {
     let mut cfg = a.loop_args.to_config()?;
     a.delay_args.apply(&mut cfg)?;
-    let axis = a.delay_args.axis_for(&cfg.plants[0])?;
-    let p = predict(&cfg, axis)?;
+    let axes = match &a.axes {
+        Some(s) => {
+            // The family name run uses is the x one; another axis's name conflicts.
+            if let Some(f) = super::delay_args::fixed_axis(&cfg.plants[0]) {
+                anyhow::ensure!(
+                    f == sim::plant::Axis::X,
+                    "--plant {} is the {}-axis plant; with --axes name the family by its x \
+                     plant (as `run --axes` does), or predict that axis alone with --axis {}",
+                    cfg.plants[0].name(),
+                    f.suffix(),
+                    f.suffix()
+                );
+            }
+            parse_axes(s)?
+        }
+        None => vec![a.delay_args.axis_for(&cfg.plants[0])?],
+    };
+    let mut docs = Vec::new();
+    for (k, &axis) in axes.iter().enumerate() {
+        let p = predict(&cfg, axis)?;
+        if a.json {
+            docs.push(json_of(&p, axis)?);
+        } else {
+            if k > 0 {
+                println!();
+            }
+            print_summary(&a.loop_args, &p);
+        }
+    }
     if a.json {
+        let out = match (&a.axes, docs.len()) {
+            (None, 1) => docs.remove(0),
+            _ => serde_json::Value::Array(docs),
+        };
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    }
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// The `--json` document of one axis's prediction.
+fn json_of(p: &Prediction, axis: sim::plant::Axis) -> Result<serde_json::Value> {
+    {
         let j = PredictJson {
             char_poly: &p.char_poly,
             normalisation: &p.normalisation,
@@ -61,11 +115,8 @@ pub fn run(a: &PredictArgs) -> Result<std::process::ExitCode> {
             c1_steady_state: p.c1_steady_state,
             jury_reason: p.jury.reason.as_deref(),
         };
-        println!("{}", serde_json::to_string_pretty(&j)?);
-    } else {
-        print_summary(&a.loop_args, &p);
+        Ok(serde_json::to_value(&j)?)
     }
-    Ok(std::process::ExitCode::SUCCESS)
 }
 
 /// A short readable summary of a prediction.
