@@ -177,7 +177,7 @@ pub fn apply_recorded(
 /// (each tick waits for its data) and the loop stays the nominal one.
 pub fn predict_before_run(
     a: &super::run::RunArgs,
-    s: &super::net_cmds::SessionArgs,
+    s: Option<&super::session_args::SessionParams>,
 ) -> Result<Option<ForcePath>> {
     let specs = [
         [a.netem_up.as_deref(), a.netem_down.as_deref()],
@@ -186,10 +186,13 @@ pub fn predict_before_run(
             a.netem_down2.as_deref().or(a.netem_down.as_deref()),
         ],
     ];
-    let Some(fp) = from_netem(specs, s.period)? else {
+    // With `run --server` (no session parameters here) the ticks are stated at
+    // T = 1 ms; `check` derives them again at the recorded period.
+    let period = s.map_or(0.001, |s| s.lp.period);
+    let Some(fp) = from_netem(specs, period)? else {
         return Ok(None);
     };
-    if a.server.is_some() {
+    let Some(s) = s else {
         // The running server's config (period, mode, coupling) is not known here.
         println!(
             "netem force path: {}; the running server's config is not known before the \
@@ -197,10 +200,11 @@ pub fn predict_before_run(
             fp.note
         );
         return Ok(Some(fp));
-    }
+    };
     if s.mode == "lockstep" {
         println!(
-            "netem delay in lockstep: every tick waits for its data, so the loop is the              nominal one (no force path predicted; {})",
+            "netem delay in lockstep: every tick waits for its data, so the loop is the \
+             nominal one (no force path predicted; {})",
             fp.note
         );
         return Ok(None);

@@ -1,6 +1,6 @@
 //! `hapticnet predict`.
 
-use super::loop_args::LoopArgs;
+use super::loop_args::{CouplingSource, LoopArgs, LoopParams};
 use anyhow::Result;
 use clap::Args;
 use sim::predict::{predict, Prediction};
@@ -12,24 +12,42 @@ pub struct PredictArgs {
     pub loop_args: LoopArgs,
     #[command(flatten)]
     pub delay_args: super::delay_args::DelayArgs,
-    /// Predict every active axis, each with its own plant, as `run --axes` runs them
-    /// and the stability guard and `check` judge them: `x` or `xyz` (a plant name that
-    /// fixes an axis, `thesis-x`, names the family then, as in `run`). Not with --axis.
-    #[arg(long, conflicts_with = "axis")]
-    pub axes: Option<String>,
-    /// Print one JSON object instead of a summary (with --axes: an array, one per axis).
+    /// Print one JSON object instead of a summary (with --axes: an array, one per
+    /// active axis, each with its own plant, as `run --axes`, the stability guard
+    /// and `check` judge them).
     #[arg(long)]
     pub json: bool,
 }
 
-/// The axes `--axes` names.
-fn parse_axes(s: &str) -> Result<Vec<sim::plant::Axis>> {
+/// The axes to predict: with `--axes` every active axis, each with its own plant (a
+/// plant name that fixes an axis names the family by its x member, as in `run`);
+/// else the one `--axis` or the plant picks.
+fn axes_to_predict(
+    a: &PredictArgs,
+    cfg: &sim::netloop::LoopConfig,
+) -> Result<Vec<sim::plant::Axis>> {
     use sim::plant::Axis;
-    match s {
-        "x" => Ok(vec![Axis::X]),
-        "xyz" => Ok(Axis::ALL.to_vec()),
-        o => anyhow::bail!("--axes: expected x or xyz, got '{o}'"),
+    if a.loop_args.plant_loop.axes.is_none() {
+        return Ok(vec![a.delay_args.axis_for(&cfg.plants[0])?]);
     }
+    anyhow::ensure!(
+        a.delay_args.axis.is_none(),
+        "--axes cannot be used with --axis: --axes predicts every active axis, --axis one"
+    );
+    if let Some(f) = super::delay_args::fixed_axis(&cfg.plants[0]) {
+        anyhow::ensure!(
+            f == Axis::X,
+            "--plant {} is the {}-axis plant; with --axes name the family by its x plant \
+             (as `run --axes` does), or predict that axis alone with --axis {}",
+            cfg.plants[0].name(),
+            f.suffix(),
+            f.suffix()
+        );
+    }
+    Ok(Axis::ALL
+        .into_iter()
+        .filter(|x| cfg.axes[x.index()])
+        .collect())
 }
 
 /// The JSON document `predict --json` prints.
@@ -54,25 +72,13 @@ struct PredictJson<'a> {
 
 /// Runs `predict`.
 pub fn run(a: &PredictArgs) -> Result<std::process::ExitCode> {
-    let mut cfg = a.loop_args.to_config()?;
+    let l = a.loop_args.resolve()?;
+    if let (CouplingSource::Designed(note), false) = (&l.coupling_source, a.json) {
+        println!("{note}");
+    }
+    let mut cfg = l.to_config()?;
     a.delay_args.apply(&mut cfg)?;
-    let axes = match &a.axes {
-        Some(s) => {
-            // The family name run uses is the x one; another axis's name conflicts.
-            if let Some(f) = super::delay_args::fixed_axis(&cfg.plants[0]) {
-                anyhow::ensure!(
-                    f == sim::plant::Axis::X,
-                    "--plant {} is the {}-axis plant; with --axes name the family by its x \
-                     plant (as `run --axes` does), or predict that axis alone with --axis {}",
-                    cfg.plants[0].name(),
-                    f.suffix(),
-                    f.suffix()
-                );
-            }
-            parse_axes(s)?
-        }
-        None => vec![a.delay_args.axis_for(&cfg.plants[0])?],
-    };
+    let axes = axes_to_predict(a, &cfg)?;
     let mut docs = Vec::new();
     for (k, &axis) in axes.iter().enumerate() {
         let p = predict(&cfg, axis)?;
@@ -82,11 +88,11 @@ pub fn run(a: &PredictArgs) -> Result<std::process::ExitCode> {
             if k > 0 {
                 println!();
             }
-            print_summary(&a.loop_args, &p);
+            print_summary(&l, &p);
         }
     }
     if a.json {
-        let out = match (&a.axes, docs.len()) {
+        let out = match (&a.loop_args.plant_loop.axes, docs.len()) {
             (None, 1) => docs.remove(0),
             _ => serde_json::Value::Array(docs),
         };
@@ -120,7 +126,7 @@ fn json_of(p: &Prediction, axis: sim::plant::Axis) -> Result<serde_json::Value> 
 }
 
 /// A short readable summary of a prediction.
-pub fn print_summary(l: &LoopArgs, p: &Prediction) {
+pub fn print_summary(l: &LoopParams, p: &Prediction) {
     println!(
         "plant {} (axis {})  T = {} s  d = {}  Ks = {}  k = {} N/m  b = {} N·s/m  Ke = {} N/m  be = {} N·s/m",
         l.plant, p.axis.suffix(), l.period, l.delay, l.ks, l.k, l.b, l.ke, l.be
