@@ -116,6 +116,10 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
             secret,
             watchdog_ms: a.watchdog_ms,
             stability,
+            force_path_ticks: {
+                let c = session.loop_config()?;
+                [c.uplink, c.downlink]
+            },
         };
         use std::io::Write;
         let stats = match a.transport {

@@ -193,6 +193,9 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         }
         Some(_) => None,
     };
+    // A netem run's force path is predicted, and refused when unstable, before
+    // anything is spawned or written (issue #14).
+    let netem_fp = super::netem_delay::predict_before_run(a, own.as_ref())?;
     let dir = a.out.clone().unwrap_or_else(|| {
         let t = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -202,6 +205,9 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     });
     ensure_fresh_dir(&dir)?;
     std::fs::create_dir_all(&dir).with_context(|| format!("create {}", dir.display()))?;
+    if let Some(fp) = &netem_fp {
+        super::netem_delay::write(fp, &dir)?;
+    }
     let exe = std::env::current_exe().context("locate own binary")?;
     // Children die with run: SIGINT/SIGTERM are forwarded, kill -9 reaches them by
     // PR_SET_PDEATHSIG (`children.rs`).
@@ -325,14 +331,6 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
                 flags.push(format!("{flag}={v}"));
             }
         }
-    }
-    match &own {
-        Some(s) => super::netem_delay::predict_before_run(a, s, &dir)?,
-        None if a.netem_up.is_some() || a.netem_down.is_some() => println!(
-            "netem: no prediction before the run (the server's config is not known here); \
-             `check` predicts the loop it recorded"
-        ),
-        None => {}
     }
     let spawn_client = |u: u8| -> Result<Kill> {
         let mut cmd = Command::new(&exe);
