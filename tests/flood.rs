@@ -172,6 +172,7 @@ fn hostile_flood_does_not_disturb_a_lockstep_session() {
         .unwrap()
         .handshake_key();
     let random_key = protocol::auth::MacKey::new(&[7; 32]);
+    let attacker_cookie = common::cookie_for(&attacker, server_addr, 0);
     let mut sent = [0usize; 10];
     // HNET_FLOOD_ONLY=K sends only category K (for narrowing a failure down).
     let only: Option<usize> = std::env::var("HNET_FLOOD_ONLY")
@@ -238,11 +239,16 @@ fn hostile_flood_does_not_disturb_a_lockstep_session() {
                 b[at..at + 8].copy_from_slice(&v.to_le_bytes());
                 (b, false)
             }
-            // 7: a Join made with a wrong secret.
+            // 7: a Join made with a wrong secret, with the attacker's own address
+            //    cookie (so it reaches the tag check) or without one (a Retry).
             7 => {
+                let mut token = rng.bytes(16);
+                if rng.below(2) == 0 {
+                    token.extend_from_slice(&attacker_cookie);
+                }
                 let j = Join {
                     requested_slot: SlotRequest::Any,
-                    token: rng.bytes(16),
+                    token,
                     client_version: SoftwareVersion::CURRENT,
                 };
                 let p = Packet::new(header(Sender::User1, 0), Message::Join(j));
@@ -314,6 +320,7 @@ fn hostile_flood_does_not_disturb_a_lockstep_session() {
     assert!(failed.is_empty(), "seed {seed}: {failed:?}");
     for reason in [
         "auth: bad join",
+        "join: retry sent (address not verified)",
         "auth: replayed",
         "auth: wrong source address",
         "auth: bad tag",

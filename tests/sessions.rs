@@ -3,7 +3,7 @@
 //! speaks the wire protocol from plain UDP sockets. No timing assertions: deadlines
 //! here are hang guards; what is asserted is what the server answered and recorded.
 mod common;
-use common::{spawn_server, stop_server, tmp};
+use common::{cookie_for, spawn_server, stop_server, tmp};
 
 use protocol::{
     decode, encode_into, Header, Join, Message, Packet, RejectReason, Sender, SlotRequest,
@@ -12,7 +12,8 @@ use protocol::{
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
-fn join_bytes(sid: u64, slot: SlotRequest) -> Vec<u8> {
+/// A Join for session `sid` carrying the address cookie `cookie` ([`common::cookie_for`]).
+fn join_bytes(sid: u64, slot: SlotRequest, cookie: &protocol::cookie::Cookie) -> Vec<u8> {
     let p = Packet::new(
         Header {
             sender: Sender::User1,
@@ -23,7 +24,7 @@ fn join_bytes(sid: u64, slot: SlotRequest) -> Vec<u8> {
         },
         Message::Join(Join {
             requested_slot: slot,
-            token: vec![],
+            token: cookie.to_vec(),
             client_version: SoftwareVersion::CURRENT,
         }),
     );
@@ -107,20 +108,11 @@ fn a_hundred_half_open_sessions_cost_no_threads_and_under_a_mib_each() {
     let (mut server, addr) = spawn(&out);
     let pid = server.0.id();
     let s = sock();
+    let c = cookie_for(&s, addr, 1000);
     // One session first, so one-time allocations are not counted per session.
-    let join = join_bytes(1000, SlotRequest::One);
+    let join = join_bytes(1000, SlotRequest::One, &c);
     s.send_to(&join, addr).unwrap();
-    let got = recv_until(&s, is_welcome);
-    if let Some(w) = got.iter().find(|p| is_welcome(p)) {
-        let mut b = vec![0u8; protocol::MAX_PACKET_LEN];
-        let n = encode_into(w, &mut b).unwrap();
-        // Not fixed yet (no address verification): printed so the docs quote it.
-        println!(
-            "Join {} B -> Welcome {n} B (reflection ratio {:.2}, unauthenticated)",
-            join.len(),
-            n as f64 / join.len() as f64
-        );
-    }
+    assert!(recv_until(&s, is_welcome).iter().any(is_welcome));
     let (rss0, thr0, fd0) = (
         proc_status(pid, "VmRSS:"),
         proc_status(pid, "Threads:"),
@@ -128,7 +120,8 @@ fn a_hundred_half_open_sessions_cost_no_threads_and_under_a_mib_each() {
     );
     const N: u64 = 100;
     for sid in 1..=N {
-        s.send_to(&join_bytes(sid, SlotRequest::One), addr).unwrap();
+        s.send_to(&join_bytes(sid, SlotRequest::One, &c), addr)
+            .unwrap();
         let got = recv_until(&s, is_welcome);
         assert!(got.iter().any(is_welcome), "session {sid}: no Welcome");
     }
@@ -163,10 +156,13 @@ fn a_session_that_never_starts_expires_and_frees_its_slot() {
     let (mut server, addr) = spawn_server(&out, &["--join-timeout-ms", "300"]);
     let a = sock();
     let b = sock();
-    a.send_to(&join_bytes(5, SlotRequest::One), addr).unwrap();
+    let (ca, cb) = (cookie_for(&a, addr, 5), cookie_for(&b, addr, 5));
+    a.send_to(&join_bytes(5, SlotRequest::One, &ca), addr)
+        .unwrap();
     assert!(recv_until(&a, is_welcome).iter().any(is_welcome));
     // Before the timeout: refused, slot taken.
-    b.send_to(&join_bytes(5, SlotRequest::One), addr).unwrap();
+    b.send_to(&join_bytes(5, SlotRequest::One, &cb), addr)
+        .unwrap();
     let got = recv_until(&b, |p| matches!(p.message, Message::Reject(_)));
     let refused = got
         .iter()
@@ -190,7 +186,8 @@ fn a_session_that_never_starts_expires_and_frees_its_slot() {
     assert!(text.contains("\"end_reason\": \"Timeout\""), "{text}");
     assert!(text.contains("never started"), "{text}");
     // After the expiry the slot is free again.
-    b.send_to(&join_bytes(5, SlotRequest::One), addr).unwrap();
+    b.send_to(&join_bytes(5, SlotRequest::One, &cb), addr)
+        .unwrap();
     assert!(
         recv_until(&b, is_welcome).iter().any(is_welcome),
         "the expired session still holds slot 1"
@@ -210,19 +207,23 @@ fn the_session_cap_refuses_the_next_session_only() {
     let out = tmp("sessions-cap");
     let (mut server, addr) = spawn_server(&out, &["--max-sessions", "3"]);
     let s = sock();
+    let c = cookie_for(&s, addr, 1);
     for sid in 1..=3 {
-        s.send_to(&join_bytes(sid, SlotRequest::One), addr).unwrap();
+        s.send_to(&join_bytes(sid, SlotRequest::One, &c), addr)
+            .unwrap();
         assert!(recv_until(&s, is_welcome).iter().any(is_welcome), "{sid}");
     }
-    s.send_to(&join_bytes(4, SlotRequest::One), addr).unwrap();
+    s.send_to(&join_bytes(4, SlotRequest::One, &c), addr)
+        .unwrap();
     let got = recv_until(&s, |p| matches!(p.message, Message::Reject(_)));
     assert!(got.iter().any(|p| matches!(
         &p.message,
         Message::Reject(r) if r.reason == RejectReason::SessionFull
     )));
     let other = sock();
+    let co = cookie_for(&other, addr, 2);
     other
-        .send_to(&join_bytes(2, SlotRequest::Two), addr)
+        .send_to(&join_bytes(2, SlotRequest::Two, &co), addr)
         .unwrap();
     assert!(recv_until(&other, is_welcome).iter().any(is_welcome));
     stop_server(&mut server);
@@ -230,11 +231,14 @@ fn the_session_cap_refuses_the_next_session_only() {
 }
 
 /// Without a secret, Rejects are rate-limited too: 1000 Joins with a wrong major
-/// version get a few Rejects, not 1000 (the rest are counted as not sent).
+/// version get a few Rejects, not 1000 (the rest are counted as not sent). The Joins
+/// carry a valid address cookie (without one they get only Retries: tests/cookie.rs).
 #[test]
 fn rejects_to_unverified_addresses_are_rate_limited() {
     let out = tmp("sessions-rejects");
     let (mut server, addr) = spawn(&out);
+    let s = sock();
+    let c = cookie_for(&s, addr, 3);
     let p = Packet::new(
         Header {
             sender: Sender::User1,
@@ -245,7 +249,7 @@ fn rejects_to_unverified_addresses_are_rate_limited() {
         },
         Message::Join(Join {
             requested_slot: SlotRequest::One,
-            token: vec![],
+            token: c.to_vec(),
             client_version: SoftwareVersion {
                 major: 99,
                 ..SoftwareVersion::CURRENT
@@ -254,7 +258,6 @@ fn rejects_to_unverified_addresses_are_rate_limited() {
     );
     let mut b = vec![0u8; protocol::MAX_PACKET_LEN];
     let n = encode_into(&p, &mut b).unwrap();
-    let s = sock();
     for _ in 0..1000 {
         s.send_to(&b[..n], addr).unwrap();
     }

@@ -19,8 +19,14 @@ fn link(n: u8) -> AuthLink {
     AuthLink::new(Secret::new(SECRET.as_bytes().to_vec()).unwrap(), [n; 16])
 }
 
-/// The sealed Join of `l` for session `sid`.
-fn sealed_join(l: &AuthLink, sid: u64, slot: SlotRequest) -> Vec<u8> {
+/// The sealed Join of `l` for session `sid`, carrying the address cookie of the
+/// socket it is sent from ([`common::cookie_for`]).
+fn sealed_join(
+    l: &AuthLink,
+    sid: u64,
+    slot: SlotRequest,
+    cookie: &protocol::cookie::Cookie,
+) -> Vec<u8> {
     let p = Packet::new(
         Header {
             sender: Sender::User1,
@@ -31,7 +37,7 @@ fn sealed_join(l: &AuthLink, sid: u64, slot: SlotRequest) -> Vec<u8> {
         },
         Message::Join(Join {
             requested_slot: slot,
-            token: l.token(),
+            token: l.token(Some(cookie)),
             client_version: SoftwareVersion::CURRENT,
         }),
     );
@@ -108,7 +114,7 @@ fn a_join_replayed_after_its_session_ended_gets_nothing_a_fresh_one_joins() {
     let (mut srv, addr) = server(&out, &["--join-timeout-ms", "200"]);
     let s = sock();
     let mut l = link(1);
-    let join = sealed_join(&l, 9, SlotRequest::One);
+    let join = sealed_join(&l, 9, SlotRequest::One, &common::cookie_for(&s, addr, 9));
     s.send_to(&join, addr).unwrap();
     assert!(recv_auth(&s, &mut l, 20, welcome).iter().any(welcome));
     // The session never starts and expires; user 1 is told, authenticated.
@@ -120,19 +126,31 @@ fn a_join_replayed_after_its_session_ended_gets_nothing_a_fresh_one_joins() {
         std::thread::sleep(Duration::from_millis(20));
     }
     assert!(json.exists());
-    // The captured Join, replayed from another address: no answer at all.
+    // The captured Join, replayed from its own address (a spoofed source, within the
+    // cookie's life): no answer at all.
+    s.send_to(&join, addr).unwrap();
+    let mut fresh_link = link(1);
+    let answered = recv_auth(&s, &mut fresh_link, 1, welcome);
+    assert!(
+        answered.is_empty(),
+        "a replayed Join was answered: {answered:?}"
+    );
+    // From another address its cookie does not verify: only a Retry comes back.
     let attacker = sock();
     attacker.send_to(&join, addr).unwrap();
     let mut fresh_link_for_attacker = link(1);
     let answered = recv_auth(&attacker, &mut fresh_link_for_attacker, 1, welcome);
     assert!(
-        !answered.iter().any(welcome),
-        "a replayed Join was welcomed"
+        answered
+            .iter()
+            .all(|p| matches!(p.message, protocol::Message::Retry(_))),
+        "a replayed Join from another address got more than a Retry: {answered:?}"
     );
     // A fresh Join (new nonce) for the same id is a new session (session-9.2).
     let s2 = sock();
     let mut l2 = link(2);
-    s2.send_to(&sealed_join(&l2, 9, SlotRequest::One), addr)
+    let c2 = common::cookie_for(&s2, addr, 9);
+    s2.send_to(&sealed_join(&l2, 9, SlotRequest::One, &c2), addr)
         .unwrap();
     assert!(recv_auth(&s2, &mut l2, 20, welcome).iter().any(welcome));
     let err = stop_server(&mut srv);
@@ -147,10 +165,12 @@ fn sigterm_sends_every_user_an_authenticated_shutdown() {
     let (mut srv, addr) = server(&out, &["--mode", "lockstep"]);
     let (s1, s2) = (sock(), sock());
     let (mut l1, mut l2) = (link(3), link(4));
-    s1.send_to(&sealed_join(&l1, 4, SlotRequest::One), addr)
+    let c1 = common::cookie_for(&s1, addr, 4);
+    s1.send_to(&sealed_join(&l1, 4, SlotRequest::One, &c1), addr)
         .unwrap();
     assert!(recv_auth(&s1, &mut l1, 20, welcome).iter().any(welcome));
-    s2.send_to(&sealed_join(&l2, 4, SlotRequest::Two), addr)
+    let c2 = common::cookie_for(&s2, addr, 4);
+    s2.send_to(&sealed_join(&l2, 4, SlotRequest::Two, &c2), addr)
         .unwrap();
     assert!(recv_auth(&s2, &mut l2, 20, welcome).iter().any(welcome));
     // SAFETY: kill(2) on our own child.

@@ -91,11 +91,12 @@ fn one_uplink_claiming_the_last_tick_is_refused_not_run() {
         } else {
             SlotRequest::Two
         };
+        let cookie = common::cookie_for(s, addr, 0);
         let join = Packet::new(
             header(Sender::User1, 0, 0, 0),
             Message::Join(Join {
                 requested_slot: slot,
-                token: vec![],
+                token: cookie.to_vec(),
                 client_version: SoftwareVersion::CURRENT,
             }),
         );

@@ -54,9 +54,10 @@ impl AuthLink {
         }
     }
 
-    /// The Join token: the client nonce.
-    pub fn token(&self) -> Vec<u8> {
-        self.nonce_c.to_vec()
+    /// The Join token: the client nonce, then the server's address cookie once a
+    /// Retry brought one (`docs/wire.md`, "Address verification").
+    pub fn token(&self, cookie: Option<&protocol::cookie::Cookie>) -> Vec<u8> {
+        protocol::cookie::join_token(Some(&self.nonce_c), cookie)
     }
 
     /// Seals the encoded Join in `buf[..len]` with the handshake key.
@@ -90,6 +91,9 @@ impl AuthLink {
                 }
                 Ok(pkt)
             }
+            // Never authenticated (the server has no verified Join to bind it to); a
+            // forged one only costs one more Join.
+            MessageKind::Retry => decode(d).map_err(|e| drop(e.name())),
             MessageKind::Reject => match open_with(&self.hs, d, 0, &self.nonce_c) {
                 Ok((p, _)) => decode(p).map_err(|e| drop(e.name())),
                 Err(_) => match decode(d) {

@@ -14,7 +14,7 @@ use crate::error::{from_read, from_write, DecodeError, EncodeError, Invalid};
 use crate::message::{Header, Message, MessageKind, Packet, Sender, SessionConfig};
 use crate::{
     config_hash, CONFIG_FIXED_LEN, DOWNLINK_LEN, HEADER_LEN, MAGIC, MAX_FIELD_BYTES,
-    PROTOCOL_VERSION, START_LEN, UPLINK_LEN,
+    PROTOCOL_VERSION, RETRY_LEN, START_LEN, UPLINK_LEN,
 };
 
 /// The wire configuration: bincode legacy (fixed-width little-endian integers, `u64`
@@ -57,6 +57,7 @@ pub(crate) fn encoded_len(packet: &Packet) -> usize {
         Message::Leave(l) => 4 + 8 + l.text.len(),
         Message::Heartbeat => 0,
         Message::Reject(r) => 4 + 8 + r.text.len(),
+        Message::Retry(_) => RETRY_LEN - HEADER_LEN,
         Message::Uplink(_) => UPLINK_LEN - HEADER_LEN,
         Message::Downlink(_) => DOWNLINK_LEN - HEADER_LEN,
     };
@@ -138,7 +139,7 @@ fn check_packet(p: &Packet) -> Result<(), Invalid> {
             finite3(&d.c, "downlink.c")?;
             finite3(&d.xj, "downlink.xj")
         }
-        Message::Start(_) | Message::Heartbeat => Ok(()),
+        Message::Start(_) | Message::Heartbeat | Message::Retry(_) => Ok(()),
     }
 }
 
@@ -185,6 +186,7 @@ pub fn encode_into(packet: &Packet, buf: &mut [u8]) -> Result<usize, EncodeError
         Message::Leave(m) => write(&mut w, m, needed, available)?,
         Message::Heartbeat => {}
         Message::Reject(m) => write(&mut w, m, needed, available)?,
+        Message::Retry(m) => write(&mut w, m, needed, available)?,
         Message::Uplink(m) => write(&mut w, m, needed, available)?,
         Message::Downlink(m) => write(&mut w, m, needed, available)?,
     }
@@ -284,6 +286,7 @@ pub fn decode(buf: &[u8]) -> Result<Packet, DecodeError> {
         MessageKind::Leave => Message::Leave(read(body)?),
         MessageKind::Heartbeat => Message::Heartbeat,
         MessageKind::Reject => Message::Reject(read(body)?),
+        MessageKind::Retry => Message::Retry(read(body)?),
         MessageKind::Uplink => Message::Uplink(read(body)?),
         MessageKind::Downlink => Message::Downlink(read(body)?),
     };

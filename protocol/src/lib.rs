@@ -44,6 +44,7 @@
 pub mod auth;
 mod codec;
 pub mod convert;
+pub mod cookie;
 mod error;
 mod hash;
 mod message;
@@ -55,7 +56,7 @@ pub use error::{DecodeError, EncodeError};
 pub use hash::{config_hash, fnv1a64, FNV_OFFSET_BASIS, FNV_PRIME};
 pub use message::{
     Axes, Downlink, Header, HumanForceProfile, JitterSpec, Join, Leave, LeaveReason, Message,
-    MessageKind, Packet, ProfileKind, Reject, RejectReason, Sender, SessionConfig, Slot,
+    MessageKind, Packet, ProfileKind, Reject, RejectReason, Retry, Sender, SessionConfig, Slot,
     SlotRequest, SoftwareVersion, Start, TimingMode, Uplink, Welcome,
 };
 pub use outbox::Outbox;
@@ -112,6 +113,19 @@ pub const HEARTBEAT_LEN: usize = HEADER_LEN;
 /// Every [`Start`] packet: header + u64 start tick + u8 timing mode + u64 start
 /// instant (µs since the Unix epoch).
 pub const START_LEN: usize = HEADER_LEN + 8 + 1 + 8;
+
+/// Bytes of an address-verification cookie ([`cookie`], [`Retry`]).
+pub const COOKIE_LEN: usize = 12;
+
+/// Every [`Retry`] packet: header + the cookie. Smaller than the smallest [`Join`]
+/// (header + 15 bytes), so an answer to an unverified address never outgrows the
+/// request.
+pub const RETRY_LEN: usize = HEADER_LEN + COOKIE_LEN;
+
+/// Smallest [`Join`] packet: header + slot 1 + empty token (8) + version 6.
+pub const MIN_JOIN_LEN: usize = HEADER_LEN + 1 + 8 + 6;
+
+const _: () = assert!(RETRY_LEN <= MIN_JOIN_LEN);
 
 /// Largest [`Join`] packet: header + slot 1 + token (8 + cap) + version 6.
 pub const MAX_JOIN_LEN: usize = HEADER_LEN + 1 + 8 + MAX_FIELD_BYTES + 6;

@@ -465,6 +465,18 @@ pub struct Reject {
     pub text: String,
 }
 
+/// Server → client: the answer to a Join from an address the server has not verified
+/// yet (a Join without a valid cookie). The client sends its Join again with this
+/// cookie at the end of the Join's token ([`crate::cookie`]); only that Join gets a
+/// Welcome or a Reject. The server keeps no state for it, and a Retry (52 bytes) is
+/// smaller than any Join (55 bytes or more), so a spoofed Join reflects fewer bytes
+/// than it costs (DTLS HelloVerifyRequest, QUIC Retry).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, SchemaWrite, SchemaRead)]
+pub struct Retry {
+    /// The address-verification cookie, opaque to the client.
+    pub cookie: [u8; crate::COOKIE_LEN],
+}
+
 /// Client → server, every tick: the client's state at the header's tick `n`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, SchemaWrite, SchemaRead)]
 pub struct Uplink {
@@ -505,6 +517,8 @@ pub enum MessageKind {
     Heartbeat,
     /// [`Reject`], code 0x06.
     Reject,
+    /// [`Retry`], code 0x07.
+    Retry,
     /// [`Uplink`], code 0x10.
     Uplink,
     /// [`Downlink`], code 0x11.
@@ -513,13 +527,14 @@ pub enum MessageKind {
 
 impl MessageKind {
     /// Every kind, in code order.
-    pub const ALL: [MessageKind; 8] = [
+    pub const ALL: [MessageKind; 9] = [
         MessageKind::Join,
         MessageKind::Welcome,
         MessageKind::Start,
         MessageKind::Leave,
         MessageKind::Heartbeat,
         MessageKind::Reject,
+        MessageKind::Retry,
         MessageKind::Uplink,
         MessageKind::Downlink,
     ];
@@ -533,6 +548,7 @@ impl MessageKind {
             MessageKind::Leave => 0x04,
             MessageKind::Heartbeat => 0x05,
             MessageKind::Reject => 0x06,
+            MessageKind::Retry => 0x07,
             MessageKind::Uplink => 0x10,
             MessageKind::Downlink => 0x11,
         }
@@ -547,6 +563,7 @@ impl MessageKind {
             0x04 => Some(MessageKind::Leave),
             0x05 => Some(MessageKind::Heartbeat),
             0x06 => Some(MessageKind::Reject),
+            0x07 => Some(MessageKind::Retry),
             0x10 => Some(MessageKind::Uplink),
             0x11 => Some(MessageKind::Downlink),
             _ => None,
@@ -562,6 +579,7 @@ impl MessageKind {
             MessageKind::Leave => "leave",
             MessageKind::Heartbeat => "heartbeat",
             MessageKind::Reject => "reject",
+            MessageKind::Retry => "retry",
             MessageKind::Uplink => "uplink",
             MessageKind::Downlink => "downlink",
         }
@@ -574,6 +592,7 @@ impl MessageKind {
             MessageKind::Start => Some(crate::START_LEN),
             MessageKind::Uplink => Some(crate::UPLINK_LEN),
             MessageKind::Downlink => Some(crate::DOWNLINK_LEN),
+            MessageKind::Retry => Some(crate::RETRY_LEN),
             MessageKind::Join | MessageKind::Welcome | MessageKind::Leave | MessageKind::Reject => {
                 None
             }
@@ -596,6 +615,8 @@ pub enum Message {
     Heartbeat,
     /// See [`Reject`].
     Reject(Reject),
+    /// See [`Retry`].
+    Retry(Retry),
     /// See [`Uplink`].
     Uplink(Uplink),
     /// See [`Downlink`].
@@ -612,6 +633,7 @@ impl Message {
             Message::Leave(_) => MessageKind::Leave,
             Message::Heartbeat => MessageKind::Heartbeat,
             Message::Reject(_) => MessageKind::Reject,
+            Message::Retry(_) => MessageKind::Retry,
             Message::Uplink(_) => MessageKind::Uplink,
             Message::Downlink(_) => MessageKind::Downlink,
         }

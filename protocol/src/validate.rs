@@ -61,15 +61,17 @@ impl Refusal {
     }
 }
 
-/// May `sender` send `kind`? Join and Uplink come from users; Welcome, Start, Reject and
-/// Downlink from the server; Leave and Heartbeat from anyone.
+/// May `sender` send `kind`? Join and Uplink come from users; Welcome, Start, Reject,
+/// Retry and Downlink from the server; Leave and Heartbeat from anyone.
 pub const fn sender_allowed(kind: MessageKind, sender: Sender) -> bool {
     let from_server = matches!(sender, Sender::Server);
     match kind {
         MessageKind::Join | MessageKind::Uplink => !from_server,
-        MessageKind::Welcome | MessageKind::Start | MessageKind::Reject | MessageKind::Downlink => {
-            from_server
-        }
+        MessageKind::Welcome
+        | MessageKind::Start
+        | MessageKind::Reject
+        | MessageKind::Retry
+        | MessageKind::Downlink => from_server,
         MessageKind::Leave | MessageKind::Heartbeat => true,
     }
 }
@@ -80,12 +82,13 @@ pub const fn sender_allowed(kind: MessageKind, sender: Sender) -> bool {
 /// Rules, in order:
 /// 1. the sender must be allowed to send `kind` ([`sender_allowed`]);
 /// 2. session id: must equal `expect.session_id`, except in a Join whose session id is 0
-///    (the default session), and in a Welcome or Reject when `expect.session_id` is 0
-///    (a client not yet welcomed);
+///    (the default session), and in a Welcome, Reject or Retry when `expect.session_id`
+///    is 0 (a client not yet welcomed);
 /// 3. config hash: must equal `expect.config_hash`, except in a Join whose hash is 0
-///    (the client does not know the config yet), and in a Welcome or Reject, which are
-///    not checked (a Welcome brings the config, and its hash is checked against it by
-///    [`decode`](crate::decode); a Reject is itself the refusal).
+///    (the client does not know the config yet), and in a Welcome, Reject or Retry,
+///    which are not checked (a Welcome brings the config, and its hash is checked
+///    against it by [`decode`](crate::decode); a Reject is itself the refusal; a Retry
+///    answers a Join before any config is known).
 pub fn validate(header: &Header, kind: MessageKind, expect: &Expect) -> Result<(), Refusal> {
     if !sender_allowed(kind, header.sender) {
         return Err(Refusal::UnexpectedSender {
@@ -93,7 +96,10 @@ pub fn validate(header: &Header, kind: MessageKind, expect: &Expect) -> Result<(
             sender: header.sender,
         });
     }
-    let from_server_to_newcomer = matches!(kind, MessageKind::Welcome | MessageKind::Reject);
+    let from_server_to_newcomer = matches!(
+        kind,
+        MessageKind::Welcome | MessageKind::Reject | MessageKind::Retry
+    );
     let session_ok = header.session_id == expect.session_id
         || (kind == MessageKind::Join && header.session_id == 0)
         || (from_server_to_newcomer && expect.session_id == 0);

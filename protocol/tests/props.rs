@@ -44,6 +44,7 @@ round_trip_kind! {
     round_trip_leave => MessageKind::Leave,
     round_trip_heartbeat => MessageKind::Heartbeat,
     round_trip_reject => MessageKind::Reject,
+    round_trip_retry => MessageKind::Retry,
     round_trip_uplink => MessageKind::Uplink,
     round_trip_downlink => MessageKind::Downlink,
 }

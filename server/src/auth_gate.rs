@@ -2,8 +2,9 @@
 //! drawn from the OS and the datagram's source address in).
 //!
 //! Rules (see `docs/wire.md`, "Authentication"):
-//! * A Join must carry the client nonce as its 16-byte token and a tag under the
-//!   handshake key; otherwise it is refused ("auth: bad join").
+//! * A Join must carry the client nonce as the first 16 bytes of its token (the
+//!   address cookie may follow, `crate::verify`) and a tag under the handshake key;
+//!   otherwise it is refused ("auth: bad join").
 //! * Every other datagram from a user must verify under its slot's `up` key, with a
 //!   `seq` the slot's replay window accepts. The window moves only after the tag
 //!   verified.
@@ -24,7 +25,7 @@
 //!   proves that path alive), so it would have to win [`REBIND_AFTER`] races in a row.
 
 use protocol::auth::{seal, seal_with, MacKey, Nonce, ReplayWindow, Secret, SessionKeys, TAG_LEN};
-use protocol::{Join, Slot};
+use protocol::Slot;
 use std::net::SocketAddr;
 
 /// Counter name: a Join without a valid handshake tag or nonce (e.g. wrong secret).
@@ -137,14 +138,15 @@ impl Gate {
         }
     }
 
-    /// Verifies a Join (`covered` = its packet bytes) and returns the client nonce.
+    /// Verifies a Join (`covered` = its packet bytes; `nonce` = its token without the
+    /// cookie, [`protocol::cookie::split_token`]) and returns the client nonce.
     pub fn open_join(
         &self,
         covered: &[u8],
         tag: &[u8; TAG_LEN],
-        join: &Join,
+        nonce: &[u8],
     ) -> Result<Nonce, &'static str> {
-        let nonce: Nonce = join.token.as_slice().try_into().map_err(|_| BAD_JOIN)?;
+        let nonce: Nonce = nonce.try_into().map_err(|_| BAD_JOIN)?;
         if self.hs.verify(&[covered], tag) {
             Ok(nonce)
         } else {
@@ -269,11 +271,7 @@ mod tests {
     #[test]
     fn join_needs_the_secret_and_a_nonce() {
         let (g, _, _) = gate();
-        let join = Join {
-            requested_slot: protocol::SlotRequest::Any,
-            token: vec![7; 16],
-            client_version: protocol::SoftwareVersion::CURRENT,
-        };
+        let join = [7u8; 16];
         let hs = Secret::new(b"test secret".to_vec())
             .unwrap()
             .handshake_key();
@@ -284,10 +282,6 @@ mod tests {
             g.open_join(b"packet", &wrong.tag(&[b"packet"]), &join),
             Err(BAD_JOIN)
         );
-        let short = Join {
-            token: vec![7; 15],
-            ..join
-        };
-        assert_eq!(g.open_join(b"packet", &t, &short), Err(BAD_JOIN));
+        assert_eq!(g.open_join(b"packet", &t, &join[..15]), Err(BAD_JOIN));
     }
 }

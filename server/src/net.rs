@@ -3,6 +3,7 @@
 
 use crate::auth_gate::{Admit, Gate, SlotAuth};
 use crate::session::{Outgoing, Session};
+use crate::verify::{AddressCheck, RETRY_SENT};
 use protocol::{decode, encode_into, Message, Packet, Reject, RejectReason, SessionConfig};
 use recorder::{InlineRecorder, WriterPool};
 use sim::netloop::record::ServerRow;
@@ -117,6 +118,9 @@ struct Server {
     spent: SpentJoins,
     /// The one thread that writes every session's recording.
     pool: WriterPool,
+    /// The cookie key: a Join is answered (beyond a Retry) only from a verified
+    /// address ([`crate::verify`]).
+    addresses: AddressCheck,
 }
 
 /// How many (session id, client nonce) pairs of ended sessions the server remembers.
@@ -237,6 +241,7 @@ pub(crate) async fn serve_on<D: Datagrams>(
         touched: None,
         spent: SpentJoins::default(),
         pool: WriterPool::new()?,
+        addresses: AddressCheck::random()?,
     };
     let mut buf = vec![0u8; 2048];
     let mut tx = vec![0u8; protocol::MAX_PACKET_LEN + TRAILER_MAX];
@@ -453,6 +458,26 @@ impl Server {
         }
     }
 
+    /// True when the cookie at the end of a Join's `token` verifies for `from`;
+    /// otherwise queues a Retry with a fresh cookie (for session `sid`) and counts it.
+    fn address_verified(
+        &mut self,
+        token: &[u8],
+        prefix_len: usize,
+        from: SocketAddr,
+        now: u64,
+        sid: u64,
+    ) -> bool {
+        match self.addresses.check(token, prefix_len, from, now, sid) {
+            Ok(_) => true,
+            Err(retry) => {
+                self.stats.reject(RETRY_SENT);
+                self.raw.push((from, retry));
+                false
+            }
+        }
+    }
+
     fn datagram(&mut self, bytes: &[u8], from: SocketAddr, now: u64) {
         self.stats.received += 1;
         if self.gate.is_some() {
@@ -472,6 +497,13 @@ impl Server {
                             ..
                         },
                     ) => {
+                        // Not even told "wrong secret" before its address is verified.
+                        let Message::Join(j) = &p.message else {
+                            return;
+                        };
+                        if !self.address_verified(&j.token, 0, from, now, p.header.session_id) {
+                            return;
+                        }
                         self.stats.reject(crate::auth_gate::BAD_JOIN);
                         let text = "this server requires the session secret".into();
                         let sid = p.header.session_id;
@@ -503,9 +535,20 @@ impl Server {
         };
         self.touched = Some(sid);
         if let Message::Join(j) = &pkt.message {
+            // The cookie comes first: until the address is verified the only answer
+            // is a Retry, no larger than the Join (`crate::verify`).
+            let prefix = if auth.is_some() {
+                protocol::auth::NONCE_LEN
+            } else {
+                0
+            };
+            if !self.address_verified(&j.token, prefix, from, now, pkt.header.session_id) {
+                return;
+            }
             let mut nonce_c = None;
             if let (Some(gate), Some((covered, tag))) = (&self.gate, auth) {
-                match gate.open_join(covered, tag, j) {
+                let nonce_part = protocol::cookie::split_token(&j.token, prefix).0;
+                match gate.open_join(covered, tag, nonce_part) {
                     Ok(n) => nonce_c = Some(n),
                     Err(why) => {
                         self.stats.reject(why);

@@ -129,15 +129,19 @@ fn join_all(server: SocketAddr, first_id: u64, n: usize) -> Result<Vec<User>> {
                     next_seq: 0,
                 },
             };
-            u.send(
-                0,
+            // Join, take the address cookie from the Retry, Join again with it.
+            let join = |token: Vec<u8>| {
                 Message::Join(Join {
                     requested_slot: slot,
-                    token: Vec::new(),
+                    token,
                     client_version: SoftwareVersion::CURRENT,
-                }),
-                &mut tx,
-            )?;
+                })
+            };
+            u.send(0, join(Vec::new()), &mut tx)?;
+            let Message::Retry(r) = recv_kind(&u.sock, MessageKind::Retry, &mut rx)?.message else {
+                bail!("no Retry from the server");
+            };
+            u.send(0, join(r.cookie.to_vec()), &mut tx)?;
             let w = recv_kind(&u.sock, MessageKind::Welcome, &mut rx)?;
             u.out.config_hash = w.header.config_hash;
             users.push(u);

@@ -120,3 +120,47 @@ pub fn check_with_server_recording(dir: &Path, server_out: &Path) -> String {
     let out = Command::new(bin()).arg("check").arg(dir).output().unwrap();
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
+
+/// The address cookie the server at `to` hands the socket `s`: a Join for session
+/// `sid` without one is answered with a Retry (`docs/wire.md`, "Address
+/// verification"). Reads for at most 20 s (hang guard) and panics without a Retry.
+pub fn cookie_for(
+    s: &std::net::UdpSocket,
+    to: std::net::SocketAddr,
+    sid: u64,
+) -> protocol::cookie::Cookie {
+    use protocol::*;
+    let p = Packet::new(
+        Header {
+            sender: Sender::User1,
+            session_id: sid,
+            tick: 0,
+            seq: 0,
+            config_hash: 0,
+        },
+        Message::Join(Join {
+            requested_slot: SlotRequest::Any,
+            token: vec![],
+            client_version: SoftwareVersion::CURRENT,
+        }),
+    );
+    let was = s.read_timeout().unwrap();
+    s.set_read_timeout(Some(std::time::Duration::from_millis(200)))
+        .unwrap();
+    let limit = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    let mut buf = [0u8; 2048];
+    while std::time::Instant::now() < limit {
+        s.send_to(&encode(&p).unwrap(), to).unwrap();
+        while let Ok(n) = s.recv(&mut buf) {
+            if let Ok(Packet {
+                message: Message::Retry(r),
+                ..
+            }) = decode(&buf[..n])
+            {
+                s.set_read_timeout(was).unwrap();
+                return r.cookie;
+            }
+        }
+    }
+    panic!("no Retry from {to}");
+}

@@ -22,27 +22,7 @@ pub(super) async fn run_session(
         }
     };
     let mut unverified: Option<protocol::Reject> = None;
-    let join = Packet::new(
-        Header {
-            sender: protocol::Sender::User1,
-            session_id: opts.session_id,
-            tick: 0,
-            seq: 0,
-            config_hash: 0,
-        },
-        Message::Join(Join {
-            requested_slot: opts.slot,
-            token: link.as_ref().map(AuthLink::token).unwrap_or_default(),
-            client_version: SoftwareVersion::CURRENT,
-        }),
-    );
-    let n = encode_into(&join, &mut tx).map_err(|e| ClientError::Config(e.to_string()))?;
-    let n = match &link {
-        Some(l) => l
-            .seal_join(&mut tx, n)
-            .ok_or_else(|| ClientError::Config("cannot seal the Join".into()))?,
-        None => n,
-    };
+    let mut n = encode_join(opts, &link, None, &mut tx)?;
     let deadline = Instant::now() + opts.join_timeout;
     let mut welcome: Option<(protocol::Slot, SessionConfig, u64)> = None;
     let mut start: Option<TimingMode> = None;
@@ -84,6 +64,13 @@ pub(super) async fn run_session(
                         start_at = instant_of_unix_us(s.start_unix_us);
                     }
                     Message::Reject(r) => return Err(ClientError::Refused(r.reason, r.text)),
+                    // The server verifies our address first: Join again, at once,
+                    // with its cookie.
+                    Message::Retry(r) if p.header.sender == protocol::Sender::Server => {
+                        n = encode_join(opts, &link, Some(&r.cookie), &mut tx)?;
+                        sock.send(&tx[..n]).await;
+                        last_join = Instant::now();
+                    }
                     _ => {}
                 },
                 Err(Refused::UnverifiedReject(r)) => {
@@ -215,6 +202,40 @@ pub(super) async fn run_session(
         complete,
         watchdog_transitions,
     })
+}
+
+/// Encodes (and, with a secret, seals) the Join into `tx`, with the server's address
+/// cookie in its token once a Retry brought one; the datagram's length.
+fn encode_join(
+    opts: &ClientOptions,
+    link: &Option<AuthLink>,
+    cookie: Option<&protocol::cookie::Cookie>,
+    tx: &mut [u8],
+) -> Result<usize, ClientError> {
+    let join = Packet::new(
+        Header {
+            sender: protocol::Sender::User1,
+            session_id: opts.session_id,
+            tick: 0,
+            seq: 0,
+            config_hash: 0,
+        },
+        Message::Join(Join {
+            requested_slot: opts.slot,
+            token: match link {
+                Some(l) => l.token(cookie),
+                None => protocol::cookie::join_token(None, cookie),
+            },
+            client_version: SoftwareVersion::CURRENT,
+        }),
+    );
+    let n = encode_into(&join, tx).map_err(|e| ClientError::Config(e.to_string()))?;
+    match link {
+        Some(l) => l
+            .seal_join(tx, n)
+            .ok_or_else(|| ClientError::Config("cannot seal the Join".into())),
+        None => Ok(n),
+    }
 }
 
 /// The monotonic instant of a wall-clock time in µs since the Unix epoch: now plus

@@ -93,6 +93,14 @@ pub fn sample(kind: MessageKind) -> Packet {
                 text: "slot 1 is taken".into(),
             }),
         ),
+        MessageKind::Retry => Packet::new(
+            h(Sender::Server, 1, 0, 0, 0),
+            Message::Retry(Retry {
+                cookie: [
+                    0xc0, 0x0c, 0x1e, 0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x07, 0x08, 0x09,
+                ],
+            }),
+        ),
         MessageKind::Uplink => Packet::new(
             h(Sender::User1, 1, 1234, 1236, hash),
             Message::Uplink(Uplink {
@@ -292,6 +300,12 @@ pub struct MDownlink {
     flags: u32,
 }
 
+/// Mirror of `Retry`.
+#[derive(Serialize)]
+pub struct MRetry {
+    cookie: [u8; 12],
+}
+
 /// Mirror of a whole packet: header, then the body (`()` for Heartbeat).
 #[derive(Serialize)]
 pub struct MPacket<B> {
@@ -308,6 +322,7 @@ pub fn kind_code(kind: MessageKind) -> u8 {
         MessageKind::Leave => 4,
         MessageKind::Heartbeat => 5,
         MessageKind::Reject => 6,
+        MessageKind::Retry => 7,
         MessageKind::Uplink => 0x10,
         MessageKind::Downlink => 0x11,
     }
@@ -462,6 +477,10 @@ pub fn bincode_bytes(p: &Packet) -> Vec<u8> {
                 },
                 text: r.text.clone(),
             },
+        }),
+        Message::Retry(r) => both(&MPacket {
+            header,
+            body: MRetry { cookie: r.cookie },
         }),
         Message::Uplink(u) => both(&MPacket {
             header,
@@ -688,6 +707,9 @@ pub fn packet_of(kind: MessageKind) -> BoxedStrategy<Packet> {
             .boxed(),
         MessageKind::Reject => (header(), reject_reason(), text())
             .prop_map(|(h, reason, text)| Packet::new(h, Message::Reject(Reject { reason, text })))
+            .boxed(),
+        MessageKind::Retry => (header(), any::<[u8; 12]>())
+            .prop_map(|(h, cookie)| Packet::new(h, Message::Retry(Retry { cookie })))
             .boxed(),
         MessageKind::Uplink => (header(), vec3(), vec3(), any::<u32>())
             .prop_map(|(h, x, y, flags)| Packet::new(h, Message::Uplink(Uplink { x, y, flags })))

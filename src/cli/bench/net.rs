@@ -231,14 +231,19 @@ fn quic_rtt(n: usize) -> Result<Vec<f64>> {
                 },
                 tx: vec![0; MAX_PACKET_LEN],
             };
-            u.send(
-                0,
+            // Join, take the address cookie from the Retry, Join again with it.
+            let join = |token: Vec<u8>| {
                 Message::Join(Join {
                     requested_slot: slot,
-                    token: Vec::new(),
+                    token,
                     client_version: SoftwareVersion::CURRENT,
-                }),
-            )?;
+                })
+            };
+            u.send(0, join(Vec::new()))?;
+            let Message::Retry(r) = u.recv_kind(MessageKind::Retry).await?.message else {
+                anyhow::bail!("no Retry from the server");
+            };
+            u.send(0, join(r.cookie.to_vec()))?;
             let w = u.recv_kind(MessageKind::Welcome).await?;
             u.out.config_hash = w.header.config_hash;
             users.push(u);
@@ -337,14 +342,19 @@ pub fn join_pair(server: SocketAddr, session: u64) -> Result<[User; 2]> {
     };
     let mut users = [mk(Sender::User1)?, mk(Sender::User2)?];
     for (u, slot) in users.iter_mut().zip([SlotRequest::One, SlotRequest::Two]) {
-        u.send(
-            0,
+        // Join, take the address cookie from the Retry, Join again with it.
+        let join = |token: Vec<u8>| {
             Message::Join(Join {
                 requested_slot: slot,
-                token: Vec::new(),
+                token,
                 client_version: SoftwareVersion::CURRENT,
-            }),
-        )?;
+            })
+        };
+        u.send(0, join(Vec::new()))?;
+        let Message::Retry(r) = u.recv_kind(MessageKind::Retry)?.message else {
+            anyhow::bail!("no Retry from the server");
+        };
+        u.send(0, join(r.cookie.to_vec()))?;
         let w = u.recv_kind(MessageKind::Welcome)?;
         u.out.config_hash = w.header.config_hash;
     }
