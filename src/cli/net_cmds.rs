@@ -501,7 +501,14 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()?;
-    let r = rt.block_on(client::run_client(opts))?;
+    let r = match rt.block_on(client::run_client(opts)) {
+        Ok(r) => r,
+        Err(e) => {
+            // Its own exit code per outcome (client/src/exit.rs).
+            eprintln!("error: {e}");
+            return Ok(std::process::ExitCode::from(client::exit::of_error(&e)));
+        }
+    };
     println!(
         "user {}: {} ticks, {}; deadline misses {}, lateness p50 {:.0} µs p99 {:.0} µs max {:.0} µs",
         r.user, r.ticks, r.end, r.missed, r.late_us[0], r.late_us[1], r.late_us[2]
@@ -514,7 +521,6 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
     }
     if !r.complete {
         eprintln!("user {}: the session ended early: {}", r.user, r.end);
-        return Ok(std::process::ExitCode::from(3));
     }
-    Ok(std::process::ExitCode::SUCCESS)
+    Ok(std::process::ExitCode::from(client::exit::of_report(&r)))
 }

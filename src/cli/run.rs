@@ -492,7 +492,9 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             }
             progress.update();
             if let Some(st) = child.try_wait()? {
-                if !st.success() {
+                // A safety stop is an outcome the check judges (a diverging run ends
+                // in one), not a failed process.
+                if !st.success() && st.code() != Some(client::exit::SAFETY_STOP.into()) {
                     failed.push(format!("{name} exited with {st}"));
                 }
                 c.0 = None;

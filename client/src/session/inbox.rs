@@ -97,8 +97,8 @@ impl Inbox {
         }
     }
 
-    /// Files an event at local tick `n`; returns the end text for a Leave.
-    pub(super) fn apply(&mut self, ev: NetEvent, n: u64) -> Option<String> {
+    /// Files an event at local tick `n`; returns the reason and end text for a Leave.
+    pub(super) fn apply(&mut self, ev: NetEvent, n: u64) -> Option<(LeaveReason, String)> {
         match ev {
             NetEvent::Down(tick, d) if tick > n => {
                 self.future[(tick % FUTURE_SLOTS as u64) as usize] = Some((tick, d));
@@ -108,7 +108,9 @@ impl Inbox {
                 self.take(tick, &d);
                 None
             }
-            NetEvent::Leave(r, text) => Some(format!("server ended the session: {r:?}: {text}")),
+            NetEvent::Leave(r, text) => {
+                Some((r, format!("server ended the session: {r:?}: {text}")))
+            }
         }
     }
 }

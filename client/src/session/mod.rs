@@ -131,6 +131,10 @@ pub enum ClientError {
     /// The server refused the join.
     #[error("server refused: {0:?}: {1}")]
     Refused(protocol::RejectReason, String),
+    /// The session ended (the server's Leave) after the Welcome but before the Start,
+    /// e.g. its join timeout passed without the partner.
+    #[error("the session ended before it started: {0:?}: {1}")]
+    EndedBeforeStart(LeaveReason, String),
     /// The server's config is unusable here.
     #[error("server config: {0}")]
     Config(String),
@@ -144,6 +148,20 @@ pub enum ClientError {
     /// match the pin) or was lost.
     #[error(transparent)]
     Quic(#[from] crate::quic::QuicError),
+    /// A fault of this program (the loop thread panicked, a Join could not be sealed).
+    #[error("internal: {0}")]
+    Internal(String),
+}
+
+/// How a run that was not an error ended (its exit code: [`crate::exit::of_report`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EndKind {
+    /// The loop ran all its ticks.
+    Done,
+    /// A safety stop: this client's, or its partner's as relayed by the server.
+    SafetyStop,
+    /// The session ended early: the peer or the server gone, or the server's Shutdown.
+    EndedEarly,
 }
 
 /// What a finished client reports.
@@ -161,11 +179,14 @@ pub struct ClientReport {
     pub late_us: [f64; 3],
     /// Rows dropped by the recorder.
     pub dropped_rows: u64,
-    /// True when the loop ran all its ticks or made a safety stop; false when the
-    /// session ended early (peer or server gone, server shutdown).
+    /// True when the loop ran all its ticks or the run made a safety stop (this
+    /// client's or the partner's); false when the session ended early (peer or server
+    /// gone, server shutdown).
     pub complete: bool,
     /// Force-watchdog state changes (trip, resume, recover); 0 when it never tripped.
     pub watchdog_transitions: u64,
+    /// How the run ended.
+    pub end_kind: EndKind,
 }
 
 enum NetEvent {

@@ -64,6 +64,15 @@ pub(super) async fn run_session(
                         start_at = instant_of_unix_us(s.start_unix_us);
                     }
                     Message::Reject(r) => return Err(ClientError::Refused(r.reason, r.text)),
+                    // The session we were welcomed into ended before it started (its
+                    // join timeout, a server shutdown): joining again would only
+                    // create a new session nobody else is waiting in.
+                    Message::Leave(l)
+                        if p.header.sender == protocol::Sender::Server
+                            && welcome.as_ref().is_some_and(|w| w.2 == p.header.session_id) =>
+                    {
+                        return Err(ClientError::EndedBeforeStart(l.reason, l.text));
+                    }
                     // The server verifies our address first: Join again, at once,
                     // with its cookie.
                     Message::Retry(r) if p.header.sender == protocol::Sender::Server => {
@@ -189,9 +198,10 @@ pub(super) async fn run_session(
     drop(down_tx);
     let out = handle
         .join()
-        .map_err(|_| ClientError::Config("loop thread panicked".into()))?;
+        .map_err(|_| ClientError::Internal("loop thread panicked".into()))?;
     let summary = rec.close()?;
-    let (ticks, end, complete, stats, watchdog_transitions) = out?;
+    let (ticks, end, end_kind, stats, watchdog_transitions) = out?;
+    let complete = end_kind != EndKind::EndedEarly;
     Ok(ClientReport {
         user,
         ticks,
@@ -201,6 +211,7 @@ pub(super) async fn run_session(
         dropped_rows: summary.dropped,
         complete,
         watchdog_transitions,
+        end_kind,
     })
 }
 
@@ -233,7 +244,7 @@ fn encode_join(
     match link {
         Some(l) => l
             .seal_join(tx, n)
-            .ok_or_else(|| ClientError::Config("cannot seal the Join".into())),
+            .ok_or_else(|| ClientError::Internal("cannot seal the Join".into())),
         None => Ok(n),
     }
 }

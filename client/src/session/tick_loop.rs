@@ -25,9 +25,9 @@ pub(super) struct LoopParams {
     pub(super) server_timeout: Duration,
 }
 
-/// Ticks run, how the run ended, whether it completed, the loop's lateness, and the
+/// Ticks run, how the run ended (text and kind), the loop's lateness, and the
 /// watchdog's transitions.
-type LoopOut = Result<(u64, String, bool, LatenessStats, u64), ClientError>;
+type LoopOut = Result<(u64, String, EndKind, LatenessStats, u64), ClientError>;
 
 /// The loop thread: one tick per deadline (real time) or per arrived force
 /// (lockstep), recording every row, until the run's end or a stop.
@@ -84,7 +84,7 @@ pub(super) fn run_loop(
     let period_ns = u64::try_from(period.as_nanos()).unwrap_or(u64::MAX);
     // A real-time tick waits for its force until 70 % of the period has passed.
     let wait_budget = period.mul_f64(0.7);
-    let mut complete = false;
+    let mut kind = EndKind::EndedEarly;
     let mut end = format!("done: {} ticks", p.duration);
     let mut n = 0u64;
     while n < p.duration {
@@ -141,8 +141,9 @@ pub(super) fn run_loop(
                 stop = Some(s);
             }
         }
-        if let Some(s) = stop {
+        if let Some((why, s)) = stop {
             end = s;
+            kind = end_kind_of(why);
             break;
         }
         if let Some(ms) = core.server_silent(now_us()) {
@@ -206,13 +207,14 @@ pub(super) fn run_loop(
                     return Err(ClientError::ServerSilent(p.data_timeout, n));
                 }
                 Err(RecvTimeoutError::Disconnected) => {
-                    stop = Some("network task ended".into());
+                    stop = Some((LeaveReason::Error, "network task ended".into()));
                     break;
                 }
             }
         }
-        if let Some(s) = stop {
+        if let Some((why, s)) = stop {
             end = s;
+            kind = end_kind_of(why);
             break;
         }
         if inbox.c_tick != Some(n) {
@@ -289,19 +291,19 @@ pub(super) fn run_loop(
                 )
             };
             let _ = tx.try_send((n, leave(LeaveReason::SafetyStop, end.clone())));
-            complete = true;
+            kind = EndKind::SafetyStop;
             break;
         }
         if safety {
             end = format!("safety stop at tick {}: force clamped at the device limit for {SAFETY_CLAMP_TICKS} ticks", n - 1);
             let _ = tx.try_send((n, leave(LeaveReason::SafetyStop, end.clone())));
-            complete = true;
+            kind = EndKind::SafetyStop;
             break;
         }
     }
     if n >= p.duration {
         let _ = tx.try_send((n, leave(LeaveReason::Done, end.clone())));
-        complete = true;
+        kind = EndKind::Done;
     }
     drop(tx);
     if retransmits > 0 {
@@ -309,7 +311,16 @@ pub(super) fn run_loop(
             " ({retransmits} lockstep uplinks sent again after a loss)"
         ));
     }
-    Ok((n, end, complete, stats, watchdog.transitions()))
+    Ok((n, end, kind, stats, watchdog.transitions()))
+}
+
+/// How a run ended by the server's Leave with reason `why`: the partner's safety stop
+/// is the session's safety stop; anything else ended it early.
+fn end_kind_of(why: LeaveReason) -> EndKind {
+    match why {
+        LeaveReason::SafetyStop => EndKind::SafetyStop,
+        _ => EndKind::EndedEarly,
+    }
 }
 
 /// The period in whole µs (at least 1).
