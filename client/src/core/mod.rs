@@ -3,7 +3,9 @@
 //! watchdog, and the server's liveness. Every call takes `now_us` (µs on any
 //! monotonic clock, chosen by the caller) and tick numbers; nothing here reads a
 //! clock, sleeps or touches a socket. The tick thread is the shell that reads the
-//! clock and acts on the answers (`session::tick_loop`).
+//! clock and acts on the answers (`session::tick_loop`). [`join`] is the join
+//! handshake's state machine (Retry cookie, Welcome/Start, Reject, a Leave before the
+//! start, the join timeout); `session::network` is its shell.
 //!
 //! **Stall policy.** A stall shorter than the watchdog trip time is caught up: the
 //! owed ticks run back to back, so tick n stays wall time n·T. A longer one is not
@@ -33,6 +35,8 @@
 //! **Liveness.** In real time a server heard from (any datagram) more than
 //! `server_timeout_us` ago is gone: the run ends early (exit 3). Time the client
 //! itself spent stopped is not the server's silence: a resync restarts the count.
+
+pub mod join;
 
 /// A VE force this many VE ticks (or more) newer than the last one applied is a
 /// discontinuity, not the loop's own evolution (see the module docs): 2, i.e. any VE

@@ -2,6 +2,7 @@
 //! and from the tick loop over bounded channels.
 
 use super::*;
+use crate::core::join::{JoinCore, JoinFailure, JoinStep};
 
 /// Joins (Join until Welcome and Start), writes the manifest, starts the tick loop on
 /// its own thread and moves datagrams between it and the server until the run ends.
@@ -21,32 +22,38 @@ pub(super) async fn run_session(
             None
         }
     };
-    let mut unverified: Option<protocol::Reject> = None;
-    let mut n = encode_join(opts, &link, None, &mut tx)?;
-    let deadline = Instant::now() + opts.join_timeout;
-    let mut welcome: Option<(protocol::Slot, SessionConfig, u64)> = None;
-    let mut start: Option<TimingMode> = None;
-    let mut start_at = Instant::now();
-    let mut last_join = Instant::now() - Duration::from_secs(1);
-    while start.is_none() || welcome.is_none() {
-        let now = Instant::now();
-        if now >= deadline {
-            if let Some(r) = unverified {
-                let text = format!("{} (unauthenticated answer: is the secret right?)", r.text);
-                return Err(ClientError::Refused(r.reason, text));
+    // The handshake's decisions are the sans-IO `JoinCore`; this is its shell. Join
+    // again until both Welcome and Start are in: the server answers a repeated Join
+    // with Welcome (and Start, once both users are in), so a lost Welcome or Start
+    // costs one retry. Retries go at the lockstep retransmission cadence: once both
+    // users are in, the server's peer timeout counts from the last Join it heard, and
+    // at 200 ms a burst of only 5 lost Joins ended the session at tick 0.
+    let origin = Instant::now();
+    let now_us = || origin.elapsed().as_micros() as u64;
+    let mut jc = JoinCore::new(
+        0,
+        opts.join_timeout.as_micros() as u64,
+        RETRANSMIT.as_micros() as u64,
+    );
+    let joined = loop {
+        let until_us = match jc.poll(now_us()) {
+            JoinStep::Done(j) => break j,
+            JoinStep::Failed(f) => {
+                return Err(match f {
+                    JoinFailure::NoAnswer => ClientError::NoAnswer(opts.server, opts.join_timeout),
+                    JoinFailure::Refused(r, t) => ClientError::Refused(r, t),
+                    JoinFailure::EndedBeforeStart(r, t) => ClientError::EndedBeforeStart(r, t),
+                })
             }
-            return Err(ClientError::NoAnswer(opts.server, opts.join_timeout));
-        }
-        // Join again until both Welcome and Start are in: the server answers a repeated
-        // Join with Welcome (and Start, once both users are in), so a lost Welcome or
-        // Start costs one retry. Retries go at the lockstep retransmission cadence: once
-        // both users are in, the server's peer timeout counts from the last Join it
-        // heard, and at 200 ms a burst of only 5 lost Joins ended the session at tick 0.
-        if (welcome.is_none() || start.is_none()) && now.duration_since(last_join) >= RETRANSMIT {
-            sock.send(&tx[..n]).await;
-            last_join = now;
-        }
-        let wait = RETRANSMIT.min(deadline - now);
+            JoinStep::Send(cookie) => {
+                let n = encode_join(opts, &link, cookie.as_ref(), &mut tx)?;
+                sock.send(&tx[..n]).await;
+                jc.sent(now_us());
+                continue;
+            }
+            JoinStep::Wait { until_us } => until_us,
+        };
+        let wait = Duration::from_micros(until_us.saturating_sub(now_us()));
         match tokio::time::timeout(wait, sock.recv(&mut buf)).await {
             Err(_) => continue,
             Ok(Err(RecvError::Transient)) => continue, // e.g. ECONNREFUSED: nobody listens yet
@@ -54,47 +61,22 @@ pub(super) async fn run_session(
                 return Err(crate::quic::QuicError::Connect(e).into());
             }
             Ok(Ok(len)) => match receive(&mut link, &buf[..len]) {
-                Ok(p) => match p.message {
-                    Message::Welcome(w) => {
-                        welcome = Some((w.slot, w.config, p.header.session_id));
-                    }
-                    // A Start may overtake its Welcome (reordering links): keep it.
-                    Message::Start(s) => {
-                        start = Some(s.timing);
-                        start_at = instant_of_unix_us(s.start_unix_us);
-                    }
-                    Message::Reject(r) => return Err(ClientError::Refused(r.reason, r.text)),
-                    // The session we were welcomed into ended before it started (its
-                    // join timeout, a server shutdown): joining again would only
-                    // create a new session nobody else is waiting in.
-                    Message::Leave(l)
-                        if p.header.sender == protocol::Sender::Server
-                            && welcome.as_ref().is_some_and(|w| w.2 == p.header.session_id) =>
-                    {
-                        return Err(ClientError::EndedBeforeStart(l.reason, l.text));
-                    }
-                    // The server verifies our address first: Join again, at once,
-                    // with its cookie.
-                    Message::Retry(r) if p.header.sender == protocol::Sender::Server => {
-                        n = encode_join(opts, &link, Some(&r.cookie), &mut tx)?;
-                        sock.send(&tx[..n]).await;
-                        last_join = Instant::now();
-                    }
-                    _ => {}
-                },
+                Ok(p) => jc.on_packet(&p),
                 Err(Refused::UnverifiedReject(r)) => {
                     tracing::warn!(
                         "unauthenticated Reject (ignored): {:?}: {}",
                         r.reason,
                         r.text
                     );
-                    unverified = Some(r);
+                    jc.on_unverified_reject(r);
                 }
                 Err(Refused::Dropped(e)) => tracing::warn!("bad packet from server: {e}"),
             },
         }
-    }
-    let (slot, wire, sid) = welcome.expect("start implies welcome");
+    };
+    let (slot, wire, sid) = (joined.slot, joined.config, joined.session_id);
+    let start = Some(joined.timing);
+    let start_at = instant_of_unix_us(joined.start_unix_us);
     let hash = protocol::config_hash(&wire);
     let cfg = protocol::convert::to_loop_config_for_user(
         &wire,
