@@ -5,7 +5,8 @@
 //! clock, sleeps or touches a socket. The tick thread is the shell that reads the
 //! clock and acts on the answers (`session::tick_loop`). [`join`] is the join
 //! handshake's state machine (Retry cookie, Welcome/Start, Reject, a Leave before the
-//! start, the join timeout); `session::network` is its shell.
+//! start, the join timeout); `session::network` is its shell. [`safety`] decides the
+//! safety stops (clamp run, velocity limit, passivity observer).
 //!
 //! **Stall policy.** A stall shorter than the watchdog trip time is caught up: the
 //! owed ticks run back to back, so tick n stays wall time n·T. A longer one is not
@@ -37,6 +38,7 @@
 //! itself spent stopped is not the server's silence: a resync restarts the count.
 
 pub mod join;
+pub mod safety;
 
 /// A VE force this many VE ticks (or more) newer than the last one applied is a
 /// discontinuity, not the loop's own evolution (see the module docs): 2, i.e. any VE

@@ -71,7 +71,11 @@ pub(super) fn run_loop(
     );
     // What the last run tick used, for the rows of skipped ticks.
     let mut last_used = (None, None, [0.0; 3]);
-    let mut clamped_run = 0u64;
+    let mut guard = crate::core::safety::SafetyMonitor::new(
+        SAFETY_CLAMP_TICKS,
+        p.velocity_limit_m_s,
+        p.po_threshold_j,
+    );
     // The delay this user runs at (the playout delay behind a buffer): a sample of
     // another age is flagged as held.
     let nominal = cfg.effective_delays()[i];
@@ -246,12 +250,7 @@ pub(super) fn run_loop(
         }
         let act = me.actuate(cfg, n, lim.force);
         flags |= act.flags;
-        clamped_run = if act.flags & FLAG_CLAMPED != 0 {
-            clamped_run + 1
-        } else {
-            0
-        };
-        let safety = clamped_run >= SAFETY_CLAMP_TICKS;
+        let safety = guard.clamped(act.flags & FLAG_CLAMPED != 0);
         if safety {
             flags |= FLAG_SAFETY_STOP;
         }
@@ -272,30 +271,10 @@ pub(super) fn run_loop(
         });
         last_used = (used_xj_tick, inbox.c_tick, c);
         n += 1;
-        // Further safety layers: a velocity limit and the passivity observer.
-        let fast = x.iter().any(|v| v.abs() > p.velocity_limit_m_s);
-        let active = p.po_threshold_j.is_some_and(|th| act.po_energy_j < -th);
-        if (fast || active) && !safety {
-            end = if fast {
-                format!(
-                    "safety stop at tick {}: device velocity above the {} m/s limit",
-                    n - 1,
-                    p.velocity_limit_m_s
-                )
-            } else {
-                format!(
-                    "safety stop at tick {}: passivity observer at {:.4} J, below -{} J (the loop is generating energy)",
-                    n - 1,
-                    act.po_energy_j,
-                    p.po_threshold_j.unwrap_or(0.0)
-                )
-            };
-            let _ = tx.try_send((n, leave(LeaveReason::SafetyStop, end.clone())));
-            kind = EndKind::SafetyStop;
-            break;
-        }
-        if safety {
-            end = format!("safety stop at tick {}: force clamped at the device limit for {SAFETY_CLAMP_TICKS} ticks", n - 1);
+        // Further safety layers: a velocity limit and the passivity observer
+        // (decided in `core::safety`).
+        if let Some(why) = guard.verdict(&x, act.po_energy_j, safety) {
+            end = why.text(n - 1);
             let _ = tx.try_send((n, leave(LeaveReason::SafetyStop, end.clone())));
             kind = EndKind::SafetyStop;
             break;
