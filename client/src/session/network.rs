@@ -2,6 +2,7 @@
 //! and from the tick loop over bounded channels.
 
 use super::*;
+use crate::core::join::{JoinCore, JoinFailure, JoinStep};
 
 /// Joins (Join until Welcome and Start), writes the manifest, starts the tick loop on
 /// its own thread and moves datagrams between it and the server until the run ends.
@@ -21,52 +22,38 @@ pub(super) async fn run_session(
             None
         }
     };
-    let mut unverified: Option<protocol::Reject> = None;
-    let join = Packet::new(
-        Header {
-            sender: protocol::Sender::User1,
-            session_id: opts.session_id,
-            tick: 0,
-            seq: 0,
-            config_hash: 0,
-        },
-        Message::Join(Join {
-            requested_slot: opts.slot,
-            token: link.as_ref().map(AuthLink::token).unwrap_or_default(),
-            client_version: SoftwareVersion::CURRENT,
-        }),
+    // The handshake's decisions are the sans-IO `JoinCore`; this is its shell. Join
+    // again until both Welcome and Start are in: the server answers a repeated Join
+    // with Welcome (and Start, once both users are in), so a lost Welcome or Start
+    // costs one retry. Retries go at the lockstep retransmission cadence: once both
+    // users are in, the server's peer timeout counts from the last Join it heard, and
+    // at 200 ms a burst of only 5 lost Joins ended the session at tick 0.
+    let origin = Instant::now();
+    let now_us = || origin.elapsed().as_micros() as u64;
+    let mut jc = JoinCore::new(
+        0,
+        opts.join_timeout.as_micros() as u64,
+        RETRANSMIT.as_micros() as u64,
     );
-    let n = encode_into(&join, &mut tx).map_err(|e| ClientError::Config(e.to_string()))?;
-    let n = match &link {
-        Some(l) => l
-            .seal_join(&mut tx, n)
-            .ok_or_else(|| ClientError::Config("cannot seal the Join".into()))?,
-        None => n,
-    };
-    let deadline = Instant::now() + opts.join_timeout;
-    let mut welcome: Option<(protocol::Slot, SessionConfig, u64)> = None;
-    let mut start: Option<TimingMode> = None;
-    let mut start_at = Instant::now();
-    let mut last_join = Instant::now() - Duration::from_secs(1);
-    while start.is_none() || welcome.is_none() {
-        let now = Instant::now();
-        if now >= deadline {
-            if let Some(r) = unverified {
-                let text = format!("{} (unauthenticated answer: is the secret right?)", r.text);
-                return Err(ClientError::Refused(r.reason, text));
+    let joined = loop {
+        let until_us = match jc.poll(now_us()) {
+            JoinStep::Done(j) => break j,
+            JoinStep::Failed(f) => {
+                return Err(match f {
+                    JoinFailure::NoAnswer => ClientError::NoAnswer(opts.server, opts.join_timeout),
+                    JoinFailure::Refused(r, t) => ClientError::Refused(r, t),
+                    JoinFailure::EndedBeforeStart(r, t) => ClientError::EndedBeforeStart(r, t),
+                })
             }
-            return Err(ClientError::NoAnswer(opts.server, opts.join_timeout));
-        }
-        // Join again until both Welcome and Start are in: the server answers a repeated
-        // Join with Welcome (and Start, once both users are in), so a lost Welcome or
-        // Start costs one retry. Retries go at the lockstep retransmission cadence: once
-        // both users are in, the server's peer timeout counts from the last Join it
-        // heard, and at 200 ms a burst of only 5 lost Joins ended the session at tick 0.
-        if (welcome.is_none() || start.is_none()) && now.duration_since(last_join) >= RETRANSMIT {
-            sock.send(&tx[..n]).await;
-            last_join = now;
-        }
-        let wait = RETRANSMIT.min(deadline - now);
+            JoinStep::Send(cookie) => {
+                let n = encode_join(opts, &link, cookie.as_ref(), &mut tx)?;
+                sock.send(&tx[..n]).await;
+                jc.sent(now_us());
+                continue;
+            }
+            JoinStep::Wait { until_us } => until_us,
+        };
+        let wait = Duration::from_micros(until_us.saturating_sub(now_us()));
         match tokio::time::timeout(wait, sock.recv(&mut buf)).await {
             Err(_) => continue,
             Ok(Err(RecvError::Transient)) => continue, // e.g. ECONNREFUSED: nobody listens yet
@@ -74,31 +61,22 @@ pub(super) async fn run_session(
                 return Err(crate::quic::QuicError::Connect(e).into());
             }
             Ok(Ok(len)) => match receive(&mut link, &buf[..len]) {
-                Ok(p) => match p.message {
-                    Message::Welcome(w) => {
-                        welcome = Some((w.slot, w.config, p.header.session_id));
-                    }
-                    // A Start may overtake its Welcome (reordering links): keep it.
-                    Message::Start(s) => {
-                        start = Some(s.timing);
-                        start_at = instant_of_unix_us(s.start_unix_us);
-                    }
-                    Message::Reject(r) => return Err(ClientError::Refused(r.reason, r.text)),
-                    _ => {}
-                },
+                Ok(p) => jc.on_packet(&p),
                 Err(Refused::UnverifiedReject(r)) => {
                     tracing::warn!(
                         "unauthenticated Reject (ignored): {:?}: {}",
                         r.reason,
                         r.text
                     );
-                    unverified = Some(r);
+                    jc.on_unverified_reject(r);
                 }
                 Err(Refused::Dropped(e)) => tracing::warn!("bad packet from server: {e}"),
             },
         }
-    }
-    let (slot, wire, sid) = welcome.expect("start implies welcome");
+    };
+    let (slot, wire, sid) = (joined.slot, joined.config, joined.session_id);
+    let start = Some(joined.timing);
+    let start_at = instant_of_unix_us(joined.start_unix_us);
     let hash = protocol::config_hash(&wire);
     let cfg = protocol::convert::to_loop_config_for_user(
         &wire,
@@ -202,9 +180,10 @@ pub(super) async fn run_session(
     drop(down_tx);
     let out = handle
         .join()
-        .map_err(|_| ClientError::Config("loop thread panicked".into()))?;
+        .map_err(|_| ClientError::Internal("loop thread panicked".into()))?;
     let summary = rec.close()?;
-    let (ticks, end, complete, stats, watchdog_transitions) = out?;
+    let (ticks, end, end_kind, stats, watchdog_transitions) = out?;
+    let complete = end_kind != EndKind::EndedEarly;
     Ok(ClientReport {
         user,
         ticks,
@@ -214,7 +193,42 @@ pub(super) async fn run_session(
         dropped_rows: summary.dropped,
         complete,
         watchdog_transitions,
+        end_kind,
     })
+}
+
+/// Encodes (and, with a secret, seals) the Join into `tx`, with the server's address
+/// cookie in its token once a Retry brought one; the datagram's length.
+fn encode_join(
+    opts: &ClientOptions,
+    link: &Option<AuthLink>,
+    cookie: Option<&protocol::cookie::Cookie>,
+    tx: &mut [u8],
+) -> Result<usize, ClientError> {
+    let join = Packet::new(
+        Header {
+            sender: protocol::Sender::User1,
+            session_id: opts.session_id,
+            tick: 0,
+            seq: 0,
+            config_hash: 0,
+        },
+        Message::Join(Join {
+            requested_slot: opts.slot,
+            token: match link {
+                Some(l) => l.token(cookie),
+                None => protocol::cookie::join_token(None, cookie),
+            },
+            client_version: SoftwareVersion::CURRENT,
+        }),
+    );
+    let n = encode_into(&join, tx).map_err(|e| ClientError::Config(e.to_string()))?;
+    match link {
+        Some(l) => l
+            .seal_join(tx, n)
+            .ok_or_else(|| ClientError::Internal("cannot seal the Join".into())),
+        None => Ok(n),
+    }
 }
 
 /// The monotonic instant of a wall-clock time in µs since the Unix epoch: now plus

@@ -25,9 +25,9 @@ pub(super) struct LoopParams {
     pub(super) server_timeout: Duration,
 }
 
-/// Ticks run, how the run ended, whether it completed, the loop's lateness, and the
+/// Ticks run, how the run ended (text and kind), the loop's lateness, and the
 /// watchdog's transitions.
-type LoopOut = Result<(u64, String, bool, LatenessStats, u64), ClientError>;
+type LoopOut = Result<(u64, String, EndKind, LatenessStats, u64), ClientError>;
 
 /// The loop thread: one tick per deadline (real time) or per arrived force
 /// (lockstep), recording every row, until the run's end or a stop.
@@ -71,7 +71,11 @@ pub(super) fn run_loop(
     );
     // What the last run tick used, for the rows of skipped ticks.
     let mut last_used = (None, None, [0.0; 3]);
-    let mut clamped_run = 0u64;
+    let mut guard = crate::core::safety::SafetyMonitor::new(
+        SAFETY_CLAMP_TICKS,
+        p.velocity_limit_m_s,
+        p.po_threshold_j,
+    );
     // The delay this user runs at (the playout delay behind a buffer): a sample of
     // another age is flagged as held.
     let nominal = cfg.effective_delays()[i];
@@ -84,7 +88,7 @@ pub(super) fn run_loop(
     let period_ns = u64::try_from(period.as_nanos()).unwrap_or(u64::MAX);
     // A real-time tick waits for its force until 70 % of the period has passed.
     let wait_budget = period.mul_f64(0.7);
-    let mut complete = false;
+    let mut kind = EndKind::EndedEarly;
     let mut end = format!("done: {} ticks", p.duration);
     let mut n = 0u64;
     while n < p.duration {
@@ -141,8 +145,9 @@ pub(super) fn run_loop(
                 stop = Some(s);
             }
         }
-        if let Some(s) = stop {
+        if let Some((why, s)) = stop {
             end = s;
+            kind = end_kind_of(why);
             break;
         }
         if let Some(ms) = core.server_silent(now_us()) {
@@ -206,13 +211,14 @@ pub(super) fn run_loop(
                     return Err(ClientError::ServerSilent(p.data_timeout, n));
                 }
                 Err(RecvTimeoutError::Disconnected) => {
-                    stop = Some("network task ended".into());
+                    stop = Some((LeaveReason::Error, "network task ended".into()));
                     break;
                 }
             }
         }
-        if let Some(s) = stop {
+        if let Some((why, s)) = stop {
             end = s;
+            kind = end_kind_of(why);
             break;
         }
         if inbox.c_tick != Some(n) {
@@ -244,12 +250,7 @@ pub(super) fn run_loop(
         }
         let act = me.actuate(cfg, n, lim.force);
         flags |= act.flags;
-        clamped_run = if act.flags & FLAG_CLAMPED != 0 {
-            clamped_run + 1
-        } else {
-            0
-        };
-        let safety = clamped_run >= SAFETY_CLAMP_TICKS;
+        let safety = guard.clamped(act.flags & FLAG_CLAMPED != 0);
         if safety {
             flags |= FLAG_SAFETY_STOP;
         }
@@ -270,38 +271,18 @@ pub(super) fn run_loop(
         });
         last_used = (used_xj_tick, inbox.c_source_tick(), c);
         n += 1;
-        // Further safety layers: a velocity limit and the passivity observer.
-        let fast = x.iter().any(|v| v.abs() > p.velocity_limit_m_s);
-        let active = p.po_threshold_j.is_some_and(|th| act.po_energy_j < -th);
-        if (fast || active) && !safety {
-            end = if fast {
-                format!(
-                    "safety stop at tick {}: device velocity above the {} m/s limit",
-                    n - 1,
-                    p.velocity_limit_m_s
-                )
-            } else {
-                format!(
-                    "safety stop at tick {}: passivity observer at {:.4} J, below -{} J (the loop is generating energy)",
-                    n - 1,
-                    act.po_energy_j,
-                    p.po_threshold_j.unwrap_or(0.0)
-                )
-            };
+        // Further safety layers: a velocity limit and the passivity observer
+        // (decided in `core::safety`).
+        if let Some(why) = guard.verdict(&x, act.po_energy_j, safety) {
+            end = why.text(n - 1);
             let _ = tx.try_send((n, leave(LeaveReason::SafetyStop, end.clone())));
-            complete = true;
-            break;
-        }
-        if safety {
-            end = format!("safety stop at tick {}: force clamped at the device limit for {SAFETY_CLAMP_TICKS} ticks", n - 1);
-            let _ = tx.try_send((n, leave(LeaveReason::SafetyStop, end.clone())));
-            complete = true;
+            kind = EndKind::SafetyStop;
             break;
         }
     }
     if n >= p.duration {
         let _ = tx.try_send((n, leave(LeaveReason::Done, end.clone())));
-        complete = true;
+        kind = EndKind::Done;
     }
     drop(tx);
     if retransmits > 0 {
@@ -309,7 +290,16 @@ pub(super) fn run_loop(
             " ({retransmits} lockstep uplinks sent again after a loss)"
         ));
     }
-    Ok((n, end, complete, stats, watchdog.transitions()))
+    Ok((n, end, kind, stats, watchdog.transitions()))
+}
+
+/// How a run ended by the server's Leave with reason `why`: the partner's safety stop
+/// is the session's safety stop; anything else ended it early.
+fn end_kind_of(why: LeaveReason) -> EndKind {
+    match why {
+        LeaveReason::SafetyStop => EndKind::SafetyStop,
+        _ => EndKind::EndedEarly,
+    }
 }
 
 /// The period in whole µs (at least 1).
