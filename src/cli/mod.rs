@@ -6,6 +6,7 @@ pub mod child_server;
 pub mod children;
 pub mod delay_args;
 pub mod design;
+pub mod export;
 pub mod loadgen;
 pub mod loop_args;
 pub mod margin;
@@ -67,6 +68,8 @@ pub enum Cmd {
     Loadgen(loadgen::LoadgenArgs),
     /// The delay margin of a coupling: largest stable delay, ρ on both sides.
     Margin(margin::MarginArgs),
+    /// A recorded run as MCAP (Foxglove, PlotJuggler) or Parquet (pandas, polars).
+    Export(export::ExportArgs),
 }
 
 /// Sets up `tracing` on stderr.
@@ -101,5 +104,6 @@ pub fn dispatch(cli: Cli) -> Result<std::process::ExitCode> {
         Cmd::Bench(a) => bench::run(&a),
         Cmd::Loadgen(a) => loadgen::run(&a),
         Cmd::Margin(a) => margin::run(&a),
+        Cmd::Export(a) => export::run(&a),
     }
 }

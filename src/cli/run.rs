@@ -99,6 +99,10 @@ pub struct RunArgs {
     /// With --server and --transport quic: that server's certificate SHA-256.
     #[arg(long)]
     pub server_cert_sha256: Option<String>,
+    /// After the check, also export the run next to its CSVs (`run.mcap`, or
+    /// `user1/user2/server.parquet`); see `hapticnet export`.
+    #[arg(long, value_enum)]
+    pub export: Option<super::export::Format>,
 }
 
 struct Kill(Option<Child>);
@@ -589,6 +593,13 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     println!("{}", outcome.summary);
     for p in &outcome.plots {
         println!("plot: {}", p.display());
+    }
+    if let Some(format) = a.export {
+        super::export::run(&super::export::ExportArgs {
+            run_dir: dir.clone(),
+            format,
+            out: None,
+        })?;
     }
     println!("recorded in {}", dir.display());
     Ok(std::process::ExitCode::from(outcome.exit_code))
