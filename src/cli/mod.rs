@@ -7,6 +7,7 @@ pub mod children;
 pub mod delay_args;
 pub mod design;
 pub mod export;
+pub mod live;
 pub mod loadgen;
 pub mod loop_args;
 pub mod margin;

@@ -103,6 +103,10 @@ pub struct RunArgs {
     /// `user1/user2/server.parquet`); see `hapticnet export`.
     #[arg(long, value_enum)]
     pub export: Option<super::export::Format>,
+    /// Serve a live view of the run on this loopback address (default
+    /// 127.0.0.1:7780): C and X, lateness, delays, rates, events (`docs/live.md`).
+    #[arg(long, num_args = 0..=1, default_missing_value = super::live::DEFAULT_ADDR)]
+    pub live: Option<SocketAddr>,
 }
 
 struct Kill(Option<Child>);
@@ -331,6 +335,27 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     });
     ensure_fresh_dir(&dir)?;
     std::fs::create_dir_all(&dir).with_context(|| format!("create {}", dir.display()))?;
+    let live = match a.live {
+        Some(addr) => {
+            // Period and prediction of the loop run here (not known with --server).
+            let (period, predicted) = match a.server {
+                None => {
+                    let cfg = s.loop_config()?;
+                    let axis = sim::plant::Axis::ALL
+                        .into_iter()
+                        .find(|ax| cfg.axes[ax.index()])
+                        .unwrap_or(sim::plant::Axis::X);
+                    let rho = sim::predict::predict(&cfg, axis)?.max_root_modulus;
+                    (Some(cfg.period_s), Some(rho))
+                }
+                Some(_) => (None, None),
+            };
+            let l = super::live::start(addr, &dir, period, predicted)?;
+            println!("live: http://{}/", l.addr());
+            Some(l)
+        }
+        None => None,
+    };
     let exe = std::env::current_exe().context("locate own binary")?;
     // Children die with run: SIGINT/SIGTERM are forwarded, kill -9 reaches them by
     // PR_SET_PDEATHSIG (`children.rs`).
@@ -593,6 +618,14 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     println!("{}", outcome.summary);
     for p in &outcome.plots {
         println!("plot: {}", p.display());
+    }
+    if let Some(l) = live {
+        let realized = outcome
+            .axes
+            .first()
+            .and_then(|x| x.realized.as_ref())
+            .map(|r| r.rho_per_tick);
+        l.finish(realized);
     }
     if let Some(format) = a.export {
         super::export::run(&super::export::ExportArgs {

@@ -1,0 +1,82 @@
+//! Follows a CSV that a recorder is still writing: each poll returns the rows
+//! completed since the last one. The recorder writes whole rows only (at least
+//! every 100 ms), so a line without its newline is simply not finished yet and is
+//! read at a later poll. A file that does not exist yet is empty.
+
+use std::io::{Read, Seek, SeekFrom};
+use std::path::PathBuf;
+
+/// A followed CSV file.
+#[derive(Debug)]
+pub struct Tail {
+    path: PathBuf,
+    offset: u64,
+    header_seen: bool,
+    pending: Vec<u8>,
+}
+
+impl Tail {
+    /// Follows `path` from its start.
+    pub fn new(path: PathBuf) -> Tail {
+        Tail {
+            path,
+            offset: 0,
+            header_seen: false,
+            pending: Vec::new(),
+        }
+    }
+
+    /// The data lines completed since the last poll (the header is skipped). An
+    /// unreadable or missing file gives none.
+    pub fn poll(&mut self) -> Vec<String> {
+        let Ok(mut f) = std::fs::File::open(&self.path) else {
+            return Vec::new();
+        };
+        if f.seek(SeekFrom::Start(self.offset)).is_err() {
+            return Vec::new();
+        }
+        let mut buf = Vec::new();
+        if let Ok(n) = f.read_to_end(&mut buf) {
+            self.offset += n as u64;
+        }
+        self.pending.extend_from_slice(&buf);
+        let Some(last_nl) = self.pending.iter().rposition(|&b| b == b'\n') else {
+            return Vec::new();
+        };
+        let complete: Vec<u8> = self.pending.drain(..=last_nl).collect();
+        let mut lines = Vec::new();
+        for line in String::from_utf8_lossy(&complete).lines() {
+            if !self.header_seen {
+                self.header_seen = true;
+                continue;
+            }
+            lines.push(line.to_string());
+        }
+        lines
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    #[test]
+    fn only_completed_lines_come_out_and_each_once() {
+        let dir = std::env::temp_dir().join(format!("hapticnet-tail-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("user1.csv");
+        let _ = std::fs::remove_file(&p);
+        let mut t = Tail::new(p.clone());
+        assert!(t.poll().is_empty(), "a missing file is empty");
+        let mut f = std::fs::File::create(&p).unwrap();
+        write!(f, "tick,t_s\n0,0.0\n1,0.0").unwrap();
+        f.flush().unwrap();
+        assert_eq!(t.poll(), vec!["0,0.0"]);
+        write!(f, "01\n2,0.002\n").unwrap();
+        f.flush().unwrap();
+        assert_eq!(t.poll(), vec!["1,0.001", "2,0.002"]);
+        assert!(t.poll().is_empty());
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
