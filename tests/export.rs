@@ -35,7 +35,7 @@ fn simulated_run(name: &str) -> PathBuf {
     let dir = scratch(name);
     ok(bin()
         .args([
-            "simulate", "--k", "10", "--ke", "1", "--be", "17", "--delay", "2",
+            "simulate", "--k", "10", "--ke", "1", "--be", "17", "--delay", "2", "--period", "0.01",
         ])
         .args(["--tick-jitter", "uniform:3", "--ticks", "1500", "--out"])
         .arg(&dir)

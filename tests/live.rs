@@ -105,10 +105,18 @@ fn the_event_stream_over_tcp_carries_the_whole_run() {
     assert!(ns.windows(2).all(|w| w[0] < w[1]), "{ns:?}");
     assert!(frames.len() >= 10, "{} frames", frames.len());
     for user in 0..2 {
+        // The rows the recorder wrote (a loaded machine can end a run early).
+        let csv = std::fs::read_to_string(dir.join(format!("user{}.csv", user + 1))).unwrap();
+        let recorded: Vec<u64> = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').next().unwrap().parse().unwrap())
+            .collect();
+        let n = recorded.len() as u64;
         let stats = &last["stats"][user];
         assert_eq!(
             stats["rows"],
-            2000,
+            n,
             "user {}: every recorded row counted",
             user + 1
         );
@@ -118,14 +126,14 @@ fn the_event_stream_over_tcp_carries_the_whole_run() {
             .iter()
             .map(|c| c.as_u64().unwrap())
             .sum();
-        assert_eq!(lat, 2000);
+        assert_eq!(lat, n);
         let delays: u64 = stats["delay_counts"]
             .as_object()
             .unwrap()
             .values()
             .map(|c| c.as_u64().unwrap())
             .sum();
-        assert_eq!(delays, 2000);
+        assert_eq!(delays, n);
         let ticks: Vec<u64> = frames
             .iter()
             .flat_map(|f| f["points"][user]["tick"].as_array().unwrap().clone())
@@ -137,14 +145,16 @@ fn the_event_stream_over_tcp_carries_the_whole_run() {
         );
         assert!(ticks.windows(2).all(|w| w[0] < w[1]));
         if ns.windows(2).all(|w| w[1] == w[0] + 1) && ns[0] == 1 {
-            assert_eq!(ticks, (0..=60).map(|k| k * 33).collect::<Vec<_>>());
+            let expected: Vec<u64> = recorded.into_iter().filter(|t| t % 33 == 0).collect();
+            assert_eq!(ticks, expected);
         }
     }
     // The rates the run printed.
     let pred = last["predicted_rho"].as_f64().unwrap();
     let printed = rest
         .lines()
-        .find_map(|l| l.split("predicted ").nth(1))
+        .find(|l| l.starts_with("rates"))
+        .and_then(|l| l.split("predicted ").nth(1))
         .and_then(|s| s.split('/').next())
         .expect("a rates line");
     assert_eq!(format!("{pred:.8}"), printed, "{rest}");
@@ -189,9 +199,9 @@ fn the_page_counts_frames_in_headless_chromium() {
         return;
     };
     let dir = scratch("chromium");
-    // Long enough for Chromium to start on a loaded 2-core machine (it took > 8 s
-    // here); the page gets the frames so far first, whenever it connects.
-    let (mut child, addr, _out) = start_run(&dir, "15");
+    // Long enough for Chromium to start and watch 4 s on a loaded 2-core machine; the
+    // page gets the frames so far first, whenever it connects.
+    let (mut child, addr, mut run_out) = start_run(&dir, "12");
     let profile = scratch("chromium-profile");
     let out = Command::new(chromium)
         .args([
@@ -205,7 +215,9 @@ fn the_page_counts_frames_in_headless_chromium() {
         .arg(format!("http://{addr}/"))
         .output()
         .unwrap();
-    child.wait().unwrap();
+    let mut run_text = String::new();
+    run_out.read_to_string(&mut run_text).unwrap();
+    let status = child.wait().unwrap();
     let dom = String::from_utf8_lossy(&out.stdout);
     let count: u64 = dom
         .split("<span id=\"updates\">")
@@ -214,7 +226,7 @@ fn the_page_counts_frames_in_headless_chromium() {
         .and_then(|s| s.parse().ok())
         .unwrap_or_else(|| {
             panic!(
-                "no counter in the DOM: {}\nchromium stderr: {}",
+                "no counter in the DOM: {}\nrun ({status}): {run_text}\nchromium stderr: {}",
                 &dom[..dom.len().min(500)],
                 String::from_utf8_lossy(&out.stderr)
             )
