@@ -16,6 +16,9 @@ fn scratch(name: &str) -> std::path::PathBuf {
 
 /// Starts `run --live 127.0.0.1:0` and returns it with the address it printed and
 /// the rest of its stdout.
+// The child is returned to the caller, which waits for it; after a panic here the
+// run still ends by itself after its bounded --duration.
+#[allow(clippy::zombie_processes)]
 fn start_run(
     dir: &std::path::Path,
     seconds: &str,
@@ -38,10 +41,10 @@ fn start_run(
     let mut line = String::new();
     loop {
         line.clear();
-        assert!(
-            out.read_line(&mut line).unwrap() > 0,
-            "run ended before printing live:"
-        );
+        if out.read_line(&mut line).unwrap() == 0 {
+            let status = child.wait();
+            panic!("run ended ({status:?}) before printing live:");
+        }
         if let Some(rest) = line.trim().strip_prefix("live: http://") {
             let addr = rest.trim_end_matches('/').to_string();
             return (child, addr, out);
@@ -140,12 +143,15 @@ fn the_event_stream_over_tcp_carries_the_whole_run() {
             .map(|t| t.as_u64().unwrap())
             .collect();
         assert!(
-            ticks.iter().all(|t| t % 33 == 0),
+            ticks.iter().all(|t| t.is_multiple_of(33)),
             "decimated to every 33rd tick"
         );
         assert!(ticks.windows(2).all(|w| w[0] < w[1]));
         if ns.windows(2).all(|w| w[1] == w[0] + 1) && ns[0] == 1 {
-            let expected: Vec<u64> = recorded.into_iter().filter(|t| t % 33 == 0).collect();
+            let expected: Vec<u64> = recorded
+                .into_iter()
+                .filter(|t| t.is_multiple_of(33))
+                .collect();
             assert_eq!(ticks, expected);
         }
     }

@@ -136,7 +136,7 @@ impl Feed {
             self.stride = Some(stride_for(row.t_s / row.tick as f64));
         }
         if let Some(s) = self.stride {
-            if row.tick % s == 0 {
+            if row.tick.is_multiple_of(s) {
                 let p = &mut self.points[i];
                 p.tick.push(row.tick);
                 p.t_s.push(row.t_s);
@@ -223,7 +223,7 @@ mod tests {
         // Ticks 33, 66, ..., 990 (tick 0 precedes the stride estimate).
         assert_eq!(u.points[0].tick.len(), 30);
         assert_eq!(u.points[0].tick, u.points[1].tick);
-        assert!(u.points[0].tick.iter().all(|t| t % 33 == 0));
+        assert!(u.points[0].tick.iter().all(|t| t.is_multiple_of(33)));
         assert_eq!(u.points[0].c[1], 66.0);
         assert_eq!(u.points[0].x[1], -66.0);
         assert_eq!(u.predicted_rho, Some(0.9));
