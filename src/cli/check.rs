@@ -54,6 +54,106 @@ pub struct CheckOutcome {
     /// Per user: how many ticks used a remote velocity `d` ticks old (key: `d`, or
     /// "none" before the first sample), and how many applied a held VE force.
     pub effective_delay: Vec<EffectiveDelay>,
+    /// Per user: ticks that started more than half a period after their deadline
+    /// (the pacer's miss rule); all zero in lockstep, which has no deadlines.
+    pub deadline_misses: Vec<DeadlineMisses>,
+}
+
+/// Above this fraction of missed deadlines (either user) `check` warns that the
+/// real-time loop did not keep its schedule: 1 %.
+pub const MISS_WARN_FRACTION: f64 = 0.01;
+
+/// One user's missed deadlines.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct DeadlineMisses {
+    /// User 1 or 2.
+    pub user: usize,
+    /// Ticks whose start was later than `threshold_us` after its deadline.
+    pub missed_ticks: u64,
+    /// Ticks in the recording.
+    pub ticks: u64,
+    /// `missed_ticks / ticks` (0 without ticks).
+    pub rate: f64,
+    /// The miss threshold, µs: half a period, as the pacer counts a miss.
+    pub threshold_us: f64,
+}
+
+impl DeadlineMisses {
+    /// Counts the misses of one user's rows at period `period_s`.
+    pub fn of(user: usize, rows: &[UserRow], period_s: f64) -> DeadlineMisses {
+        let threshold_us = period_s * 1e6 / 2.0;
+        let missed_ticks = rows.iter().filter(|r| r.late_us > threshold_us).count() as u64;
+        let ticks = rows.len() as u64;
+        DeadlineMisses {
+            user,
+            missed_ticks,
+            ticks,
+            rate: if ticks == 0 {
+                0.0
+            } else {
+                missed_ticks as f64 / ticks as f64
+            },
+            threshold_us,
+        }
+    }
+}
+
+/// The deadline-miss line of the summary, with the warning above
+/// [`MISS_WARN_FRACTION`].
+fn misses_line(m: &[DeadlineMisses]) -> String {
+    let per: Vec<String> = m
+        .iter()
+        .map(|u| {
+            format!(
+                "user {} {} of {} ({:.2} %)",
+                u.user,
+                u.missed_ticks,
+                u.ticks,
+                100.0 * u.rate
+            )
+        })
+        .collect();
+    let worst = m.iter().map(|u| u.rate).fold(0.0, f64::max);
+    format!(
+        "deadline misses (tick started > {:.0} µs, half a period, after its deadline): {}{}",
+        m.first().map_or(0.0, |u| u.threshold_us),
+        per.join(", "),
+        if worst > MISS_WARN_FRACTION {
+            format!(
+                "\n        WARNING: more than {:.0} % of ticks missed their deadline: the \
+                 real-time loop did not keep its schedule, so this run and a repeat of it \
+                 may differ (run fewer processes at once, or use lockstep)",
+                100.0 * MISS_WARN_FRACTION
+            )
+        } else {
+            String::new()
+        }
+    )
+}
+
+/// The age of the remote velocity a tick used: ticks, or none before the first
+/// sample. Sorted numerically (0, 1, 2, 10, then none); written as a string key.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum AgeKey {
+    /// This many ticks old.
+    Ticks(u64),
+    /// No sample yet.
+    None,
+}
+
+impl std::fmt::Display for AgeKey {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AgeKey::Ticks(t) => write!(f, "{t}"),
+            AgeKey::None => write!(f, "none"),
+        }
+    }
+}
+
+impl serde::Serialize for AgeKey {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
 }
 
 /// One axis: what was predicted and what was observed.
@@ -86,8 +186,9 @@ pub struct EffectiveDelay {
     /// User 1 or 2.
     pub user: usize,
     /// Ticks by age of the remote velocity used, in ticks (x axis).
-    pub xj_age_ticks: std::collections::BTreeMap<String, u64>,
-    /// Ticks whose VE force was not that tick's (held).
+    pub xj_age_ticks: std::collections::BTreeMap<AgeKey, u64>,
+    /// Ticks whose VE force was held: the tick applied the VE force of an earlier
+    /// server tick because its own had not arrived (by design with a downlink delay).
     pub c_held_ticks: u64,
     /// Ticks in the recording.
     pub ticks: u64,
@@ -105,8 +206,8 @@ impl EffectiveDelay {
                 late += 1;
             }
             let key = match r.xj_tick {
-                Some(t) => r.tick.saturating_sub(t).to_string(),
-                None => "none".to_string(),
+                Some(t) => AgeKey::Ticks(r.tick.saturating_sub(t)),
+                None => AgeKey::None,
             };
             *ages.entry(key).or_insert(0) += 1;
             if r.c_tick != Some(r.tick) {
@@ -126,7 +227,7 @@ impl EffectiveDelay {
     fn mean_age(&self) -> f64 {
         let (mut sum, mut n) = (0.0, 0u64);
         for (k, v) in &self.xj_age_ticks {
-            if let Ok(a) = k.parse::<u64>() {
+            if let AgeKey::Ticks(a) = k {
                 sum += (a * v) as f64;
                 n += v;
             }
@@ -142,7 +243,10 @@ impl EffectiveDelay {
     fn modal_age(&self) -> Option<u64> {
         self.xj_age_ticks
             .iter()
-            .filter_map(|(k, v)| k.parse::<u64>().ok().map(|a| (*v, a)))
+            .filter_map(|(k, v)| match k {
+                AgeKey::Ticks(a) => Some((*v, *a)),
+                AgeKey::None => None,
+            })
             .max()
             .map(|(_, a)| a)
     }
@@ -154,7 +258,8 @@ impl EffectiveDelay {
             .map(|(k, v)| format!("{k}: {v}"))
             .collect();
         format!(
-            "user {}: remote velocity age in ticks {{{}}}; VE force held on {} of {} ticks{}",
+            "user {}: remote velocity age in ticks {{{}}}; VE force held (an earlier tick's \
+             force applied, this tick's not yet arrived) on {} of {} ticks{}",
             self.user,
             ages.join(", "),
             self.c_held_ticks,
@@ -283,10 +388,10 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         .filter(|e| {
             let at_d = e
                 .xj_age_ticks
-                .get(&pcfg.cross_delays()[e.user - 1].to_string())
+                .get(&AgeKey::Ticks(pcfg.cross_delays()[e.user - 1] as u64))
                 .copied()
                 .unwrap_or(0);
-            let with_sample = e.ticks - e.xj_age_ticks.get("none").copied().unwrap_or(0);
+            let with_sample = e.ticks - e.xj_age_ticks.get(&AgeKey::None).copied().unwrap_or(0);
             // With a downlink delay every force is a held (older) one by design.
             at_d * 100 < with_sample * 99
                 || (!pcfg.has_force_path_delay() && e.c_held_ticks * 100 > e.ticks)
@@ -399,8 +504,14 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         ));
         obs_lines.push(rates_line(&tag, a, cfg.period_s));
     }
+    let deadline_misses = vec![
+        DeadlineMisses::of(1, &u1, cfg.period_s),
+        DeadlineMisses::of(2, &u2, cfg.period_s),
+    ];
+    let realtime = u1.iter().chain(&u2).any(|r| r.late_us != 0.0);
     let summary = format!(
         "delays: {}\n        {}\n\
+         {}\
          complete: {}\n\
          replay: {} ({} ticks, {} of {} values differ, max rel error {:.2e}{})\n\
          {}{}\n\
@@ -409,6 +520,11 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
          outcome: {} (exit {})",
         effective_delay[0].line(),
         effective_delay[1].line(),
+        if realtime {
+            format!("{}\n", misses_line(&deadline_misses))
+        } else {
+            String::new()
+        },
         if completeness.complete {
             "yes".to_string()
         } else {
@@ -462,6 +578,7 @@ pub fn check_dir(dir: &Path, tolerance: f64) -> Result<CheckOutcome> {
         status: j.status,
         exit_code: j.status.exit_code(),
         effective_delay,
+        deadline_misses,
         plots,
         replay,
         predicted: a0.predicted,

@@ -252,6 +252,48 @@ fn refuse_loop_flags_with_server(a: &RunArgs) -> Result<()> {
     Ok(())
 }
 
+/// Validates `run`'s arguments as `run` does before it spawns anything (the loop,
+/// the session, the netem specs and the force path they make), without running or
+/// printing. `sweep` calls it on every run of its grid before the first one starts.
+pub fn validate(a: &RunArgs) -> Result<()> {
+    refuse_loop_flags_with_server(a)?;
+    anyhow::ensure!(
+        a.preset.is_some() || (a.ke.is_some() && a.be.is_some()),
+        "validate: give --ke and --be (the design step is not validated here)"
+    );
+    let s = session_args(a)?;
+    s.wire()?;
+    let spec = |v: Option<&String>, flag: &str| -> Result<()> {
+        if let Some(v) = v {
+            v.parse::<netem::NetemConfig>()
+                .map_err(|e| anyhow::anyhow!("{flag} '{v}': {e}"))?;
+        }
+        Ok(())
+    };
+    spec(a.netem_up.as_ref(), "--netem-up")?;
+    spec(a.netem_down.as_ref(), "--netem-down")?;
+    spec(a.netem_up2.as_ref(), "--netem-up2")?;
+    spec(a.netem_down2.as_ref(), "--netem-down2")?;
+    let fp = super::netem_delay::from_netem(
+        [
+            [a.netem_up.as_deref(), a.netem_down.as_deref()],
+            [
+                a.netem_up2.as_deref().or(a.netem_up.as_deref()),
+                a.netem_down2.as_deref().or(a.netem_down.as_deref()),
+            ],
+        ],
+        s.period,
+    )?;
+    if let Some(fp) = fp {
+        let mut c = s.loop_config()?.prediction_config();
+        c.uplink = fp.uplink;
+        c.downlink = fp.downlink;
+        c.jitter = None;
+        c.validate().context("netem force path")?;
+    }
+    Ok(())
+}
+
 /// A progress bar fed by the rows user 1 has recorded (the file is written in whole
 /// rows at least every 100 ms; only the new bytes are read each time).
 struct Progress {

@@ -62,18 +62,16 @@ fn lateness_chart(u1: &[UserRow], u2: &[UserRow]) -> BarChart {
 }
 
 fn delay_chart(o: &super::check::CheckOutcome) -> BarChart {
-    let mut keys: Vec<(u64, String)> = Vec::new();
-    for e in &o.effective_delay {
-        for k in e.xj_age_ticks.keys() {
-            let n = k.parse::<u64>().unwrap_or(u64::MAX);
-            if !keys.iter().any(|(_, s)| s == k) {
-                keys.push((n, k.clone()));
-            }
-        }
-    }
+    // AgeKey sorts numerically (0, 1, 2, 10, none).
+    let mut keys: Vec<super::check::AgeKey> = o
+        .effective_delay
+        .iter()
+        .flat_map(|e| e.xj_age_ticks.keys().copied())
+        .collect();
     keys.sort();
+    keys.dedup();
     let mut bars = Vec::new();
-    for (_, k) in &keys {
+    for k in &keys {
         for e in &o.effective_delay {
             bars.push((
                 format!("u{} {k}", e.user),

@@ -71,8 +71,16 @@ pub struct SweepFile {
     pub mode: Option<String>,
     /// Period T, s.
     pub period: Option<f64>,
-    /// Plant name.
-    pub plant: Option<String>,
+    /// Plant name, or a list of plant names (an axis).
+    pub plant: Option<StrList>,
+    /// Human force profiles, each `P1/P2` (user 1's, user 2's; e.g.
+    /// `step:1@300/step:-1@300`): an axis.
+    pub profile: Option<Vec<String>>,
+    /// Repeats of every cell (default 1).
+    pub repeat: Option<u32>,
+    /// Seeds of the impairment (netem and tick jitter): an axis. Without it every run
+    /// gets seeds of its own (netem 1000 + index, jitter index + 1).
+    pub seed: Option<Axis>,
     /// Run length in s of simulated time, or "auto".
     pub duration: Option<toml::Value>,
     /// VE spring k values, N/m.
@@ -95,6 +103,26 @@ pub struct SweepFile {
     pub netem_down: Option<Vec<String>>,
     /// Parallel runs.
     pub jobs: Option<usize>,
+}
+
+/// One string or a list of strings (a TOML key that may be an axis).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum StrList {
+    /// One value.
+    One(String),
+    /// Several values.
+    Many(Vec<String>),
+}
+
+impl StrList {
+    /// The values.
+    pub fn values(&self) -> Vec<String> {
+        match self {
+            StrList::One(s) => vec![s.clone()],
+            StrList::Many(v) => v.clone(),
+        }
+    }
 }
 
 /// One run of the sweep.
@@ -128,6 +156,14 @@ pub struct RunSpec {
     pub netem_up: Option<String>,
     /// netem spec of the downlinks, if any.
     pub netem_down: Option<String>,
+    /// User 1's human force profile, if not `run`'s default.
+    pub profile1: Option<String>,
+    /// User 2's human force profile, if not `run`'s default.
+    pub profile2: Option<String>,
+    /// Repeat number within its cell, from 0.
+    pub repeat: u32,
+    /// Seed of the seed axis, if the sweep has one.
+    pub seed: Option<u64>,
 }
 
 impl RunSpec {
@@ -152,7 +188,13 @@ impl RunSpec {
         ];
         if let Some(j) = &self.tick_jitter {
             f.push(format!("--tick-jitter={j}"));
-            f.push(format!("--jitter-seed={}", self.index + 1));
+            f.push(format!("--jitter-seed={}", self.jitter_seed()));
+        }
+        if let Some(p) = &self.profile1 {
+            f.push(format!("--profile1={p}"));
+        }
+        if let Some(p) = &self.profile2 {
+            f.push(format!("--profile2={p}"));
         }
         if let Some(p) = self.playout {
             f.push(format!("--playout={p}"));
@@ -163,8 +205,69 @@ impl RunSpec {
         if let Some(n) = &self.netem_down {
             f.push(format!("--netem-down={n}"));
         }
-        f.push(format!("--netem-seed={}", 1000 + self.index));
+        f.push(format!("--netem-seed={}", self.netem_seed()));
         f
+    }
+
+    /// The seed of the seed axis for this repeat: `seed + 1 000 000 · repeat`, so that
+    /// the repeats of one seed never reuse another seed of a plausible axis.
+    fn axis_seed(&self) -> Option<u64> {
+        self.seed
+            .map(|s| s.wrapping_add(1_000_000 * u64::from(self.repeat)))
+    }
+
+    /// The tick-jitter seed `run` gets.
+    pub fn jitter_seed(&self) -> u64 {
+        self.axis_seed().unwrap_or(self.index as u64 + 1)
+    }
+
+    /// The netem base seed `run` gets (user u draws from seed + u).
+    pub fn netem_seed(&self) -> u64 {
+        self.axis_seed().unwrap_or(1000 + self.index as u64)
+    }
+
+    /// Refuses a run that `run` would refuse, before any run of the grid starts: the
+    /// flags are parsed by `run`'s own argument parser and validated by
+    /// [`crate::cli::run::validate`] (loop, session, netem specs, force path).
+    pub fn validate(&self) -> Result<()> {
+        use clap::Parser;
+        let argv = ["hapticnet".to_string(), "run".to_string()]
+            .into_iter()
+            .chain(self.flags())
+            .chain(["--out".to_string(), "unused".to_string()]);
+        let cli = crate::cli::Cli::try_parse_from(argv)
+            .map_err(|e| anyhow::anyhow!("{}", e.to_string().trim()))?;
+        match cli.cmd {
+            crate::cli::Cmd::Run(a) => crate::cli::run::validate(&a),
+            _ => bail!("internal: not a run command line"),
+        }
+    }
+
+    /// The prediction's loop: the nominal loop at its effective delays, with the
+    /// force path the netem specs make (as `run` predicts it before the run).
+    pub fn prediction_config(&self) -> Result<sim::netloop::LoopConfig> {
+        let mut c = self.loop_config()?;
+        if let Some(j) = &self.tick_jitter {
+            c.jitter = Some(sim::netloop::jitter::TickJitter {
+                dist: sim::netloop::jitter::JitterDist::parse(j)?,
+                seed: self.jitter_seed(),
+                policy: match self.playout {
+                    None => sim::netloop::jitter::JitterPolicy::HoldLast,
+                    Some(d) => sim::netloop::jitter::JitterPolicy::Playout { delay_ticks: d },
+                },
+            });
+        }
+        let mut c = c.prediction_config();
+        let fp = crate::cli::netem_delay::from_netem(
+            [[self.netem_up.as_deref(), self.netem_down.as_deref()]; 2],
+            self.period,
+        )?;
+        if let Some(fp) = fp {
+            c.uplink = fp.uplink;
+            c.downlink = fp.downlink;
+            c.validate()?;
+        }
+        Ok(c)
     }
 
     /// The loop config of this run (for the prediction).
@@ -184,18 +287,38 @@ impl RunSpec {
     }
 }
 
-fn opt_list(v: &Option<Vec<String>>, none: &str) -> Vec<Option<String>> {
+/// A string axis: `none` or an empty entry is "not set".
+fn opt_list(v: &Option<Vec<String>>) -> Vec<Option<String>> {
     match v {
         None => vec![None],
         Some(l) if l.is_empty() => vec![None],
         Some(l) => l
             .iter()
-            .map(|s| (s != none && !s.is_empty()).then(|| s.clone()))
+            .map(|s| s.trim())
+            .map(|s| (s != "none" && !s.is_empty()).then(|| s.to_string()))
             .collect(),
     }
 }
 
-/// Expands a sweep into runs (durations resolved by `duration_of`).
+/// The profile axis: `P1/P2` pairs (None: `run`'s defaults).
+fn profile_list(v: &Option<Vec<String>>) -> Result<Vec<Option<(String, String)>>> {
+    opt_list(v)
+        .into_iter()
+        .map(|p| {
+            p.map(|p| {
+                let (a, b) = p.split_once('/').with_context(|| {
+                    format!("profile '{p}': expected P1/P2 (user 1's, user 2's profile)")
+                })?;
+                Ok((a.trim().to_string(), b.trim().to_string()))
+            })
+            .transpose()
+        })
+        .collect()
+}
+
+/// Expands a sweep into runs (durations resolved by `duration_of`). Order: delay,
+/// k, b, Ke, be, jitter, netem up, netem down, plant, profile, seed, repeat (the last
+/// varies fastest).
 pub fn expand(
     f: &SweepFile,
     duration_of: &dyn Fn(&RunSpec) -> Result<f64>,
@@ -207,7 +330,11 @@ pub fn expand(
     let period = f
         .period
         .unwrap_or(if mode == "lockstep" { 0.01 } else { 0.001 });
-    let plant = f.plant.clone().unwrap_or_else(|| "thesis-x".into());
+    let plants = f
+        .plant
+        .as_ref()
+        .map_or_else(|| vec!["thesis-x".to_string()], StrList::values);
+    anyhow::ensure!(!plants.is_empty(), "plant: empty list");
     let vals = |a: &Option<Axis>, def: f64, name: &str| -> Result<Vec<f64>> {
         match a {
             None => Ok(vec![def]),
@@ -219,73 +346,122 @@ pub fn expand(
     let kes = vals(&f.ke, 1.0, "ke")?;
     let bes = vals(&f.be, 17.0, "be")?;
     let ds = vals(&f.delay, 1.0, "delay")?;
-    let jits = opt_list(&f.tick_jitter, "none");
-    let ups = opt_list(&f.netem_up, "");
-    let downs = opt_list(&f.netem_down, "");
+    let jits = opt_list(&f.tick_jitter);
+    let ups = opt_list(&f.netem_up);
+    let downs = opt_list(&f.netem_down);
+    let profiles = profile_list(&f.profile)?;
+    let seeds: Vec<Option<u64>> = match &f.seed {
+        None => vec![None],
+        Some(a) => a
+            .values()
+            .context("seed")?
+            .into_iter()
+            .map(|v| {
+                anyhow::ensure!(
+                    v >= 0.0 && v.fract() == 0.0,
+                    "seed {v}: a whole number >= 0"
+                );
+                Ok(Some(v as u64))
+            })
+            .collect::<Result<_>>()?,
+    };
+    let repeat = f.repeat.unwrap_or(1);
+    anyhow::ensure!(repeat >= 1, "repeat must be >= 1");
     // The grid's size before it is built: a file with 10^10 runs used to be expanded
     // first (and hang) and only then refused.
-    let total = [
-        ds.len(),
-        ks.len(),
-        bs.len(),
-        kes.len(),
-        bes.len(),
-        jits.len(),
-        ups.len(),
-        downs.len(),
-    ]
-    .iter()
-    .try_fold(1usize, |acc, &n| acc.checked_mul(n))
-    .filter(|&n| n <= MAX_SWEEP_RUNS);
+    let sizes = [
+        ("delays", ds.len()),
+        ("k", ks.len()),
+        ("b", bs.len()),
+        ("Ke", kes.len()),
+        ("be", bes.len()),
+        ("jitters", jits.len()),
+        ("netem up", ups.len()),
+        ("netem down", downs.len()),
+        ("plants", plants.len()),
+        ("profiles", profiles.len()),
+        ("seeds", seeds.len()),
+        ("repeats", repeat as usize),
+    ];
+    let total = sizes
+        .iter()
+        .try_fold(1usize, |acc, &(_, n)| acc.checked_mul(n))
+        .filter(|&n| n <= MAX_SWEEP_RUNS);
     anyhow::ensure!(
         total.is_some(),
-        "the sweep grid has more than {MAX_SWEEP_RUNS} runs ({} delays x {} k x {} b x {} Ke x {} be x {} jitters x {} x {} netem specs)",
-        ds.len(),
-        ks.len(),
-        bs.len(),
-        kes.len(),
-        bes.len(),
-        jits.len(),
-        ups.len(),
-        downs.len()
+        "the sweep grid has more than {MAX_SWEEP_RUNS} runs ({})",
+        sizes
+            .iter()
+            .map(|(n, k)| format!("{k} {n}"))
+            .collect::<Vec<_>>()
+            .join(" x ")
     );
-    let mut runs = Vec::new();
     for &d in &ds {
         anyhow::ensure!(d >= 1.0 && d.fract() == 0.0, "delay {d}: whole ticks >= 1");
-        for &k in &ks {
-            for &b in &bs {
-                for &ke in &kes {
-                    for &be in &bes {
-                        for j in &jits {
-                            for u in &ups {
-                                for dn in &downs {
-                                    let mut r = RunSpec {
-                                        index: runs.len(),
-                                        mode: mode.clone(),
-                                        period,
-                                        plant: plant.clone(),
-                                        duration: 0.0,
-                                        k,
-                                        b,
-                                        ke,
-                                        be,
-                                        delay: d as u32,
-                                        tick_jitter: j.clone(),
-                                        playout: j.as_ref().and(f.playout),
-                                        netem_up: u.clone(),
-                                        netem_down: dn.clone(),
-                                    };
-                                    r.duration = duration_of(&r)?;
-                                    runs.push(r);
-                                }
-                            }
-                        }
-                    }
-                }
+    }
+    let mut runs = Vec::new();
+    // Odometer over the axes (the last index varies fastest).
+    let dims: Vec<usize> = sizes.iter().map(|(_, n)| *n).collect();
+    let mut ix = vec![0usize; dims.len()];
+    loop {
+        let j = &jits[ix[5]];
+        let prof = &profiles[ix[9]];
+        let mut r = RunSpec {
+            index: runs.len(),
+            mode: mode.clone(),
+            period,
+            plant: plants[ix[8]].clone(),
+            duration: 0.0,
+            k: ks[ix[1]],
+            b: bs[ix[2]],
+            ke: kes[ix[3]],
+            be: bes[ix[4]],
+            delay: ds[ix[0]] as u32,
+            tick_jitter: j.clone(),
+            playout: j.as_ref().and(f.playout),
+            netem_up: ups[ix[6]].clone(),
+            netem_down: downs[ix[7]].clone(),
+            profile1: prof.as_ref().map(|p| p.0.clone()),
+            profile2: prof.as_ref().map(|p| p.1.clone()),
+            repeat: ix[11] as u32,
+            seed: seeds[ix[10]],
+        };
+        r.duration = duration_of(&r).with_context(|| {
+            format!(
+                "run {:04} of the grid ({}); nothing was run",
+                r.index,
+                r.flags().join(" ")
+            )
+        })?;
+        runs.push(r);
+        let mut a = dims.len();
+        loop {
+            if a == 0 {
+                return Ok(runs);
             }
+            a -= 1;
+            ix[a] += 1;
+            if ix[a] < dims[a] {
+                break;
+            }
+            ix[a] = 0;
         }
     }
-    Ok(runs)
+}
+
+/// Validates every run of a grid before the first one starts; the error names the
+/// first refused run and its flags.
+pub fn validate_all(runs: &[RunSpec]) -> Result<()> {
+    for r in runs {
+        r.validate().with_context(|| {
+            format!(
+                "run {:04} of the grid would be refused ({}); nothing was run",
+                r.index,
+                r.flags().join(" ")
+            )
+        })?;
+    }
+    Ok(())
 }
 
 /// Most runs in one sweep (checked before the grid is expanded).

@@ -1,7 +1,10 @@
 //! `hapticnet sweep`: real networked runs over a grid, each checked against its
 //! prediction; a table, a confusion matrix and maps with the predicted boundary.
 
+mod axes;
+mod boundary;
 mod grid;
+mod maps;
 mod output;
 
 use anyhow::{Context, Result};
@@ -58,7 +61,22 @@ pub struct SweepArgs {
     /// netem specs for the downlinks, `;`-separated.
     #[arg(long)]
     pub netem_down: Option<String>,
-    /// Runs at once (default 2: this machine's cores).
+    /// Plants, `;`-separated (an axis; default thesis-x).
+    #[arg(long)]
+    pub plant: Option<String>,
+    /// Human force profiles, `;`-separated, each `P1/P2` (user 1's and user 2's, e.g.
+    /// `step:1@300/step:-1@300`; an axis; default `run`'s step:1/step:-1).
+    #[arg(long)]
+    pub profile: Option<String>,
+    /// Repeats of every cell (each with its own impairment seeds unless `--seed`
+    /// fixes them); the summary gives each cell's fraction converged.
+    #[arg(long)]
+    pub repeat: Option<u32>,
+    /// Impairment seeds (netem and tick jitter), `A,B` or `FROM:TO:STEP`: an axis.
+    #[arg(long)]
+    pub seed: Option<String>,
+    /// Runs at once (default 2 in lockstep; 1 in real time, where parallel runs share
+    /// this machine's two cores with each other's 1 kHz loops).
     #[arg(long)]
     pub jobs: Option<usize>,
     /// Output directory.
@@ -92,6 +110,46 @@ pub struct RunResult {
     pub status: String,
     /// `run`'s exit code (None: killed by a signal or not started).
     pub exit_code: Option<i32>,
+    /// Predicted time constant, s (the check's).
+    pub tau_predicted_s: Option<f64>,
+    /// Observed per-tick rate of the check's deciding fit (None: no fit).
+    pub observed_rho: Option<f64>,
+    /// Per user: mean age of the remote velocity used, ticks (the effective delay).
+    pub delay_mean_ticks: [Option<f64>; 2],
+    /// Per user: fraction of ticks with a held VE force.
+    pub held_fraction: [Option<f64>; 2],
+    /// The larger of the two users' deadline-miss rates (0 in lockstep).
+    pub miss_rate: Option<f64>,
+}
+
+/// The effective-delay and deadline-miss figures of a check.json, per user.
+fn delay_stats(c: &serde_json::Value) -> ([Option<f64>; 2], [Option<f64>; 2], Option<f64>) {
+    let mut mean = [None, None];
+    let mut held = [None, None];
+    if let Some(e) = c["effective_delay"].as_array() {
+        for (u, e) in e.iter().take(2).enumerate() {
+            let (mut sum, mut n) = (0.0, 0.0);
+            if let Some(m) = e["xj_age_ticks"].as_object() {
+                for (k, v) in m {
+                    if let (Ok(a), Some(v)) = (k.parse::<f64>(), v.as_f64()) {
+                        sum += a * v;
+                        n += v;
+                    }
+                }
+            }
+            mean[u] = (n > 0.0).then(|| sum / n);
+            held[u] = match (e["c_held_ticks"].as_f64(), e["ticks"].as_f64()) {
+                (Some(h), Some(t)) if t > 0.0 => Some(h / t),
+                _ => None,
+            };
+        }
+    }
+    let miss = c["deadline_misses"].as_array().map(|m| {
+        m.iter()
+            .filter_map(|u| u["rate"].as_f64())
+            .fold(0.0, f64::max)
+    });
+    (mean, held, miss)
 }
 
 fn flagship() -> SweepFile {
@@ -137,6 +195,7 @@ fn merged(a: &SweepArgs) -> Result<SweepFile> {
         (&mut f.ke, axis(&a.ke)?),
         (&mut f.be, axis(&a.be)?),
         (&mut f.delay, axis(&a.delay)?),
+        (&mut f.seed, axis(&a.seed)?),
     ] {
         if v.is_some() {
             *slot = v;
@@ -162,6 +221,15 @@ fn merged(a: &SweepArgs) -> Result<SweepFile> {
     }
     if a.jobs.is_some() {
         f.jobs = a.jobs;
+    }
+    if let Some(p) = list(&a.plant) {
+        f.plant = Some(grid::StrList::Many(p));
+    }
+    if a.profile.is_some() {
+        f.profile = list(&a.profile);
+    }
+    if a.repeat.is_some() {
+        f.repeat = a.repeat;
     }
     Ok(f)
 }
@@ -189,7 +257,7 @@ fn duration_rule(f: &SweepFile) -> Result<DurationRule> {
 }
 
 fn auto_duration(r: &RunSpec) -> Result<f64> {
-    let cfg = r.loop_config()?;
+    let cfg = r.prediction_config()?;
     let p = sim::predict::predict(&cfg, sim::plant::Axis::X)?;
     let tau = p.dominant_pole.time_constant_s;
     let (lo, hi) = if r.mode == "lockstep" {
@@ -208,7 +276,7 @@ fn auto_duration(r: &RunSpec) -> Result<f64> {
 fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
     let rel = format!("runs/{:04}", r.index);
     let dir = out.join(&rel);
-    let cfg = r.loop_config();
+    let cfg = r.prediction_config();
     let (predicted, rho) =
         match cfg.and_then(|c| Ok(sim::predict::predict(&c, sim::plant::Axis::X)?)) {
             Ok(p) => (p.verdict.to_string(), p.max_root_modulus),
@@ -226,6 +294,11 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
         complete: None,
         status: "failed".into(),
         exit_code: None,
+        tau_predicted_s: None,
+        observed_rho: None,
+        delay_mean_ticks: [None, None],
+        held_fraction: [None, None],
+        miss_rate: None,
     };
     let mut cmd = std::process::Command::new(exe);
     // The run dies with the sweep (its own children die with it in turn). Spawned
@@ -267,6 +340,9 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
                         res.rho = r;
                     }
                     res.replay_holds = c["replay"]["holds"].as_bool().unwrap_or(false);
+                    res.tau_predicted_s = c["time_constant_s"].as_f64();
+                    res.observed_rho = c["axes"][0]["observed_rho_per_tick"].as_f64();
+                    (res.delay_mean_ticks, res.held_fraction, res.miss_rate) = delay_stats(&c);
                     res.complete = c["complete"].as_bool();
                     res.status = c["status"].as_str().unwrap_or("failed").to_string();
                     if res.complete == Some(false) {
@@ -304,7 +380,18 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     let f = merged(a)?;
     let rule = duration_rule(&f)?;
     let runs = grid::expand(&f, &*rule)?;
-    let jobs = f.jobs.unwrap_or(2).clamp(1, 16);
+    // Every run is validated before the first one starts (a typo in the last netem
+    // spec used to surface only when its run started).
+    grid::validate_all(&runs)?;
+    let realtime = runs.iter().any(|r| r.mode == "realtime");
+    let jobs = f.jobs.unwrap_or(if realtime { 1 } else { 2 }).clamp(1, 16);
+    if realtime && jobs > 1 {
+        eprintln!(
+            "warning: {jobs} real-time runs at once share this machine's cores: their 1 kHz \
+             loops miss deadlines they would not miss alone, so repeats are not comparable \
+             (see each run's deadline-miss rate in sweep.csv); --jobs 1 runs them one at a time"
+        );
+    }
     // Stale files must not become results: a fresh directory, or an empty one.
     if let Ok(mut entries) = std::fs::read_dir(&a.out) {
         anyhow::ensure!(

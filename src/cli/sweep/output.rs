@@ -1,9 +1,8 @@
-//! Sweep outputs: `sweep.csv`, the confusion matrix, the boundary comparison and
-//! the maps with the predicted boundary drawn on top.
+//! Sweep outputs: `sweep.csv`, the confusion matrix, the per-cell fractions of
+//! repeats that converged, and (in `maps.rs`) the boundary statements and maps.
 
 use super::RunResult;
 use anyhow::Result;
-use plot::{Category, Marker, Overlay, RegionMap};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
@@ -15,15 +14,18 @@ fn csv(out: &Path, rs: &[RunResult]) -> Result<()> {
     let mut w = std::io::BufWriter::new(std::fs::File::create(out.join("sweep.csv"))?);
     writeln!(
         w,
-        "index,mode,period_s,k,b,ke,be,delay,tick_jitter,playout,netem_up,netem_down,duration_s,predicted,rho,observed,agree,replay_holds,dir,error,complete,status"
+        "index,mode,period_s,k,b,ke,be,delay,tick_jitter,playout,netem_up,netem_down,duration_s,predicted,rho,observed,agree,replay_holds,dir,error,complete,status,\
+         plant,profile1,profile2,repeat,seed,netem_seed,tau_predicted_s,rho_observed,tau_observed_s,\
+         delay_mean_u1_ticks,delay_mean_u2_ticks,held_fraction_u1,held_fraction_u2,miss_rate"
     )?;
+    let f = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
     for r in rs {
         let s = &r.spec;
         let q =
             |o: &Option<String>| format!("\"{}\"", o.clone().unwrap_or_default().replace('"', "'"));
         writeln!(
             w,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             s.index,
             s.mode,
             s.period,
@@ -45,11 +47,67 @@ fn csv(out: &Path, rs: &[RunResult]) -> Result<()> {
             r.dir,
             q(&r.error),
             r.complete.map_or("unknown".into(), |c| c.to_string()),
-            r.status
+            r.status,
+            q(&Some(s.plant.clone())),
+            q(&s.profile1),
+            q(&s.profile2),
+            s.repeat,
+            s.seed.map_or(String::new(), |v| v.to_string()),
+            s.netem_seed(),
+            f(r.tau_predicted_s),
+            f(r.observed_rho),
+            f(r.observed_rho.and_then(|o| tau(o, s.period))),
+            f(r.delay_mean_ticks[0]),
+            f(r.delay_mean_ticks[1]),
+            f(r.held_fraction[0]),
+            f(r.held_fraction[1]),
+            f(r.miss_rate),
         )?;
     }
     w.flush()?;
     Ok(())
+}
+
+/// The time constant `T/|ln ρ|` of a per-tick rate, s (None at ρ = 1 or ρ <= 0).
+pub fn tau(rho: f64, period_s: f64) -> Option<f64> {
+    (rho > 0.0 && rho != 1.0 && rho.is_finite()).then(|| period_s / rho.ln().abs())
+}
+
+/// Per cell (every varied axis but the repeat and the seed): how many of its runs
+/// converged, diverged, or neither. Only when some cell has more than one run.
+pub fn cells(rs: &[RunResult]) -> Vec<serde_json::Value> {
+    let varied = super::axes::varied(rs.iter().map(|r| &r.spec));
+    let mut cells: Vec<(String, [usize; 3])> = Vec::new();
+    for r in rs {
+        let key = super::axes::describe(&r.spec, &varied, &["seed", "repeat"]);
+        let i = match cells.iter().position(|c| c.0 == key) {
+            Some(i) => i,
+            None => {
+                cells.push((key, [0; 3]));
+                cells.len() - 1
+            }
+        };
+        let slot = match r.observed.as_str() {
+            "converging" => 0,
+            "diverging" => 1,
+            _ => 2,
+        };
+        cells[i].1[slot] += 1;
+    }
+    if cells.iter().all(|c| c.1.iter().sum::<usize>() <= 1) {
+        return Vec::new();
+    }
+    cells
+        .into_iter()
+        .map(|(cell, [c, d, o])| {
+            let n = c + d + o;
+            serde_json::json!({
+                "cell": if cell.is_empty() { "all runs".to_string() } else { cell },
+                "runs": n, "converged": c, "diverged": d, "neither": o,
+                "fraction_converged": c as f64 / n as f64,
+            })
+        })
+        .collect()
 }
 
 fn confusion(rs: &[RunResult]) -> (BTreeMap<(String, String), usize>, Vec<String>) {
@@ -78,231 +136,6 @@ fn confusion(rs: &[RunResult]) -> (BTreeMap<(String, String), usize>, Vec<String
     (m, lines)
 }
 
-/// Predicted boundary crossings in be for one configuration, scanning `lo..hi`
-/// finely with the Jury test; each crossing is refined by bisection to 1e-6.
-fn be_crossings(template: &RunResult, lo: f64, hi: f64) -> Vec<f64> {
-    let verdict = |be: f64| -> Option<bool> {
-        let mut s = template.spec.clone();
-        s.be = be;
-        let c = s.loop_config().ok()?;
-        let p = sim::predict::predict(&c, sim::plant::Axis::X).ok()?;
-        Some(p.verdict == sim::stability::Verdict::Stable)
-    };
-    let n = 400;
-    let mut out = Vec::new();
-    let mut prev = verdict(lo);
-    for i in 1..=n {
-        let be = lo + (hi - lo) * i as f64 / n as f64;
-        let v = verdict(be);
-        if let (Some(a), Some(b)) = (prev, v) {
-            if a != b {
-                let (mut l, mut h) = (be - (hi - lo) / n as f64, be);
-                while h - l > 1e-6 {
-                    let m = 0.5 * (l + h);
-                    if verdict(m) == Some(a) {
-                        l = m;
-                    } else {
-                        h = m;
-                    }
-                }
-                out.push(0.5 * (l + h));
-            }
-        }
-        prev = v;
-    }
-    out
-}
-
-fn distinct(v: impl Iterator<Item = f64>) -> Vec<f64> {
-    let mut d: Vec<f64> = v.collect();
-    d.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
-    d.dedup();
-    d
-}
-
-fn categories() -> Vec<Category> {
-    let c = [
-        (80, 170, 90),
-        (220, 90, 90),
-        (250, 215, 140),
-        (170, 170, 170),
-    ];
-    OBSERVED
-        .iter()
-        .zip(c)
-        .map(|(n, rgb)| Category {
-            name: format!("observed {n}"),
-            rgb,
-        })
-        .collect()
-}
-
-fn class(o: &str) -> u8 {
-    OBSERVED.iter().position(|x| *x == o).unwrap_or(3) as u8
-}
-
-/// Map over (be, d) with the predicted boundary per d; returns report lines.
-fn be_d_map(out: &Path, rs: &[RunResult]) -> Result<Vec<String>> {
-    let bes = distinct(rs.iter().map(|r| r.spec.be));
-    let ds = distinct(rs.iter().map(|r| r.spec.delay as f64));
-    let mut cells = vec![3u8; bes.len() * ds.len()];
-    for r in rs {
-        let i = bes.iter().position(|b| *b == r.spec.be).unwrap_or(0);
-        let j = ds
-            .iter()
-            .position(|d| *d == r.spec.delay as f64)
-            .unwrap_or(0);
-        cells[j * bes.len() + i] = class(&r.observed);
-    }
-    let step = if bes.len() > 1 { bes[1] - bes[0] } else { 1.0 };
-    let (lo, hi) = (bes[0] - step / 2.0, bes[bes.len() - 1] + step / 2.0);
-    let mut overlays = Vec::new();
-    let mut lines = Vec::new();
-    for (j, &d) in ds.iter().enumerate() {
-        let Some(t) = rs.iter().find(|r| r.spec.delay as f64 == d) else {
-            continue;
-        };
-        let xs = be_crossings(t, lo, hi);
-        for (n, x) in xs.iter().enumerate() {
-            overlays.push(Overlay {
-                name: if overlays.is_empty() && n == 0 {
-                    "predicted boundary (Jury)".into()
-                } else {
-                    String::new()
-                },
-                points: vec![(*x, d - 0.5), (*x, d + 0.5)],
-                rgb: (0, 0, 0),
-            });
-        }
-        // Observed boundary: between the last converging and the first diverging be.
-        let row: Vec<(f64, &str)> = bes
-            .iter()
-            .enumerate()
-            .map(|(i, b)| (*b, OBSERVED[cells[j * bes.len() + i] as usize]))
-            .collect();
-        let last_conv = row
-            .iter()
-            .filter(|(_, o)| *o == "converging")
-            .map(|(b, _)| *b)
-            .fold(f64::NAN, f64::max);
-        let first_div = row
-            .iter()
-            .filter(|(_, o)| *o == "diverging")
-            .map(|(b, _)| *b)
-            .fold(f64::NAN, f64::min);
-        let brackets = xs.len() == 1 && last_conv < xs[0] && first_div > xs[0];
-        lines.push(format!(
-            "d = {d}: predicted boundary at be = {}; observed: converging up to be = {}, diverging from be = {}{}",
-            if xs.is_empty() {
-                "none in range".into()
-            } else {
-                xs.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", ")
-            },
-            if last_conv.is_nan() { "-".into() } else { format!("{last_conv}") },
-            if first_div.is_nan() { "-".into() } else { format!("{first_div}") },
-            if brackets {
-                " — the observed boundary brackets the predicted one"
-            } else {
-                " — the observed boundary does not bracket the predicted one (see the runs)"
-            },
-        ));
-    }
-    let t = &rs[0].spec;
-    let mut markers = Vec::new();
-    if let Some((ke, be)) = sim::design::thesis_pick(t.k, t.b) {
-        if rs.iter().all(|r| r.spec.ke == ke) && be >= lo && be <= hi {
-            for (j, &d) in ds.iter().enumerate() {
-                markers.push(Marker {
-                    label: if j == 0 {
-                        format!("thesis pick (Ke, be) = ({ke}, {be})")
-                    } else {
-                        String::new()
-                    },
-                    at: (be, d),
-                    rgb: (20, 40, 200),
-                });
-            }
-        }
-    }
-    let map = RegionMap {
-        title: format!(
-            "Observed over (be, d): k = {} N/m, Ke = {} N/m, T = {} s, {}",
-            t.k, t.ke, t.period, t.mode
-        ),
-        x_label: "be (N·s/m)".into(),
-        y_label: "delay d (ticks)".into(),
-        xs: bes,
-        ys: ds,
-        cells,
-        categories: categories(),
-        overlays,
-        markers,
-    };
-    for f in ["map.png", "map.svg"] {
-        map.write(&out.join(f))?;
-    }
-    Ok(lines)
-}
-
-/// Map over (Ke, be) with the predicted boundary (one d, k, b).
-fn ke_be_map(out: &Path, rs: &[RunResult]) -> Result<()> {
-    let kes = distinct(rs.iter().map(|r| r.spec.ke));
-    let bes = distinct(rs.iter().map(|r| r.spec.be));
-    let mut cells = vec![3u8; kes.len() * bes.len()];
-    for r in rs {
-        let i = kes.iter().position(|k| *k == r.spec.ke).unwrap_or(0);
-        let j = bes.iter().position(|b| *b == r.spec.be).unwrap_or(0);
-        cells[j * kes.len() + i] = class(&r.observed);
-    }
-    let t = rs[0].spec.loop_config()?;
-    let fine = sim::region::Grid::uniform(
-        kes[kes.len() - 1],
-        (kes[kes.len() - 1] / 400.0).max(1e-6),
-        bes[bes.len() - 1],
-        (bes[bes.len() - 1] / 400.0).max(1e-6),
-    );
-    let m = sim::region::jury_map(&t, sim::plant::Axis::X, &fine, 1.0, &|| {})?;
-    let bounds = m.be_bounds();
-    let upper: Vec<(f64, f64)> = bounds
-        .iter()
-        .filter_map(|(k, b)| b.map(|b| (*k, b.1)))
-        .collect();
-    let lower: Vec<(f64, f64)> = bounds
-        .iter()
-        .filter_map(|(k, b)| b.map(|b| (*k, b.0)))
-        .collect();
-    let s = &rs[0].spec;
-    let map = RegionMap {
-        title: format!(
-            "Observed over (Ke, be): k = {} N/m, d = {}, {}",
-            s.k, s.delay, s.mode
-        ),
-        x_label: "Ke (N/m)".into(),
-        y_label: "be (N·s/m)".into(),
-        xs: kes,
-        ys: bes,
-        cells,
-        categories: categories(),
-        overlays: vec![
-            Overlay {
-                name: "predicted boundary (Jury)".into(),
-                points: upper,
-                rgb: (0, 0, 0),
-            },
-            Overlay {
-                name: String::new(),
-                points: lower,
-                rgb: (0, 0, 0),
-            },
-        ],
-        markers: vec![],
-    };
-    for f in ["map.png", "map.svg"] {
-        map.write(&out.join(f))?;
-    }
-    Ok(())
-}
-
 /// Writes every output and prints the summary.
 pub fn write_all(out: &Path, rs: &[RunResult]) -> Result<()> {
     csv(out, rs)?;
@@ -329,34 +162,48 @@ pub fn write_all(out: &Path, rs: &[RunResult]) -> Result<()> {
         "confusion matrix (rows predicted, columns observed):".into(),
     ];
     report.extend(lines);
-    let nd = distinct(rs.iter().map(|r| r.spec.delay as f64)).len();
-    let nbe = distinct(rs.iter().map(|r| r.spec.be)).len();
-    let nke = distinct(rs.iter().map(|r| r.spec.ke)).len();
     report.push(String::new());
-    if nbe > 1 && nke == 1 {
-        report.extend(be_d_map(out, rs)?);
-        report.push(
-            "map: map.png, map.svg (observed over (be, d), predicted boundary on top)".into(),
-        );
-    } else if nbe > 1 && nke > 1 && nd == 1 {
-        ke_be_map(out, rs)?;
-        report.push(
-            "map: map.png, map.svg (observed over (Ke, be), predicted boundary on top)".into(),
-        );
-    } else {
-        report.push("no map: a map needs several be values and one Ke (be, d), or several Ke and be at one d".into());
+    let cells = cells(rs);
+    if !cells.is_empty() {
+        report.push("per cell, the fraction of its runs (repeats, seeds) that converged:".into());
+        const SHOWN: usize = 40;
+        for c in cells.iter().take(SHOWN) {
+            report.push(format!(
+                "  {}: {} of {} converged ({:.2}), {} diverged, {} neither",
+                c["cell"].as_str().unwrap_or(""),
+                c["converged"],
+                c["runs"],
+                c["fraction_converged"].as_f64().unwrap_or(f64::NAN),
+                c["diverged"],
+                c["neither"]
+            ));
+        }
+        if cells.len() > SHOWN {
+            report.push(format!(
+                "  ... {} more in summary.json",
+                cells.len() - SHOWN
+            ));
+        }
+        report.push(String::new());
     }
+    report.extend(super::maps::write(out, rs)?);
+    let varied = super::axes::varied(rs.iter().map(|r| &r.spec));
     for r in rs
         .iter()
         .filter(|r| r.agree == Some(false) || r.error.is_some())
     {
         report.push(format!(
-            "  run {:04} (k {}, Ke {}, be {}, d {}): predicted {} (rho {:.6}), observed {}{}",
+            "  run {:04} ({}): predicted {} (rho {:.6}), observed {}{}",
             r.spec.index,
-            r.spec.k,
-            r.spec.ke,
-            r.spec.be,
-            r.spec.delay,
+            super::axes::describe(
+                &r.spec,
+                &super::axes::values(&r.spec)
+                    .iter()
+                    .map(|v| v.0)
+                    .filter(|n| varied.contains(n) || ["k", "Ke", "be", "d"].contains(n))
+                    .collect::<Vec<_>>(),
+                &[]
+            ),
             r.predicted,
             r.rho,
             r.observed,
@@ -375,6 +222,7 @@ pub fn write_all(out: &Path, rs: &[RunResult]) -> Result<()> {
             "runs": rs.len(), "agree": agree, "disagree": disagree, "replay_failed": replay_fail,
             "undecided": undecided, "incomplete": incomplete, "failed": failed,
             "confusion": confusion_json, "report": report, "results": rs,
+            "varied_axes": varied, "cells": cells,
         }))?,
     )?;
     let text = report.join("\n");
