@@ -647,3 +647,62 @@ pub fn run(a: &CheckArgs) -> Result<std::process::ExitCode> {
     )?;
     Ok(std::process::ExitCode::from(o.exit_code))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rows(late_us: &[f64]) -> Vec<UserRow> {
+        late_us
+            .iter()
+            .enumerate()
+            .map(|(i, l)| UserRow {
+                tick: i as u64,
+                late_us: *l,
+                ..UserRow::default()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn deadline_misses_count_ticks_past_half_a_period_and_warn_above_one_percent() {
+        // T = 1 ms: a miss is a start more than 500 µs late.
+        let mut late = vec![0.0; 200];
+        late[3] = 500.0; // at the threshold: not a miss
+        late[7] = 501.0;
+        let m = DeadlineMisses::of(1, &rows(&late), 0.001);
+        assert_eq!((m.missed_ticks, m.ticks), (1, 200));
+        assert_eq!(m.threshold_us, 500.0);
+        let quiet = misses_line(&[m.clone(), DeadlineMisses::of(2, &rows(&[0.0; 10]), 0.001)]);
+        assert!(!quiet.contains("WARNING"), "{quiet}");
+        assert!(quiet.contains("user 1 1 of 200 (0.50 %)"), "{quiet}");
+        // 3 of 200 = 1.5 % > 1 %: a warning, whichever user it is.
+        late[8] = 2000.0;
+        late[9] = 900.0;
+        let bad = DeadlineMisses::of(2, &rows(&late), 0.001);
+        assert_eq!(bad.missed_ticks, 3);
+        let loud = misses_line(&[DeadlineMisses::of(1, &rows(&[0.0; 10]), 0.001), bad]);
+        assert!(loud.contains("WARNING"), "{loud}");
+    }
+
+    #[test]
+    fn delay_keys_sort_numerically() {
+        let mut r = rows(&[0.0; 12]);
+        for (i, row) in r.iter_mut().enumerate() {
+            // Ages 0, 1, 2, 10 and one tick without a sample.
+            row.tick = 100 + i as u64;
+            row.xj_tick = match i {
+                0 => None,
+                1..=3 => Some(row.tick - 10),
+                4..=6 => Some(row.tick - 2),
+                7..=9 => Some(row.tick - 1),
+                _ => Some(row.tick),
+            };
+        }
+        let e = EffectiveDelay::of(1, &r);
+        let keys: Vec<String> = e.xj_age_ticks.keys().map(|k| k.to_string()).collect();
+        assert_eq!(keys, ["0", "1", "2", "10", "none"]);
+        let json = serde_json::to_string(&e.xj_age_ticks).unwrap();
+        assert_eq!(json, r#"{"0":2,"1":3,"2":3,"10":3,"none":1}"#);
+    }
+}

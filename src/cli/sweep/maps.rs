@@ -74,9 +74,7 @@ pub fn write(out: &Path, rs: &[RunResult]) -> Result<Vec<String>> {
         .filter(|n| varied.contains(&n.name()))
         .collect();
     let Some(&x) = nums.first() else {
-        return Ok(vec![
-            "no map and no boundary: none of be, d, Ke, k, b varies".into(),
-        ]);
+        return Ok(by_value(rs, &varied));
     };
     let y = nums.get(1).copied();
     let mut skip = vec![x.name(), "seed", "repeat"];
@@ -273,6 +271,36 @@ pub fn write(out: &Path, rs: &[RunResult]) -> Result<Vec<String>> {
     Ok(lines)
 }
 
+/// Without a numeric axis (only netem specs, plants, profiles, jitter, seeds or
+/// repeats vary): one line per value of the varied axes, predicted beside observed.
+fn by_value(rs: &[RunResult], varied: &[&'static str]) -> Vec<String> {
+    let mut lines =
+        vec!["no map and no boundary: none of be, d, Ke, k, b varies; per value:".into()];
+    let mut seen: Vec<String> = Vec::new();
+    for r in rs {
+        let key = axes::describe(&r.spec, varied, &["seed", "repeat"]);
+        if seen.contains(&key) {
+            continue;
+        }
+        let same: Vec<&RunResult> = rs
+            .iter()
+            .filter(|q| axes::describe(&q.spec, varied, &["seed", "repeat"]) == key)
+            .collect();
+        let class = CellClass::fold(same.iter().map(|q| q.observed.as_str()));
+        lines.push(format!(
+            "  {}: predicted {} (rho {:.6}), observed {} ({} run{})",
+            if key.is_empty() { "all runs" } else { &key },
+            r.predicted,
+            r.rho,
+            class.name(),
+            same.len(),
+            if same.len() == 1 { "" } else { "s" }
+        ));
+        seen.push(key);
+    }
+    lines
+}
+
 /// The boundary statements along the y axis, one per x column (up to 12; beyond
 /// that one line counting the columns that match).
 fn along_columns(
@@ -398,4 +426,26 @@ fn delay_plot(out: &Path, name: &str, g: &[&RunResult], ds: &[f64]) -> Result<()
         chart.write(&out.join(format!("{name}.{ext}")))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_uneven_delay_list_keeps_its_gaps_as_cells() {
+        // d = 1, 2, 5: rows 3 and 4 exist on the map (drawn "not run").
+        assert_eq!(
+            filled(Num::Delay, vec![1.0, 2.0, 5.0]),
+            vec![1.0, 2.0, 3.0, 4.0, 5.0]
+        );
+        // Other axes keep the values that ran.
+        assert_eq!(filled(Num::Be, vec![1.0, 2.0, 5.0]), vec![1.0, 2.0, 5.0]);
+        let cells = [CellClass::fold(std::iter::empty())];
+        assert_eq!(cells[0], CellClass::NotRun);
+        assert_eq!(
+            CLASSES.iter().position(|k| *k == CellClass::NotRun),
+            Some(5)
+        );
+    }
 }
