@@ -174,3 +174,73 @@ fn repeats_give_each_cell_its_fraction_converged_and_no_false_boundary() {
     assert_eq!(seeds.len(), 4);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The size of a run directory's files, bytes (recursively).
+fn size(p: &std::path::Path) -> u64 {
+    std::fs::read_dir(p)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            if e.file_type().unwrap().is_dir() {
+                size(&e.path())
+            } else {
+                e.metadata().unwrap().len()
+            }
+        })
+        .sum()
+}
+
+#[test]
+fn keep_summary_leaves_small_run_directories_and_keep_all_the_recordings() {
+    let args = [
+        "sweep",
+        "--k",
+        "30",
+        "--ke",
+        "1",
+        "--be",
+        "12.6,13.4",
+        "--delay",
+        "2",
+        "--duration",
+        "20",
+    ];
+    let dir = tmp("sweep-keep-summary");
+    let mut a = args.to_vec();
+    a.extend(["--keep", "summary"]);
+    let text = run_ok(&a, &dir);
+    assert!(text.contains("2 runs: 2 agree"), "{text}");
+    for r in ["0000", "0001"] {
+        let run = dir.join("runs").join(r);
+        for f in ["manifest.json", "check.json", "session.json"] {
+            assert!(run.join(f).is_file(), "{r}/{f} missing");
+        }
+        for f in ["user1.csv", "user2.csv", "server.csv", "server", "plot.png"] {
+            assert!(!run.join(f).exists(), "{r}/{f} kept under --keep summary");
+        }
+        let n = size(&run);
+        assert!(n < 64 * 1024, "{r}: {n} bytes under --keep summary");
+    }
+    let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    assert_eq!(csv.matches(",summary\n").count(), 2, "{csv}");
+    // --keep all: every recording, and server.csv once (moved, not copied).
+    let all = tmp("sweep-keep-all");
+    let mut a = args.to_vec();
+    a.extend(["--keep", "all"]);
+    run_ok(&a, &all);
+    let run = all.join("runs").join("0000");
+    for f in ["user1.csv", "user2.csv", "server.csv", "plot.png"] {
+        assert!(run.join(f).is_file(), "{f} missing under --keep all");
+    }
+    assert!(
+        !run.join("server")
+            .join("session-1")
+            .join("server.csv")
+            .exists(),
+        "server.csv stored twice"
+    );
+    assert!(size(&run) > 64 * 1024);
+    for d in [dir, all] {
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}

@@ -577,7 +577,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         }
         server.0 = None;
         // The spawned server records this run (a fresh --out) as session 1.
-        if let Err(e) = copy_session_files(&dir.join("server").join("session-1"), &dir) {
+        if let Err(e) = move_session_files(&dir.join("server").join("session-1"), &dir) {
             failed.push(format!("{e:#}"));
         }
     }
@@ -643,6 +643,19 @@ fn copy_session_files(sdir: &std::path::Path, dir: &std::path::Path) -> Result<(
         let src = sdir.join(f);
         std::fs::copy(&src, dir.join(f)).with_context(|| format!("copy {}", src.display()))?;
     }
+    Ok(())
+}
+
+/// Moves our own server's `server.csv` into the run directory (one copy of each
+/// recording: it used to be copied, storing it twice) and copies its small
+/// `session.json`, which stays in the server's session directory too.
+fn move_session_files(sdir: &std::path::Path, dir: &std::path::Path) -> Result<()> {
+    let src = sdir.join("server.csv");
+    std::fs::rename(&src, dir.join("server.csv"))
+        .with_context(|| format!("move {}", src.display()))?;
+    let src = sdir.join("session.json");
+    std::fs::copy(&src, dir.join("session.json"))
+        .with_context(|| format!("copy {}", src.display()))?;
     Ok(())
 }
 

@@ -103,6 +103,8 @@ pub struct SweepFile {
     pub netem_down: Option<Vec<String>>,
     /// Parallel runs.
     pub jobs: Option<usize>,
+    /// `all` or `summary` (see `sweep --keep`).
+    pub keep: Option<String>,
 }
 
 /// One string or a list of strings (a TOML key that may be an axis).

@@ -45,8 +45,9 @@ pub struct SweepArgs {
     /// Delays d, ticks.
     #[arg(long)]
     pub delay: Option<String>,
-    /// Simulated length of each run, s, or `auto` (10 predicted time constants,
-    /// 60..600 s in lockstep, 2..20 s in real time).
+    /// Simulated length of each run, s, or `auto` (what the classification needs:
+    /// 10 predicted time constants, at least 16 dominant periods and 400 ticks after
+    /// the human forces settle; at most 600 s in lockstep, 2..20 s in real time).
     #[arg(long)]
     pub duration: Option<String>,
     /// Tick-domain jitter specs, `;`-separated (`none` for none).
@@ -79,6 +80,11 @@ pub struct SweepArgs {
     /// this machine's two cores with each other's 1 kHz loops).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// `all`: every run keeps its recording; `summary`: a run that agrees keeps only
+    /// manifest.json, check.json and session.json (a run that does not agree keeps
+    /// everything). Default: all up to 20 runs, summary above.
+    #[arg(long)]
+    pub keep: Option<String>,
     /// Output directory.
     #[arg(long, default_value = "sweeps/latest")]
     pub out: PathBuf,
@@ -120,6 +126,49 @@ pub struct RunResult {
     pub held_fraction: [Option<f64>; 2],
     /// The larger of the two users' deadline-miss rates (0 in lockstep).
     pub miss_rate: Option<f64>,
+    /// Whether the run directory keeps its recording (`--keep`).
+    pub recording_kept: bool,
+}
+
+/// Above this many runs a sweep keeps only the summary of the runs that agree,
+/// unless `--keep all`.
+pub const KEEP_ALL_MAX_RUNS: usize = 20;
+
+/// What `--keep summary` removes from a run that agreed: the recordings, the
+/// server's copy, the plots and the netem logs (kept: manifest.json, check.json,
+/// session.json, force_path.json).
+const HEAVY: [&str; 9] = [
+    "user1.csv",
+    "user2.csv",
+    "server.csv",
+    "server",
+    "plot.png",
+    "plot.svg",
+    "netem-user1.log",
+    "netem-user2.log",
+    "report.html",
+];
+
+/// Whether a sweep of `n` runs keeps only summaries (`--keep`, else by size).
+fn keep_summary(keep: Option<&str>, n: usize) -> Result<bool> {
+    match keep {
+        None => Ok(n > KEEP_ALL_MAX_RUNS),
+        Some("all") => Ok(false),
+        Some("summary") => Ok(true),
+        Some(o) => anyhow::bail!("--keep: expected all or summary, got '{o}'"),
+    }
+}
+
+/// Removes a run's heavy files (see [`HEAVY`]).
+fn drop_recording(dir: &Path) {
+    for f in HEAVY {
+        let p = dir.join(f);
+        let _ = if p.is_dir() {
+            std::fs::remove_dir_all(&p)
+        } else {
+            std::fs::remove_file(&p)
+        };
+    }
 }
 
 /// The effective-delay and deadline-miss figures of a check.json, per user.
@@ -231,6 +280,9 @@ fn merged(a: &SweepArgs) -> Result<SweepFile> {
     if a.repeat.is_some() {
         f.repeat = a.repeat;
     }
+    if a.keep.is_some() {
+        f.keep = a.keep.clone();
+    }
     Ok(f)
 }
 
@@ -256,24 +308,48 @@ fn duration_rule(f: &SweepFile) -> Result<DurationRule> {
     }
 }
 
+/// `--duration auto`: what the classification needs, from the prediction. After the
+/// human forces settle the classifier fits the envelope's second half (from 10 % of
+/// the window on) and asks for a 2x change: about 1.5 time constants τ for a growing
+/// mode, less for a decaying one (`sim::check::classify`; its "run longer" hint asks
+/// for 3τ). The window is 10τ (a margin over both), at least 16 periods of the
+/// dominant oscillation (blocks of one period, capped at 1/8 of the window) and 400
+/// ticks; at most 600 s in lockstep and 20 s in real time, and at least 2 s in real
+/// time (its disturbance floor needs time to show). It used to be 10τ clamped to
+/// 60..600 s in lockstep: 60 000 ticks per run at 1 kHz however fast the loop.
 fn auto_duration(r: &RunSpec) -> Result<f64> {
     let cfg = r.prediction_config()?;
     let p = sim::predict::predict(&cfg, sim::plant::Axis::X)?;
     let tau = p.dominant_pole.time_constant_s;
+    let t = r.period;
+    let profiles = [
+        crate::cli::loop_args::parse_profile(r.profile1.as_deref().unwrap_or("step:1"))?,
+        crate::cli::loop_args::parse_profile(r.profile2.as_deref().unwrap_or("step:-1"))?,
+    ];
     let (lo, hi) = if r.mode == "lockstep" {
-        (60.0, 600.0)
+        (0.0, 600.0)
     } else {
         (2.0, 20.0)
     };
-    let d = if tau.is_finite() {
-        (10.0 * tau).clamp(lo, hi)
+    let Some(settled) = sim::check::classify::input_settled_tick(&profiles) else {
+        // A profile that never settles is never decided: the longest run.
+        return Ok((hi / t).round() * t);
+    };
+    let osc = if p.dominant_pole.freq_rad_s > 0.0 {
+        2.0 * std::f64::consts::PI / p.dominant_pole.freq_rad_s
+    } else {
+        0.0
+    };
+    let window = if tau.is_finite() {
+        (10.0 * tau).max(16.0 * osc).max(400.0 * t)
     } else {
         hi
     };
-    Ok((d / r.period).round() * r.period)
+    let d = (settled as f64 * t + window).clamp(lo, hi);
+    Ok((d / t).round() * t)
 }
 
-fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
+fn run_one(exe: &Path, out: &Path, r: &RunSpec, summary_only: bool) -> RunResult {
     let rel = format!("runs/{:04}", r.index);
     let dir = out.join(&rel);
     let cfg = r.prediction_config();
@@ -299,6 +375,7 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
         delay_mean_ticks: [None, None],
         held_fraction: [None, None],
         miss_rate: None,
+        recording_kept: true,
     };
     let mut cmd = std::process::Command::new(exe);
     // The run dies with the sweep (its own children die with it in turn). Spawned
@@ -372,6 +449,10 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
             }
         }
     }
+    if summary_only && res.status == "agree" {
+        drop_recording(&dir);
+        res.recording_kept = false;
+    }
     res
 }
 
@@ -383,6 +464,7 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     // Every run is validated before the first one starts (a typo in the last netem
     // spec used to surface only when its run started).
     grid::validate_all(&runs)?;
+    let summary_only = keep_summary(f.keep.as_deref(), runs.len())?;
     let realtime = runs.iter().any(|r| r.mode == "realtime");
     let jobs = f.jobs.unwrap_or(if realtime { 1 } else { 2 }).clamp(1, 16);
     if realtime && jobs > 1 {
@@ -408,10 +490,15 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     )?;
     let exe = std::env::current_exe().context("locate own binary")?;
     println!(
-        "sweep: {} runs, {} at a time, recording to {}",
+        "sweep: {} runs, {} at a time, recording to {}{}",
         runs.len(),
         jobs,
-        a.out.display()
+        a.out.display(),
+        if summary_only {
+            " (--keep summary: runs that agree keep manifest.json, check.json, session.json only)"
+        } else {
+            ""
+        }
     );
     let bar = indicatif::ProgressBar::new(runs.len() as u64);
     bar.set_style(
@@ -434,7 +521,7 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
             s.spawn(|| loop {
                 let next = queue.lock().map(|mut q| q.pop()).unwrap_or(None);
                 let Some(r) = next else { break };
-                let res = run_one(&exe, &a.out, r);
+                let res = run_one(&exe, &a.out, r, summary_only);
                 bar.inc(1);
                 if let Ok(mut v) = results.lock() {
                     v.push(res);
@@ -447,4 +534,76 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     results.sort_by_key(|r| r.spec.index);
     output::write_all(&a.out, &results)?;
     Ok(std::process::ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(mode: &str, period: f64, be: f64, profile1: Option<&str>) -> RunSpec {
+        RunSpec {
+            index: 0,
+            mode: mode.into(),
+            period,
+            plant: "thesis-x".into(),
+            duration: 0.0,
+            k: 30.0,
+            b: 0.0,
+            ke: 1.0,
+            be,
+            delay: 1,
+            tick_jitter: None,
+            playout: None,
+            netem_up: None,
+            netem_down: None,
+            profile1: profile1.map(String::from),
+            profile2: None,
+            repeat: 0,
+            seed: None,
+        }
+    }
+
+    #[test]
+    fn auto_duration_follows_the_time_constant_not_a_fixed_floor() {
+        let tau = |s: &RunSpec| {
+            let c = s.prediction_config().unwrap();
+            sim::predict::predict(&c, sim::plant::Axis::X)
+                .unwrap()
+                .dominant_pole
+                .time_constant_s
+        };
+        // A fast loop (run's design at T = 1 ms, tau = 0.011 s): far below the old
+        // 60 s lockstep floor (60 000 ticks), still >= 10 tau and >= 400 ticks.
+        let mut fast = spec("lockstep", 0.001, 33.0, None);
+        (fast.k, fast.ke) = (10.0, 1300.0);
+        let d = auto_duration(&fast).unwrap();
+        assert!(
+            d < 1.0 && d >= 10.0 * tau(&fast) - 0.001 && d >= 0.4 - 1e-9,
+            "{d} s, tau {}",
+            tau(&fast)
+        );
+        // Near the boundary (rho = 0.9993, tau = 14.9 s): 10 tau.
+        let slow = spec("lockstep", 0.01, 14.8, None);
+        let d = auto_duration(&slow).unwrap();
+        assert!((d - 10.0 * tau(&slow)).abs() < 0.02, "{d}");
+        // A late input start adds its settling time.
+        let late = spec("lockstep", 0.01, 14.8, Some("step:1@3000"));
+        assert!(
+            (auto_duration(&late).unwrap() - auto_duration(&slow).unwrap() - 30.0).abs() < 0.02
+        );
+        // A profile that never settles gets the longest run.
+        let sine = spec("lockstep", 0.01, 11.6, Some("sine:1,2"));
+        assert_eq!(auto_duration(&sine).unwrap(), 600.0);
+        // Real time: at least 2 s.
+        assert!(auto_duration(&spec("realtime", 0.01, 11.6, None)).unwrap() >= 2.0);
+    }
+
+    #[test]
+    fn keep_defaults_by_size_and_refuses_unknown_values() {
+        assert!(!keep_summary(None, KEEP_ALL_MAX_RUNS).unwrap());
+        assert!(keep_summary(None, KEEP_ALL_MAX_RUNS + 1).unwrap());
+        assert!(!keep_summary(Some("all"), 1000).unwrap());
+        assert!(keep_summary(Some("summary"), 1).unwrap());
+        assert!(keep_summary(Some("some"), 1).is_err());
+    }
 }
