@@ -31,7 +31,7 @@ fn lockstep_thesis_preset_equals_offline_simulation_bit_for_bit() {
 }
 
 /// The classes agree, but the safety stop ended the run early: `run` says so and
-/// exits 4 (incomplete), never 0.
+/// exits 6 (a safety stop: incomplete, `run_exit::SAFETY_STOP`), never 0.
 #[test]
 fn lockstep_unstable_k30_d2_diverges_safely_and_agrees() {
     let dir = tmp("unstable");
@@ -57,7 +57,11 @@ fn lockstep_unstable_k30_d2_diverges_safely_and_agrees() {
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert_eq!(out.status.code(), Some(4), "{text}");
+    assert_eq!(out.status.code(), Some(6), "{text}");
+    assert!(
+        text.contains("exit 6: the run ended in a safety stop"),
+        "{text}"
+    );
     assert!(
         text.contains("complete: NO: the server ended the session with a safety stop"),
         "{text}"

@@ -26,7 +26,8 @@ fn run(args: &[&str]) -> (i32, String) {
 fn refused(args: &[&str], names: &[&str]) {
     let (code, err) = run(args);
     assert!(
-        code == 1 || code == 2,
+        // 8: `run`'s and `sweep`'s code for a refused config.
+        code == 1 || code == 2 || code == 8,
         "{args:?}: exit {code} (101 is a panic, -1 a signal): {err}"
     );
     for n in names {

@@ -47,7 +47,9 @@ fn a_grid_run_would_refuse_is_refused_before_its_first_run() {
     ] {
         let dir = tmp("sweep-refused");
         let (err, code) = refused(&args, &dir);
-        assert_eq!(code, Some(2), "{args:?}: {err}");
+        // 8: a refused config (run's and sweep's code), not 2 (an error).
+        assert_eq!(code, Some(8), "{args:?}: {err}");
+        assert!(err.contains("nothing was run"), "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: {err}");
         assert!(
             !dir.join("runs").exists(),

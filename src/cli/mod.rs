@@ -16,6 +16,7 @@ pub mod predict;
 pub mod report;
 pub mod reproduce;
 pub mod run;
+pub mod run_exit;
 pub mod run_plot;
 pub mod secret;
 pub mod simulate;

@@ -355,10 +355,19 @@ impl Progress {
 pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     refuse_loop_flags_with_server(a)?;
     let s = session_args(a)?;
-    s.wire()?; // validate before spawning anything
+    // A refused config exits REFUSED (8), distinct from an error (2).
+    let refused = |e: anyhow::Error| {
+        eprintln!("refused: {e:#}");
+        Ok(std::process::ExitCode::from(super::run_exit::REFUSED))
+    };
+    if let Err(e) = s.wire() {
+        return refused(e); // validate before spawning anything
+    }
     if a.server.is_none() {
         // Refuse before anything is spawned: the spawned server would refuse too.
-        super::net_cmds::stability_guard(&s, a.allow_unstable)?;
+        if let Err(e) = super::net_cmds::stability_guard(&s, a.allow_unstable) {
+            return refused(e);
+        }
     }
     let dir = a.out.clone().unwrap_or_else(|| {
         let t = std::time::SystemTime::now()
@@ -525,6 +534,8 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     let ticks = (s.duration / s.period).round() as u64;
     let mut progress = Progress::new(dir.join("user1.csv"), ticks);
     let mut stopped = None;
+    let mut client_refused = false;
+    let mut client_error_exits = 0;
     for (name, c) in [("client 1", &mut c1), ("client 2", &mut c2)] {
         let child = c.0.as_mut().expect("spawned");
         loop {
@@ -534,8 +545,14 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             }
             progress.update();
             if let Some(st) = child.try_wait()? {
-                if !st.success() {
+                // A safety stop or an early end leaves a recording for the check to
+                // judge (its exit says which); a Reject is a refused config.
+                if st.code() == Some(super::run_exit::CLIENT_REFUSED) {
+                    client_refused = true;
+                }
+                if !super::run_exit::client_exit_is_outcome(st.code()) {
                     failed.push(format!("{name} exited with {st}"));
+                    client_error_exits += usize::from(st.code().is_some());
                 }
                 c.0 = None;
                 break;
@@ -581,6 +598,13 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             failed.push(format!("{e:#}"));
         }
     }
+    if client_refused {
+        eprintln!(
+            "refused: the server rejected a client ({})",
+            failed.join("; ")
+        );
+        return Ok(std::process::ExitCode::from(super::run_exit::REFUSED));
+    }
     if !failed.is_empty() {
         // Still check what was recorded, so the report says what is missing; the exit
         // code says a process failed.
@@ -591,6 +615,18 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
                 println!("{}", o.summary);
             }
             Err(e) => eprintln!("check: {e:#}"),
+        }
+        // The server timed out a silent peer and every failure is a client's error
+        // exit (the silent client finding its session gone): a peer timeout.
+        if client_error_exits == failed.len()
+            && super::run_exit::end_reason(&dir).as_deref() == Some("Timeout")
+        {
+            println!(
+                "outcome: peer timeout (exit {})",
+                super::run_exit::PEER_TIMEOUT
+            );
+            println!("recorded in {}", dir.display());
+            return Ok(std::process::ExitCode::from(super::run_exit::PEER_TIMEOUT));
         }
         println!(
             "outcome: run failed (exit {})",
@@ -632,8 +668,28 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     for p in &outcome.plots {
         println!("plot: {}", p.display());
     }
+    let code = super::run_exit::of_check(
+        outcome.status,
+        outcome.exit_code,
+        super::run_exit::end_reason(&dir).as_deref(),
+        outcome
+            .completeness
+            .reasons
+            .iter()
+            .any(|r| r.contains("safety stop")),
+    );
+    if code != outcome.exit_code {
+        println!(
+            "exit {code}: {}",
+            if code == super::run_exit::SAFETY_STOP {
+                "the run ended in a safety stop"
+            } else {
+                "the run ended in a peer timeout"
+            }
+        );
+    }
     println!("recorded in {}", dir.display());
-    Ok(std::process::ExitCode::from(outcome.exit_code))
+    Ok(std::process::ExitCode::from(code))
 }
 
 /// Copies a server session's `server.csv` and `session.json` (its end reason) from

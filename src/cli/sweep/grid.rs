@@ -428,13 +428,8 @@ pub fn expand(
             repeat: ix[11] as u32,
             seed: seeds[ix[10]],
         };
-        r.duration = duration_of(&r).with_context(|| {
-            format!(
-                "run {:04} of the grid ({}); nothing was run",
-                r.index,
-                r.flags().join(" ")
-            )
-        })?;
+        r.duration = duration_of(&r)
+            .with_context(|| format!("run {:04} of the grid ({})", r.index, r.flags().join(" ")))?;
         runs.push(r);
         let mut a = dims.len();
         loop {
@@ -457,7 +452,7 @@ pub fn validate_all(runs: &[RunSpec]) -> Result<()> {
     for r in runs {
         r.validate().with_context(|| {
             format!(
-                "run {:04} of the grid would be refused ({}); nothing was run",
+                "run {:04} of the grid would be refused ({})",
                 r.index,
                 r.flags().join(" ")
             )

@@ -400,8 +400,9 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec, summary_only: bool) -> RunResult
             let err = String::from_utf8_lossy(&o.stderr);
             let last = err.lines().last().unwrap_or("").to_string();
             match (o.status.code(), check) {
-                (Some(code @ (0 | 1 | 3 | 4)), Some(c))
-                    if c["exit_code"].as_i64() == Some(code.into()) =>
+                // run's safety-stop and peer-timeout codes are the check's incomplete.
+                (Some(code @ (0 | 1 | 3 | 4 | 6 | 7)), Some(c))
+                    if c["exit_code"].as_i64() == Some(if code >= 6 { 4 } else { code.into() }) =>
                 {
                     res.observed = c["observed"]["observed"]
                         .as_str()
@@ -421,7 +422,11 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec, summary_only: bool) -> RunResult
                     res.observed_rho = c["axes"][0]["observed_rho_per_tick"].as_f64();
                     (res.delay_mean_ticks, res.held_fraction, res.miss_rate) = delay_stats(&c);
                     res.complete = c["complete"].as_bool();
-                    res.status = c["status"].as_str().unwrap_or("failed").to_string();
+                    res.status = match code {
+                        6 => "safety_stop".to_string(),
+                        7 => "peer_timeout".to_string(),
+                        _ => c["status"].as_str().unwrap_or("failed").to_string(),
+                    };
                     if res.complete == Some(false) {
                         res.error = Some(format!(
                             "incomplete: {}",
@@ -435,6 +440,10 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec, summary_only: bool) -> RunResult
                                 .unwrap_or_default()
                         ));
                     }
+                }
+                (Some(code), _) if code == i32::from(crate::cli::run_exit::REFUSED) => {
+                    res.status = "refused".into();
+                    res.error = Some(format!("refused: {last}"));
                 }
                 (code, c) => {
                     res.error = Some(format!(
@@ -460,10 +469,15 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec, summary_only: bool) -> RunResult
 pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     let f = merged(a)?;
     let rule = duration_rule(&f)?;
-    let runs = grid::expand(&f, &*rule)?;
     // Every run is validated before the first one starts (a typo in the last netem
-    // spec used to surface only when its run started).
-    grid::validate_all(&runs)?;
+    // spec used to surface only when its run started); a refused grid exits REFUSED.
+    let runs = match grid::expand(&f, &*rule).and_then(|r| grid::validate_all(&r).map(|_| r)) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("refused: {e:#}; nothing was run");
+            return Ok(std::process::ExitCode::from(crate::cli::run_exit::REFUSED));
+        }
+    };
     let summary_only = keep_summary(f.keep.as_deref(), runs.len())?;
     let realtime = runs.iter().any(|r| r.mode == "realtime");
     let jobs = f.jobs.unwrap_or(if realtime { 1 } else { 2 }).clamp(1, 16);
@@ -533,7 +547,50 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     let mut results = results.into_inner().unwrap_or_default();
     results.sort_by_key(|r| r.spec.index);
     output::write_all(&a.out, &results)?;
-    Ok(std::process::ExitCode::SUCCESS)
+    let code = exit_code(&results);
+    if code != 0 {
+        println!("exit {code}: {}", exit_meaning(code));
+    }
+    Ok(std::process::ExitCode::from(code))
+}
+
+/// The sweep's exit code: 0 when every run agreed; otherwise the most serious
+/// outcome of any run, in this order: 5 a run failed (its process, or no outcome),
+/// 1 a replay failed or a run disagreed, 8 a run's config was refused, 6 a safety
+/// stop, 7 a peer timeout, 4 another incomplete run, 3 an undecided run.
+pub fn exit_code(rs: &[RunResult]) -> u8 {
+    use crate::cli::run_exit::{PEER_TIMEOUT, REFUSED, SAFETY_STOP};
+    let has = |s: &str| rs.iter().any(|r| r.status == s);
+    if has("failed") {
+        5
+    } else if has("replay_fails") || has("disagree") {
+        1
+    } else if has("refused") {
+        REFUSED
+    } else if has("safety_stop") {
+        SAFETY_STOP
+    } else if has("peer_timeout") {
+        PEER_TIMEOUT
+    } else if has("incomplete") {
+        4
+    } else if has("undecided") {
+        3
+    } else {
+        0
+    }
+}
+
+fn exit_meaning(code: u8) -> &'static str {
+    match code {
+        5 => "a run failed (see summary.txt)",
+        1 => "a run's replay failed or it disagreed with its prediction",
+        8 => "a run's config was refused",
+        6 => "a run ended in a safety stop",
+        7 => "a run ended in a peer timeout",
+        4 => "a run is incomplete",
+        3 => "a run is undecided",
+        _ => "",
+    }
 }
 
 #[cfg(test)]
@@ -596,6 +653,44 @@ mod tests {
         assert_eq!(auto_duration(&sine).unwrap(), 600.0);
         // Real time: at least 2 s.
         assert!(auto_duration(&spec("realtime", 0.01, 11.6, None)).unwrap() >= 2.0);
+    }
+
+    #[test]
+    fn the_sweep_exit_code_is_its_most_serious_run_outcome() {
+        let r = |status: &str| RunResult {
+            spec: spec("lockstep", 0.01, 12.0, None),
+            predicted: "stable".into(),
+            rho: 0.9,
+            observed: "converging".into(),
+            agree: Some(true),
+            replay_holds: true,
+            dir: String::new(),
+            error: None,
+            complete: Some(true),
+            status: status.into(),
+            exit_code: Some(0),
+            tau_predicted_s: None,
+            observed_rho: None,
+            delay_mean_ticks: [None, None],
+            held_fraction: [None, None],
+            miss_rate: None,
+            recording_kept: true,
+        };
+        assert_eq!(exit_code(&[r("agree"), r("agree")]), 0);
+        for (s, c) in [
+            ("undecided", 3),
+            ("incomplete", 4),
+            ("peer_timeout", 7),
+            ("safety_stop", 6),
+            ("refused", 8),
+            ("disagree", 1),
+            ("replay_fails", 1),
+            ("failed", 5),
+        ] {
+            assert_eq!(exit_code(&[r("agree"), r(s)]), c, "{s}");
+        }
+        assert_eq!(exit_code(&[r("undecided"), r("safety_stop")]), 6);
+        assert_eq!(exit_code(&[r("failed"), r("disagree")]), 5);
     }
 
     #[test]

@@ -145,8 +145,13 @@ pub fn write_all(out: &Path, rs: &[RunResult]) -> Result<()> {
     let disagree = rs.iter().filter(|r| r.agree == Some(false)).count();
     let replay_fail = rs.iter().filter(|r| !r.replay_holds).count();
     let count = |s: &str| rs.iter().filter(|r| r.status == s).count();
-    let (undecided, incomplete, failed) =
-        (count("undecided"), count("incomplete"), count("failed"));
+    let (undecided, failed) = (count("undecided"), count("failed"));
+    let (safety, timeout, refused) = (
+        count("safety_stop"),
+        count("peer_timeout"),
+        count("refused"),
+    );
+    let incomplete = count("incomplete") + safety + timeout;
     let mut report = vec![
         format!(
             "{} runs: {agree} agree, {disagree} disagree, {} undecided or failed; replay failed in {replay_fail}",
@@ -154,8 +159,9 @@ pub fn write_all(out: &Path, rs: &[RunResult]) -> Result<()> {
             rs.len() - agree - disagree
         ),
         format!(
-            "outcomes (check's exit status): {} agree, {} disagree, {undecided} undecided, \
-             {incomplete} incomplete (agreement counted on the ticks recorded), {failed} failed",
+            "outcomes (run's exit status): {} agree, {} disagree, {undecided} undecided, \
+             {incomplete} incomplete ({safety} safety stops, {timeout} peer timeouts; agreement \
+             counted on the ticks recorded), {refused} refused, {failed} failed",
             count("agree"),
             count("disagree")
         ),
@@ -222,6 +228,7 @@ pub fn write_all(out: &Path, rs: &[RunResult]) -> Result<()> {
         serde_json::to_string_pretty(&serde_json::json!({
             "runs": rs.len(), "agree": agree, "disagree": disagree, "replay_failed": replay_fail,
             "undecided": undecided, "incomplete": incomplete, "failed": failed,
+            "safety_stops": safety, "peer_timeouts": timeout, "refused": refused,
             "confusion": confusion_json, "report": report, "results": rs,
             "varied_axes": varied, "cells": cells,
         }))?,
