@@ -66,7 +66,20 @@ fn no_external_resources(html: &str) {
 #[test]
 fn run_report_is_self_contained_and_renders() {
     let dir = tmp("report-run");
-    run_ok(&["run", "--preset", "thesis", "--duration", "3"], &dir);
+    // A lossy netem uplink (lockstep retransmits, so the run still agrees) so that
+    // the impairment section has specs and measured statistics to show.
+    run_ok(
+        &[
+            "run",
+            "--preset",
+            "thesis",
+            "--duration",
+            "3",
+            "--netem-up",
+            "loss 5%",
+        ],
+        &dir,
+    );
     let out = std::process::Command::new(bin())
         .arg("report")
         .arg(&dir)
@@ -87,10 +100,53 @@ fn run_report_is_self_contained_and_renders() {
         "Predicted closed-loop poles",
         "Stability map with this run marked",
         "replay: holds",
+        // Issue #16's delay-study sections.
+        "Stop reason",
+        "The server ended the session: ",
+        "user 1 proxy: up received=",
+        "Network impairment",
+        "uplink &quot;loss 5%&quot;",
+        "user 1 measured uplink: ",
+        "Ages of the remote velocity and of the VE force over time",
+        "Passivity-observer energy",
+        "Prediction at the realized delays",
     ] {
         assert!(html.contains(section), "report lacks {section}");
     }
-    assert!(html.matches("<svg").count() >= 5);
+    assert!(html.matches("<svg").count() >= 7);
+    // The realized loop: velocities 1 tick old, as predicted.
+    assert!(
+        html.contains("realized (most common remote-velocity age per user [Some(1), Some(1)])"),
+        "{html}"
+    );
+    // `report --table` gathers this run and a directory that is not one.
+    let table = dir.join("table.html");
+    let out = std::process::Command::new(bin())
+        .args(["report", "--table"])
+        .arg(&dir)
+        .arg(dir.join("server"))
+        .arg("--out")
+        .arg(&table)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let t = std::fs::read_to_string(&table).unwrap();
+    no_external_resources(&t);
+    assert!(t.contains("agree") || t.contains("undecided"), "{t}");
+    assert!(t.contains("not a run directory"), "{t}");
+    assert_eq!(t.matches("<tr>").count(), 3, "header and two rows: {t}");
+    // Without --table, two directories are refused.
+    let out = std::process::Command::new(bin())
+        .arg("report")
+        .arg(&dir)
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
     screenshot(&dir.join("report.html"), &dir.join("report.png"));
 }
 
@@ -126,6 +182,16 @@ fn sweep_report_and_bad_directory() {
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     no_external_resources(&html);
     assert!(html.contains("confusion matrix") && html.contains("<table>"));
+    // Every run is linked, and the varied axis has its column.
+    assert!(
+        html.contains("<a href=\"runs/0000/check.json\">0</a>"),
+        "{html}"
+    );
+    assert!(
+        html.contains("<a href=\"runs/0001/check.json\">1</a>"),
+        "{html}"
+    );
+    assert!(html.contains("<th>be</th>") && html.contains("<th>misses</th>"));
     screenshot(&dir.join("report.html"), &dir.join("report.png"));
     let empty = tmp("report-empty");
     std::fs::create_dir_all(&empty).unwrap();

@@ -240,7 +240,7 @@ impl EffectiveDelay {
     }
 
     /// The most common remote-velocity age, ticks.
-    fn modal_age(&self) -> Option<u64> {
+    pub fn modal_age(&self) -> Option<u64> {
         self.xj_age_ticks
             .iter()
             .filter_map(|(k, v)| match k {

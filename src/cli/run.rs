@@ -502,6 +502,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         }
     }
     super::netem_delay::predict_before_run(a, &s, &dir)?;
+    write_netem_specs(a, &dir)?;
     let spawn_client = |u: u8| -> Result<Kill> {
         let mut cmd = Command::new(&exe);
         with_secret(&mut cmd);
@@ -700,6 +701,31 @@ fn copy_session_files(sdir: &std::path::Path, dir: &std::path::Path) -> Result<(
         std::fs::copy(&src, dir.join(f)).with_context(|| format!("copy {}", src.display()))?;
     }
     Ok(())
+}
+
+/// The file in a run directory with the netem specs `run` gave each client.
+pub const NETEM_FILE: &str = "netem.json";
+
+/// Writes [`NETEM_FILE`] (per user: uplink and downlink spec; the base seed) when
+/// any netem flag is given, so that the report can show what impaired the run.
+fn write_netem_specs(a: &RunArgs, dir: &std::path::Path) -> Result<()> {
+    if [&a.netem_up, &a.netem_down, &a.netem_up2, &a.netem_down2]
+        .iter()
+        .all(|v| v.is_none())
+    {
+        return Ok(());
+    }
+    let v = serde_json::json!({
+        "user1": { "up": a.netem_up, "down": a.netem_down },
+        "user2": {
+            "up": a.netem_up2.as_ref().or(a.netem_up.as_ref()),
+            "down": a.netem_down2.as_ref().or(a.netem_down.as_ref()),
+        },
+        "seed": a.netem_seed,
+    });
+    let p = dir.join(NETEM_FILE);
+    std::fs::write(&p, serde_json::to_string_pretty(&v)?)
+        .with_context(|| format!("write {}", p.display()))
 }
 
 /// Moves our own server's `server.csv` into the run directory (one copy of each

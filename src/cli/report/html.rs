@@ -47,17 +47,25 @@ impl Page {
         self.body.push_str("</div>\n");
     }
 
-    /// A table.
-    pub fn table(&mut self, head: &[&str], rows: &[Vec<String>]) {
+    /// A table whose first cell in each row links to `links[row]` (a relative path;
+    /// no link when None).
+    pub fn table_linked(&mut self, head: &[&str], rows: &[Vec<String>], links: &[Option<String>]) {
         self.body.push_str("<table><tr>");
         for h in head {
             self.body.push_str(&format!("<th>{}</th>", esc(h)));
         }
         self.body.push_str("</tr>\n");
-        for r in rows {
+        for (i, r) in rows.iter().enumerate() {
             self.body.push_str("<tr>");
-            for c in r {
-                self.body.push_str(&format!("<td>{}</td>", esc(c)));
+            for (j, c) in r.iter().enumerate() {
+                match (j, links.get(i).and_then(|l| l.as_ref())) {
+                    (0, Some(href)) => self.body.push_str(&format!(
+                        "<td><a href=\"{}\">{}</a></td>",
+                        esc(href),
+                        esc(c)
+                    )),
+                    _ => self.body.push_str(&format!("<td>{}</td>", esc(c))),
+                }
             }
             self.body.push_str("</tr>\n");
         }
@@ -88,12 +96,12 @@ mod tests {
         let mut p = Page::new("a <b> & c");
         p.pre("x < y");
         p.svg("<?xml version=\"1.0\"?><svg width=\"1\"></svg>");
-        p.table(&["h"], &[vec!["<td>".into()]]);
+        p.table_linked(&["h"], &[vec!["<td>".into()]], &[Some("a\"b".into())]);
         let s = p.finish();
         assert!(s.contains("a &lt;b&gt; &amp; c"));
         assert!(s.contains("x &lt; y"));
         assert!(s.contains("<div class=\"fig\"><svg width"));
         assert!(!s.contains("<?xml"));
-        assert!(s.contains("&lt;td&gt;"));
+        assert!(s.contains("<a href=\"a&quot;b\">&lt;td&gt;</a>"), "{s}");
     }
 }

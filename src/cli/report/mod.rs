@@ -3,7 +3,9 @@
 //! histograms, predicted poles, the stability map with the run marked, and the
 //! check verdict; or, for a sweep, its map, confusion matrix and table.
 
+mod delay_study;
 mod html;
+mod table;
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -18,8 +20,13 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Args)]
 pub struct ReportArgs {
     /// A run directory (manifest.json, user*.csv, server.csv) or a sweep directory
-    /// (summary.json).
-    pub dir: PathBuf,
+    /// (summary.json); with --table, any number of run directories.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Gather the run directories into one table (one row per run, from its
+    /// check.json and manifest.json); written to --out, default report-table.html.
+    #[arg(long)]
+    pub table: bool,
     /// Output file (default DIR/report.html).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -145,6 +152,8 @@ fn run_report(dir: &Path) -> Result<String> {
     let u2 =
         recorder::read_rows(&dir.join("user2.csv"), UserRow::parse).map_err(anyhow::Error::msg)?;
     let pcfg = cfg.prediction_config();
+    // The prediction `check` made: with the netem force path, if any.
+    let (pcfg_fp, _) = super::netem_delay::apply_recorded(dir, pcfg.clone())?;
     let p = sim::predict::predict(&pcfg, Axis::X)?;
     let mut page = Page::new(&format!("hapticnet run report: {}", dir.display()));
     page.section("Check verdict");
@@ -169,6 +178,13 @@ fn run_report(dir: &Path) -> Result<String> {
     page.svg(&delay_chart(&o).svg_string()?);
     page.section("Lateness");
     page.svg(&lateness_chart(&u1, &u2).svg_string()?);
+    delay_study::stop_reason(&mut page, dir, &o);
+    delay_study::netem(&mut page, dir);
+    page.section("Ages of the remote velocity and of the VE force over time");
+    page.svg(&delay_study::ages_chart(&u1, &u2).svg_string()?);
+    page.section("Passivity-observer energy");
+    page.svg(&delay_study::po_chart(&u1, &u2).svg_string()?);
+    delay_study::realized_prediction(&mut page, &pcfg_fp, &o)?;
     page.section("Predicted closed-loop poles");
     page.para(&format!(
         "{} roots of the characteristic polynomial; ρ = {:.8}, verdict {} (Jury).",
@@ -206,23 +222,72 @@ fn sweep_report(dir: &Path) -> Result<String> {
         })
         .unwrap_or_default();
     page.pre(&lines.join("\n"));
-    if let Ok(svg) = std::fs::read_to_string(dir.join("map.svg")) {
+    // Every map (one per combination of the non-map axes) and the delay plot.
+    let mut figs: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|d| {
+            d.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| {
+                    let n = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+                    (n.starts_with("map") || n.starts_with("delay")) && n.ends_with(".svg")
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    figs.sort();
+    if !figs.is_empty() {
         page.section("Observed stability with the predicted boundary");
-        page.svg(&svg);
+        for f in figs {
+            if let Ok(svg) = std::fs::read_to_string(&f) {
+                page.svg(&svg);
+            }
+        }
     }
     page.section("Runs");
+    // Every varied axis gets a column (plus k, Ke, be and d, always shown).
+    let varied: Vec<String> = s["varied_axes"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|v| v.as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default();
+    let axis_cols: Vec<(&str, &str)> = [
+        ("k", "k"),
+        ("b", "b"),
+        ("Ke", "ke"),
+        ("be", "be"),
+        ("d", "delay"),
+        ("plant", "plant"),
+        ("tick jitter", "tick_jitter"),
+        ("playout", "playout"),
+        ("netem up", "netem_up"),
+        ("netem down", "netem_down"),
+        ("profile", "profile1"),
+        ("seed", "seed"),
+        ("repeat", "repeat"),
+    ]
+    .into_iter()
+    .filter(|(n, _)| ["k", "Ke", "be", "d"].contains(n) || varied.iter().any(|v| v == n))
+    .collect();
     let mut rows = Vec::new();
+    let mut links = Vec::new();
     for r in s["results"].as_array().into_iter().flatten() {
         let sp = &r["spec"];
-        rows.push(vec![
-            sp["index"].to_string(),
-            sp["k"].to_string(),
-            sp["b"].to_string(),
-            sp["ke"].to_string(),
-            sp["be"].to_string(),
-            sp["delay"].to_string(),
-            sp["tick_jitter"].as_str().unwrap_or("").to_string(),
-            sp["netem_up"].as_str().unwrap_or("").to_string(),
+        let val = |k: &str| match &sp[k] {
+            serde_json::Value::String(s) => s.clone(),
+            serde_json::Value::Null => "none".into(),
+            v => v.to_string(),
+        };
+        let mut row = vec![sp["index"].to_string()];
+        for (n, k) in &axis_cols {
+            row.push(if *n == "profile" {
+                format!("{}/{}", val("profile1"), val("profile2"))
+            } else {
+                val(k)
+            });
+        }
+        row.extend([
             r["predicted"].as_str().unwrap_or("").to_string(),
             r["rho"]
                 .as_f64()
@@ -231,43 +296,71 @@ fn sweep_report(dir: &Path) -> Result<String> {
             r["agree"]
                 .as_bool()
                 .map_or("–".into(), |a| if a { "yes".into() } else { "NO".into() }),
-            r["dir"].as_str().unwrap_or("").to_string(),
+            r["status"].as_str().unwrap_or("").to_string(),
+            r["miss_rate"]
+                .as_f64()
+                .map_or(String::new(), |m| format!("{:.2} %", 100.0 * m)),
+            if r["recording_kept"].as_bool().unwrap_or(true) {
+                "kept".into()
+            } else {
+                "summary".into()
+            },
         ]);
+        rows.push(row);
+        // Link the run's report when it has one, else its check.json.
+        let rd = r["dir"].as_str().unwrap_or("");
+        links.push((!rd.is_empty()).then(|| {
+            if dir.join(rd).join("report.html").is_file() {
+                format!("{rd}/report.html")
+            } else {
+                format!("{rd}/check.json")
+            }
+        }));
     }
-    page.table(
-        &[
-            "#",
-            "k",
-            "b",
-            "Ke",
-            "be",
-            "d",
-            "jitter",
-            "netem up",
-            "predicted",
-            "ρ",
-            "observed",
-            "agree",
-            "run",
-        ],
-        &rows,
-    );
+    let mut head: Vec<&str> = vec!["run"];
+    head.extend(axis_cols.iter().map(|(n, _)| *n));
+    head.extend([
+        "predicted",
+        "ρ",
+        "observed",
+        "agree",
+        "status",
+        "misses",
+        "recording",
+    ]);
+    page.table_linked(&head, &rows, &links);
     Ok(page.finish())
 }
 
 /// Runs `report`.
 pub fn run(a: &ReportArgs) -> Result<std::process::ExitCode> {
-    let html = if a.dir.join("summary.json").is_file() {
-        sweep_report(&a.dir)?
-    } else if a.dir.join("manifest.json").is_file() {
-        run_report(&a.dir)?
+    if a.table {
+        let html = table::page(&a.dirs)?;
+        let out = a
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("report-table.html"));
+        std::fs::write(&out, html).with_context(|| format!("write {}", out.display()))?;
+        println!("wrote {} ({} runs)", out.display(), a.dirs.len());
+        return Ok(std::process::ExitCode::SUCCESS);
+    }
+    anyhow::ensure!(
+        a.dirs.len() == 1,
+        "report takes one directory ({} given); --table gathers several runs into one table",
+        a.dirs.len()
+    );
+    let dir = &a.dirs[0];
+    let html = if dir.join("summary.json").is_file() {
+        sweep_report(dir)?
+    } else if dir.join("manifest.json").is_file() {
+        run_report(dir)?
     } else {
         anyhow::bail!(
             "{}: neither a run directory (manifest.json) nor a sweep directory (summary.json)",
-            a.dir.display()
+            dir.display()
         );
     };
-    let out = a.out.clone().unwrap_or_else(|| a.dir.join("report.html"));
+    let out = a.out.clone().unwrap_or_else(|| dir.join("report.html"));
     std::fs::write(&out, html).with_context(|| format!("write {}", out.display()))?;
     println!("wrote {}", out.display());
     Ok(std::process::ExitCode::SUCCESS)
