@@ -131,7 +131,8 @@ fn unstable_complete_run_diverges_and_agrees() {
 
 /// The run: input from tick 300, the passivity observer stops it at tick
 /// 875 of 1000. Before: "converging (floor)" and exit 0. Now: diverging, and the run
-/// is incomplete (a safety stop), so the exit code is 4 although the classes agree.
+/// is incomplete (a safety stop), so the exit code is 6 (`check`'s 4, the safety stop
+/// named) although the classes agree.
 #[test]
 fn unstable_with_late_input_ended_by_a_safety_stop() {
     let dir = tmp("corpus-unstable-late");
@@ -147,9 +148,12 @@ fn unstable_with_late_input_ended_by_a_safety_stop() {
         "step:-1@300",
     ]);
     let r = run(&a, &dir);
+    // `run` names the reason: exit 6, a safety stop (`run_exit::SAFETY_STOP`); its
+    // check.json keeps check's code for an incomplete run, 4.
+    assert_eq!(r.0, 6, "{}", r.2);
     labels(
         "unstable, late input",
-        &r,
+        &(4, r.1.clone(), r.2.clone()),
         "diverging",
         Some(true),
         false,

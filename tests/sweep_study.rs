@@ -201,7 +201,7 @@ fn keep_summary_leaves_small_run_directories_and_keep_all_the_recordings() {
         "--ke",
         "1",
         "--be",
-        "12.6,13.4",
+        "12.2,12.6",
         "--delay",
         "2",
         "--duration",
