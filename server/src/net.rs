@@ -37,6 +37,9 @@ pub struct ServerOptions {
     /// The stability guard's note on the config (prediction, and whether it was
     /// hosted with `--allow-unstable`), recorded in every `session.json`.
     pub stability: String,
+    /// Lockstep force-path delay lines (issue #14): uplink `u_i` and downlink `w_i`
+    /// per user, ticks (`[[0, 0], [0, 0]]`: none). Recorded in every `session.json`.
+    pub force_path_ticks: [[usize; 2]; 2],
 }
 
 /// Counters the server reports at exit.
@@ -212,8 +215,17 @@ pub(crate) async fn serve_on<D: Datagrams>(
     opts: ServerOptions,
     shutdown: impl Future<Output = ()>,
 ) -> std::io::Result<ServerStats> {
-    let cfg = protocol::convert::to_loop_config_server(&opts.config)
+    let mut cfg = protocol::convert::to_loop_config_server(&opts.config)
         .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e.to_string()))?;
+    [cfg.uplink, cfg.downlink] = opts.force_path_ticks;
+    let bad = |e: String| std::io::Error::new(std::io::ErrorKind::InvalidInput, e);
+    cfg.validate().map_err(|e| bad(e.to_string()))?;
+    if cfg.has_force_path_delay() && opts.config.timing != protocol::TimingMode::Lockstep {
+        return Err(bad(
+            "server-side uplink/downlink delay lines are a lockstep experiment; in real              time the network's own delay is the force path (--netem-up/--netem-down)"
+                .into(),
+        ));
+    }
     let gate = opts.secret.clone().map(Gate::new);
     if gate.is_none() {
         tracing::warn!(
@@ -393,6 +405,10 @@ fn finish(l: Live, stats: &mut ServerStats, stability: &str) {
         "rows_recorded": rows,
         "rows_dropped": dropped,
         "watchdog_transitions": l.session.watchdog_transitions(),
+        "force_path": {
+            "uplink_ticks": l.session.force_path_ticks().0,
+            "downlink_ticks": l.session.force_path_ticks().1,
+        },
     });
     let path = l.dir.join("session.json");
     if let Err(e) = std::fs::write(&path, format!("{summary:#}\n")) {
@@ -413,7 +429,22 @@ impl Server {
         text: String,
         nonce_c: Option<protocol::auth::Nonce>,
     ) {
-        self.stats.reject(reject_name(reason));
+        self.refuse_as(reject_name(reason), from, sid, reason, text, nonce_c);
+    }
+
+    /// [`Server::refuse_bound`], counting the refused Join once under `why` (an
+    /// authentication failure counts as its `auth:` cause, not also as the Reject it
+    /// draws: a bad Join used to be counted under two names).
+    fn refuse_as(
+        &mut self,
+        why: &'static str,
+        from: SocketAddr,
+        sid: u64,
+        reason: RejectReason,
+        text: String,
+        nonce_c: Option<protocol::auth::Nonce>,
+    ) {
+        self.stats.reject(why);
         let packet = Packet::new(
             protocol::Header {
                 sender: protocol::Sender::Server,
@@ -472,10 +503,10 @@ impl Server {
                             ..
                         },
                     ) => {
-                        self.stats.reject(crate::auth_gate::BAD_JOIN);
                         let text = "this server requires the session secret".into();
                         let sid = p.header.session_id;
-                        self.refuse_bound(from, sid, RejectReason::Unauthorized, text, None);
+                        let why = crate::auth_gate::BAD_JOIN;
+                        self.refuse_as(why, from, sid, RejectReason::Unauthorized, text, None);
                     }
                     _ => self.stats.reject(why),
                 },
@@ -508,12 +539,24 @@ impl Server {
                 match gate.open_join(covered, tag, j) {
                     Ok(n) => nonce_c = Some(n),
                     Err(why) => {
-                        self.stats.reject(why);
                         let text = "join not authenticated (wrong or missing secret)".into();
-                        self.refuse_bound(from, sid, RejectReason::Unauthorized, text, None);
+                        self.refuse_as(why, from, sid, RejectReason::Unauthorized, text, None);
                         return;
                     }
                 }
+            }
+            // The header rules of docs/wire.md hold for a Join too: sender 1 or 2 (never
+            // the server's 0), and a config hash of 0 or this server's config's hash.
+            // Neither was checked before: a Join from sender 0 took a slot, and one
+            // expecting another config was welcomed into this one.
+            let expect = protocol::Expect {
+                session_id: sid,
+                config_hash: protocol::config_hash(&self.opts.config),
+            };
+            if let Err(r) = protocol::validate(&pkt.header, pkt.kind(), &expect) {
+                let text = format!("join refused: {r}");
+                self.refuse_bound(from, sid, r.reject_reason(), text, nonce_c);
+                return;
             }
             self.join(sid, j, from, now, nonce_c);
             return;

@@ -12,9 +12,42 @@ pub struct PredictArgs {
     pub loop_args: LoopArgs,
     #[command(flatten)]
     pub delay_args: super::delay_args::DelayArgs,
-    /// Print one JSON object instead of a summary.
+    /// Print one JSON object instead of a summary (with --axes: an array, one per
+    /// active axis, each with its own plant, as `run --axes`, the stability guard
+    /// and `check` judge them).
     #[arg(long)]
     pub json: bool,
+}
+
+/// The axes to predict: with `--axes` every active axis, each with its own plant (a
+/// plant name that fixes an axis names the family by its x member, as in `run`);
+/// else the one `--axis` or the plant picks.
+fn axes_to_predict(
+    a: &PredictArgs,
+    cfg: &sim::netloop::LoopConfig,
+) -> Result<Vec<sim::plant::Axis>> {
+    use sim::plant::Axis;
+    if a.loop_args.plant_loop.axes.is_none() {
+        return Ok(vec![a.delay_args.axis_for(&cfg.plants[0])?]);
+    }
+    anyhow::ensure!(
+        a.delay_args.axis.is_none(),
+        "--axes cannot be used with --axis: --axes predicts every active axis, --axis one"
+    );
+    if let Some(f) = super::delay_args::fixed_axis(&cfg.plants[0]) {
+        anyhow::ensure!(
+            f == Axis::X,
+            "--plant {} is the {}-axis plant; with --axes name the family by its x plant \
+             (as `run --axes` does), or predict that axis alone with --axis {}",
+            cfg.plants[0].name(),
+            f.suffix(),
+            f.suffix()
+        );
+    }
+    Ok(Axis::ALL
+        .into_iter()
+        .filter(|x| cfg.axes[x.index()])
+        .collect())
 }
 
 /// The JSON document `predict --json` prints.
@@ -45,9 +78,32 @@ pub fn run(a: &PredictArgs) -> Result<std::process::ExitCode> {
     }
     let mut cfg = l.to_config()?;
     a.delay_args.apply(&mut cfg)?;
-    let axis = a.delay_args.axis_for(&cfg.plants[0])?;
-    let p = predict(&cfg, axis)?;
+    let axes = axes_to_predict(a, &cfg)?;
+    let mut docs = Vec::new();
+    for (k, &axis) in axes.iter().enumerate() {
+        let p = predict(&cfg, axis)?;
+        if a.json {
+            docs.push(json_of(&p, axis)?);
+        } else {
+            if k > 0 {
+                println!();
+            }
+            print_summary(&l, &p);
+        }
+    }
     if a.json {
+        let out = match (&a.loop_args.plant_loop.axes, docs.len()) {
+            (None, 1) => docs.remove(0),
+            _ => serde_json::Value::Array(docs),
+        };
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    }
+    Ok(std::process::ExitCode::SUCCESS)
+}
+
+/// The `--json` document of one axis's prediction.
+fn json_of(p: &Prediction, axis: sim::plant::Axis) -> Result<serde_json::Value> {
+    {
         let j = PredictJson {
             char_poly: &p.char_poly,
             normalisation: &p.normalisation,
@@ -65,11 +121,8 @@ pub fn run(a: &PredictArgs) -> Result<std::process::ExitCode> {
             c1_steady_state: p.c1_steady_state,
             jury_reason: p.jury.reason.as_deref(),
         };
-        println!("{}", serde_json::to_string_pretty(&j)?);
-    } else {
-        print_summary(&l, &p);
+        Ok(serde_json::to_value(&j)?)
     }
-    Ok(std::process::ExitCode::SUCCESS)
 }
 
 /// A short readable summary of a prediction.

@@ -33,6 +33,9 @@ pub struct SessionArgs {
     /// Tick-domain jitter of the relayed velocity (lockstep).
     #[command(flatten)]
     pub jitter: JitterArgs,
+    /// Lockstep force-path delay lines on the server (issue #14).
+    #[command(flatten)]
+    pub force_path: super::force_path_args::ForcePathArgs,
 }
 
 /// A session's parameters with every default applied.
@@ -50,6 +53,8 @@ pub struct SessionParams {
     pub profile2: String,
     /// Tick-domain jitter.
     pub jitter: JitterArgs,
+    /// Lockstep force-path delay lines (issue #14).
+    pub force_path: super::force_path_args::ForcePathArgs,
 }
 
 impl SessionArgs {
@@ -68,6 +73,12 @@ impl SessionArgs {
         }
         if self.jitter.playout.is_some() {
             g.push("--playout");
+        }
+        if self.force_path.uplink_ticks.is_some() {
+            g.push("--uplink-ticks");
+        }
+        if self.force_path.downlink_ticks.is_some() {
+            g.push("--downlink-ticks");
         }
         g
     }
@@ -91,6 +102,7 @@ impl SessionArgs {
             profile1,
             profile2,
             jitter: self.jitter.clone(),
+            force_path: self.force_path.clone(),
         })
     }
 }
@@ -115,6 +127,7 @@ impl SessionParams {
         ];
         c.force_limit_n = Some(sim::netloop::PHANTOM_MAX_FORCE_N);
         c.jitter = self.jitter.to_jitter()?;
+        self.force_path.apply(&mut c);
         c.validate().context("invalid session parameters")?;
         Ok(c)
     }
@@ -136,6 +149,7 @@ impl SessionParams {
             f.push(format!("{name}={v}"));
         }
         f.extend(self.jitter.to_flags());
+        f.extend(self.force_path.to_flags());
         f
     }
 
@@ -159,6 +173,7 @@ impl SessionParams {
             self.mode == "lockstep" || self.jitter.tick_jitter.is_none(),
             "--tick-jitter is a lockstep experiment; in real time impair the network with --netem-up/--netem-down (and use --playout for a jitter buffer)"
         );
+        self.force_path.check_mode(&self.mode)?;
         let timing = match self.mode.as_str() {
             "lockstep" => TimingMode::Lockstep,
             "realtime" => TimingMode::Realtime,
