@@ -21,6 +21,7 @@ pub mod profile_args;
 pub mod report;
 pub mod reproduce;
 pub mod run;
+pub mod run_exit;
 pub mod run_files;
 pub mod run_plot;
 pub mod secret;

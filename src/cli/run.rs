@@ -129,6 +129,44 @@ fn refuse_loop_flags_with_server(a: &RunArgs) -> Result<()> {
     Ok(())
 }
 
+/// Validates `run`'s arguments as `run` does before it spawns anything (the loop,
+/// the session, the netem specs and the force path they make), without running or
+/// printing. `sweep` calls it on every run of its grid before the first one starts.
+pub fn validate(a: &RunArgs) -> Result<()> {
+    refuse_loop_flags_with_server(a)?;
+    let s = a.session.resolve()?;
+    s.wire()?;
+    let spec = |v: Option<&String>, flag: &str| -> Result<()> {
+        if let Some(v) = v {
+            v.parse::<netem::NetemConfig>()
+                .map_err(|e| anyhow::anyhow!("{flag} '{v}': {e}"))?;
+        }
+        Ok(())
+    };
+    spec(a.netem_up.as_ref(), "--netem-up")?;
+    spec(a.netem_down.as_ref(), "--netem-down")?;
+    spec(a.netem_up2.as_ref(), "--netem-up2")?;
+    spec(a.netem_down2.as_ref(), "--netem-down2")?;
+    let fp = super::netem_delay::from_netem(
+        [
+            [a.netem_up.as_deref(), a.netem_down.as_deref()],
+            [
+                a.netem_up2.as_deref().or(a.netem_up.as_deref()),
+                a.netem_down2.as_deref().or(a.netem_down.as_deref()),
+            ],
+        ],
+        s.lp.period,
+    )?;
+    if let Some(fp) = fp {
+        let mut c = s.loop_config()?.prediction_config();
+        c.uplink = fp.uplink;
+        c.downlink = fp.downlink;
+        c.jitter = None;
+        c.validate().context("netem force path")?;
+    }
+    Ok(())
+}
+
 /// A progress bar fed by the rows user 1 has recorded (the file is written in whole
 /// rows at least every 100 ms; only the new bytes are read each time).
 struct Progress {
@@ -189,14 +227,24 @@ impl Progress {
 /// Runs the main job.
 pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     refuse_loop_flags_with_server(a)?;
+    // A refused config exits REFUSED (8), distinct from an error (2).
+    let refused = |e: anyhow::Error| {
+        eprintln!("refused: {e:#}");
+        Ok(std::process::ExitCode::from(super::run_exit::REFUSED))
+    };
     // With --server the server's own config runs: nothing here is designed or
     // predicted for it (the clients take the loop from its Welcome).
     let own = match a.server {
         None => {
             let s = session_params(a)?;
-            s.wire()?; // validate before spawning anything
-                       // Refuse before anything is spawned: the spawned server would refuse too.
-            super::net_cmds::stability_guard(&s, a.allow_unstable)?;
+            // Validate before spawning anything.
+            if let Err(e) = s.wire() {
+                return refused(e);
+            }
+            // Refuse before anything is spawned: the spawned server would refuse too.
+            if let Err(e) = super::net_cmds::stability_guard(&s, a.allow_unstable) {
+                return refused(e);
+            }
             Some(s)
         }
         Some(_) => None,
@@ -361,6 +409,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             }
         }
     }
+    write_netem_specs(a, &dir)?;
     let spawn_client = |u: u8| -> Result<Kill> {
         let mut cmd = Command::new(&exe);
         with_secret(&mut cmd);
@@ -399,6 +448,8 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     let ticks = own.as_ref().map_or(0, SessionParams::ticks);
     let mut progress = Progress::new(dir.join("user1.csv"), ticks);
     let mut stopped = None;
+    let mut client_refused = false;
+    let mut client_error_exits = 0;
     for (name, c) in [("client 1", &mut c1), ("client 2", &mut c2)] {
         let child = c.0.as_mut().expect("spawned");
         loop {
@@ -408,10 +459,14 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             }
             progress.update();
             if let Some(st) = child.try_wait()? {
-                // A safety stop is an outcome the check judges (a diverging run ends
-                // in one), not a failed process.
-                if !st.success() && st.code() != Some(client::exit::SAFETY_STOP.into()) {
+                // A safety stop or an early end leaves a recording for the check to
+                // judge (its exit says which); a Reject is a refused config.
+                if st.code() == Some(super::run_exit::CLIENT_REFUSED) {
+                    client_refused = true;
+                }
+                if !super::run_exit::client_exit_is_outcome(st.code()) {
                     failed.push(format!("{name} exited with {st}"));
+                    client_error_exits += usize::from(st.code().is_some());
                 }
                 c.0 = None;
                 break;
@@ -453,9 +508,16 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         }
         server.0 = None;
         // The spawned server records this run (a fresh --out) as session 1.
-        if let Err(e) = copy_session_files(&dir.join("server").join("session-1"), &dir) {
+        if let Err(e) = move_session_files(&dir.join("server").join("session-1"), &dir) {
             failed.push(format!("{e:#}"));
         }
+    }
+    if client_refused {
+        eprintln!(
+            "refused: the server rejected a client ({})",
+            failed.join("; ")
+        );
+        return Ok(std::process::ExitCode::from(super::run_exit::REFUSED));
     }
     if !failed.is_empty() {
         // Still check what was recorded, so the report says what is missing; the exit
@@ -467,6 +529,18 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
                 println!("{}", o.summary);
             }
             Err(e) => eprintln!("check: {e:#}"),
+        }
+        // The server timed out a silent peer and every failure is a client's error
+        // exit (the silent client finding its session gone): a peer timeout.
+        if client_error_exits == failed.len()
+            && super::run_exit::end_reason(&dir).as_deref() == Some("Timeout")
+        {
+            println!(
+                "outcome: peer timeout (exit {})",
+                super::run_exit::PEER_TIMEOUT
+            );
+            println!("recorded in {}", dir.display());
+            return Ok(std::process::ExitCode::from(super::run_exit::PEER_TIMEOUT));
         }
         println!(
             "outcome: run failed (exit {})",
@@ -523,8 +597,28 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             out: None,
         })?;
     }
+    let code = super::run_exit::of_check(
+        outcome.status,
+        outcome.exit_code,
+        super::run_exit::end_reason(&dir).as_deref(),
+        outcome
+            .completeness
+            .reasons
+            .iter()
+            .any(|r| r.contains("safety stop")),
+    );
+    if code != outcome.exit_code {
+        println!(
+            "exit {code}: {}",
+            if code == super::run_exit::SAFETY_STOP {
+                "the run ended in a safety stop"
+            } else {
+                "the run ended in a peer timeout"
+            }
+        );
+    }
     println!("recorded in {}", dir.display());
-    Ok(std::process::ExitCode::from(outcome.exit_code))
+    Ok(std::process::ExitCode::from(code))
 }
 
 /// Copies a server session's `server.csv` and `session.json` (its end reason) from
@@ -534,6 +628,44 @@ fn copy_session_files(sdir: &std::path::Path, dir: &std::path::Path) -> Result<(
         let src = sdir.join(f);
         std::fs::copy(&src, dir.join(f)).with_context(|| format!("copy {}", src.display()))?;
     }
+    Ok(())
+}
+
+/// The file in a run directory with the netem specs `run` gave each client.
+pub const NETEM_FILE: &str = "netem.json";
+
+/// Writes [`NETEM_FILE`] (per user: uplink and downlink spec; the base seed) when
+/// any netem flag is given, so that the report can show what impaired the run.
+fn write_netem_specs(a: &RunArgs, dir: &std::path::Path) -> Result<()> {
+    if [&a.netem_up, &a.netem_down, &a.netem_up2, &a.netem_down2]
+        .iter()
+        .all(|v| v.is_none())
+    {
+        return Ok(());
+    }
+    let v = serde_json::json!({
+        "user1": { "up": a.netem_up, "down": a.netem_down },
+        "user2": {
+            "up": a.netem_up2.as_ref().or(a.netem_up.as_ref()),
+            "down": a.netem_down2.as_ref().or(a.netem_down.as_ref()),
+        },
+        "seed": a.netem_seed,
+    });
+    let p = dir.join(NETEM_FILE);
+    std::fs::write(&p, serde_json::to_string_pretty(&v)?)
+        .with_context(|| format!("write {}", p.display()))
+}
+
+/// Moves our own server's `server.csv` into the run directory (one copy of each
+/// recording: it used to be copied, storing it twice) and copies its small
+/// `session.json`, which stays in the server's session directory too.
+fn move_session_files(sdir: &std::path::Path, dir: &std::path::Path) -> Result<()> {
+    let src = sdir.join("server.csv");
+    std::fs::rename(&src, dir.join("server.csv"))
+        .with_context(|| format!("move {}", src.display()))?;
+    let src = sdir.join("session.json");
+    std::fs::copy(&src, dir.join("session.json"))
+        .with_context(|| format!("copy {}", src.display()))?;
     Ok(())
 }
 

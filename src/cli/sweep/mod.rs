@@ -1,7 +1,10 @@
 //! `hapticnet sweep`: real networked runs over a grid, each checked against its
 //! prediction; a table, a confusion matrix and maps with the predicted boundary.
 
+mod axes;
+mod boundary;
 mod grid;
+mod maps;
 mod output;
 
 use anyhow::{Context, Result};
@@ -46,8 +49,9 @@ pub struct SweepArgs {
     /// Delays d, ticks.
     #[arg(long)]
     pub delay: Option<String>,
-    /// Simulated length of each run, s, or `auto` (10 predicted time constants,
-    /// 60..600 s in lockstep, 2..20 s in real time).
+    /// Simulated length of each run, s, or `auto` (what the classification needs:
+    /// 10 predicted time constants, at least 16 dominant periods and 400 ticks after
+    /// the human forces settle; at most 600 s in lockstep, 2..20 s in real time).
     #[arg(long)]
     pub duration: Option<String>,
     /// Tick-domain jitter specs, `;`-separated (`none` for none).
@@ -62,9 +66,29 @@ pub struct SweepArgs {
     /// netem specs for the downlinks, `;`-separated.
     #[arg(long)]
     pub netem_down: Option<String>,
-    /// Runs at once (default 2: this machine's cores).
+    /// Plants, `;`-separated (an axis; default thesis-x).
+    #[arg(long)]
+    pub plant: Option<String>,
+    /// Human force profiles, `;`-separated, each `P1/P2` (user 1's and user 2's, e.g.
+    /// `step:1@300/step:-1@300`; an axis; default `run`'s step:1/step:-1).
+    #[arg(long)]
+    pub profile: Option<String>,
+    /// Repeats of every cell (each with its own impairment seeds unless `--seed`
+    /// fixes them); the summary gives each cell's fraction converged.
+    #[arg(long)]
+    pub repeat: Option<u32>,
+    /// Impairment seeds (netem and tick jitter), `A,B` or `FROM:TO:STEP`: an axis.
+    #[arg(long)]
+    pub seed: Option<String>,
+    /// Runs at once (default 2 in lockstep; 1 in real time, where parallel runs share
+    /// this machine's two cores with each other's 1 kHz loops).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// `all`: every run keeps its recording; `summary`: a run that agrees keeps only
+    /// manifest.json, check.json and session.json (a run that does not agree keeps
+    /// everything). Default: all up to 20 runs, summary above.
+    #[arg(long)]
+    pub keep: Option<String>,
     /// Output directory.
     #[arg(long, default_value = "sweeps/latest")]
     pub out: PathBuf,
@@ -96,6 +120,89 @@ pub struct RunResult {
     pub status: String,
     /// `run`'s exit code (None: killed by a signal or not started).
     pub exit_code: Option<i32>,
+    /// Predicted time constant, s (the check's).
+    pub tau_predicted_s: Option<f64>,
+    /// Observed per-tick rate of the check's deciding fit (None: no fit).
+    pub observed_rho: Option<f64>,
+    /// Per user: mean age of the remote velocity used, ticks (the effective delay).
+    pub delay_mean_ticks: [Option<f64>; 2],
+    /// Per user: fraction of ticks with a held VE force.
+    pub held_fraction: [Option<f64>; 2],
+    /// The larger of the two users' deadline-miss rates (0 in lockstep).
+    pub miss_rate: Option<f64>,
+    /// Whether the run directory keeps its recording (`--keep`).
+    pub recording_kept: bool,
+}
+
+/// Above this many runs a sweep keeps only the summary of the runs that agree,
+/// unless `--keep all`.
+pub const KEEP_ALL_MAX_RUNS: usize = 20;
+
+/// What `--keep summary` removes from a run that agreed: the recordings, the
+/// server's copy, the plots and the netem logs (kept: manifest.json, check.json,
+/// session.json, force_path.json).
+const HEAVY: [&str; 9] = [
+    "user1.csv",
+    "user2.csv",
+    "server.csv",
+    "server",
+    "plot.png",
+    "plot.svg",
+    "netem-user1.log",
+    "netem-user2.log",
+    "report.html",
+];
+
+/// Whether a sweep of `n` runs keeps only summaries (`--keep`, else by size).
+fn keep_summary(keep: Option<&str>, n: usize) -> Result<bool> {
+    match keep {
+        None => Ok(n > KEEP_ALL_MAX_RUNS),
+        Some("all") => Ok(false),
+        Some("summary") => Ok(true),
+        Some(o) => anyhow::bail!("--keep: expected all or summary, got '{o}'"),
+    }
+}
+
+/// Removes a run's heavy files (see [`HEAVY`]).
+fn drop_recording(dir: &Path) {
+    for f in HEAVY {
+        let p = dir.join(f);
+        let _ = if p.is_dir() {
+            std::fs::remove_dir_all(&p)
+        } else {
+            std::fs::remove_file(&p)
+        };
+    }
+}
+
+/// The effective-delay and deadline-miss figures of a check.json, per user.
+fn delay_stats(c: &serde_json::Value) -> ([Option<f64>; 2], [Option<f64>; 2], Option<f64>) {
+    let mut mean = [None, None];
+    let mut held = [None, None];
+    if let Some(e) = c["effective_delay"].as_array() {
+        for (u, e) in e.iter().take(2).enumerate() {
+            let (mut sum, mut n) = (0.0, 0.0);
+            if let Some(m) = e["xj_age_ticks"].as_object() {
+                for (k, v) in m {
+                    if let (Ok(a), Some(v)) = (k.parse::<f64>(), v.as_f64()) {
+                        sum += a * v;
+                        n += v;
+                    }
+                }
+            }
+            mean[u] = (n > 0.0).then(|| sum / n);
+            held[u] = match (e["c_held_ticks"].as_f64(), e["ticks"].as_f64()) {
+                (Some(h), Some(t)) if t > 0.0 => Some(h / t),
+                _ => None,
+            };
+        }
+    }
+    let miss = c["deadline_misses"].as_array().map(|m| {
+        m.iter()
+            .filter_map(|u| u["rate"].as_f64())
+            .fold(0.0, f64::max)
+    });
+    (mean, held, miss)
 }
 
 fn flagship() -> SweepFile {
@@ -141,6 +248,7 @@ fn merged(a: &SweepArgs) -> Result<SweepFile> {
         (&mut f.ke, axis(&a.ke)?),
         (&mut f.be, axis(&a.be)?),
         (&mut f.delay, axis(&a.delay)?),
+        (&mut f.seed, axis(&a.seed)?),
     ] {
         if v.is_some() {
             *slot = v;
@@ -167,6 +275,18 @@ fn merged(a: &SweepArgs) -> Result<SweepFile> {
     if a.jobs.is_some() {
         f.jobs = a.jobs;
     }
+    if let Some(p) = list(&a.plant) {
+        f.plant = Some(grid::StrList::Many(p));
+    }
+    if a.profile.is_some() {
+        f.profile = list(&a.profile);
+    }
+    if a.repeat.is_some() {
+        f.repeat = a.repeat;
+    }
+    if a.keep.is_some() {
+        f.keep = a.keep.clone();
+    }
     Ok(f)
 }
 
@@ -192,27 +312,51 @@ fn duration_rule(f: &SweepFile) -> Result<DurationRule> {
     }
 }
 
+/// `--duration auto`: what the classification needs, from the prediction. After the
+/// human forces settle the classifier fits the envelope's second half (from 10 % of
+/// the window on) and asks for a 2x change: about 1.5 time constants τ for a growing
+/// mode, less for a decaying one (`sim::check::classify`; its "run longer" hint asks
+/// for 3τ). The window is 10τ (a margin over both), at least 16 periods of the
+/// dominant oscillation (blocks of one period, capped at 1/8 of the window) and 400
+/// ticks; at most 600 s in lockstep and 20 s in real time, and at least 2 s in real
+/// time (its disturbance floor needs time to show). It used to be 10τ clamped to
+/// 60..600 s in lockstep: 60 000 ticks per run at 1 kHz however fast the loop.
 fn auto_duration(r: &RunSpec) -> Result<f64> {
-    let cfg = r.loop_config()?;
+    let cfg = r.prediction_config()?;
     let p = sim::predict::predict(&cfg, sim::plant::Axis::X)?;
     let tau = p.dominant_pole.time_constant_s;
+    let t = r.period;
+    let profiles = [
+        crate::cli::loop_args::parse_profile(r.profile1.as_deref().unwrap_or("step:1"))?,
+        crate::cli::loop_args::parse_profile(r.profile2.as_deref().unwrap_or("step:-1"))?,
+    ];
     let (lo, hi) = if r.mode == "lockstep" {
-        (60.0, 600.0)
+        (0.0, 600.0)
     } else {
         (2.0, 20.0)
     };
-    let d = if tau.is_finite() {
-        (10.0 * tau).clamp(lo, hi)
+    let Some(settled) = sim::check::classify::input_settled_tick(&profiles) else {
+        // A profile that never settles is never decided: the longest run.
+        return Ok((hi / t).round() * t);
+    };
+    let osc = if p.dominant_pole.freq_rad_s > 0.0 {
+        2.0 * std::f64::consts::PI / p.dominant_pole.freq_rad_s
+    } else {
+        0.0
+    };
+    let window = if tau.is_finite() {
+        (10.0 * tau).max(16.0 * osc).max(400.0 * t)
     } else {
         hi
     };
-    Ok((d / r.period).round() * r.period)
+    let d = (settled as f64 * t + window).clamp(lo, hi);
+    Ok((d / t).round() * t)
 }
 
-fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
+fn run_one(exe: &Path, out: &Path, r: &RunSpec, summary_only: bool) -> RunResult {
     let rel = format!("runs/{:04}", r.index);
     let dir = out.join(&rel);
-    let cfg = r.loop_config();
+    let cfg = r.prediction_config();
     let (predicted, rho) =
         match cfg.and_then(|c| Ok(sim::predict::predict(&c, sim::plant::Axis::X)?)) {
             Ok(p) => (p.verdict.to_string(), p.max_root_modulus),
@@ -230,6 +374,12 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
         complete: None,
         status: "failed".into(),
         exit_code: None,
+        tau_predicted_s: None,
+        observed_rho: None,
+        delay_mean_ticks: [None, None],
+        held_fraction: [None, None],
+        miss_rate: None,
+        recording_kept: true,
     };
     let mut cmd = std::process::Command::new(exe);
     // The run dies with the sweep (its own children die with it in turn). Spawned
@@ -254,8 +404,9 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
             let err = String::from_utf8_lossy(&o.stderr);
             let last = err.lines().last().unwrap_or("").to_string();
             match (o.status.code(), check) {
-                (Some(code @ (0 | 1 | 3 | 4)), Some(c))
-                    if c["exit_code"].as_i64() == Some(code.into()) =>
+                // run's safety-stop and peer-timeout codes are the check's incomplete.
+                (Some(code @ (0 | 1 | 3 | 4 | 6 | 7)), Some(c))
+                    if c["exit_code"].as_i64() == Some(if code >= 6 { 4 } else { code.into() }) =>
                 {
                     res.observed = c["observed"]["observed"]
                         .as_str()
@@ -271,8 +422,15 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
                         res.rho = r;
                     }
                     res.replay_holds = c["replay"]["holds"].as_bool().unwrap_or(false);
+                    res.tau_predicted_s = c["time_constant_s"].as_f64();
+                    res.observed_rho = c["axes"][0]["observed_rho_per_tick"].as_f64();
+                    (res.delay_mean_ticks, res.held_fraction, res.miss_rate) = delay_stats(&c);
                     res.complete = c["complete"].as_bool();
-                    res.status = c["status"].as_str().unwrap_or("failed").to_string();
+                    res.status = match code {
+                        6 => "safety_stop".to_string(),
+                        7 => "peer_timeout".to_string(),
+                        _ => c["status"].as_str().unwrap_or("failed").to_string(),
+                    };
                     if res.complete == Some(false) {
                         res.error = Some(format!(
                             "incomplete: {}",
@@ -287,6 +445,10 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
                         ));
                     }
                 }
+                (Some(code), _) if code == i32::from(crate::cli::run_exit::REFUSED) => {
+                    res.status = "refused".into();
+                    res.error = Some(format!("refused: {last}"));
+                }
                 (code, c) => {
                     res.error = Some(format!(
                         "run exited with {}{}: {last}",
@@ -300,6 +462,10 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
             }
         }
     }
+    if summary_only && res.status == "agree" {
+        drop_recording(&dir);
+        res.recording_kept = false;
+    }
     res
 }
 
@@ -307,8 +473,25 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec) -> RunResult {
 pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     let f = merged(a)?;
     let rule = duration_rule(&f)?;
-    let runs = grid::expand(&f, &*rule)?;
-    let jobs = f.jobs.unwrap_or(2).clamp(1, 16);
+    // Every run is validated before the first one starts (a typo in the last netem
+    // spec used to surface only when its run started); a refused grid exits REFUSED.
+    let runs = match grid::expand(&f, &*rule).and_then(|r| grid::validate_all(&r).map(|_| r)) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("refused: {e:#}; nothing was run");
+            return Ok(std::process::ExitCode::from(crate::cli::run_exit::REFUSED));
+        }
+    };
+    let summary_only = keep_summary(f.keep.as_deref(), runs.len())?;
+    let realtime = runs.iter().any(|r| r.mode == "realtime");
+    let jobs = f.jobs.unwrap_or(if realtime { 1 } else { 2 }).clamp(1, 16);
+    if realtime && jobs > 1 {
+        eprintln!(
+            "warning: {jobs} real-time runs at once share this machine's cores: their 1 kHz \
+             loops miss deadlines they would not miss alone, so repeats are not comparable \
+             (see each run's deadline-miss rate in sweep.csv); --jobs 1 runs them one at a time"
+        );
+    }
     // Stale files must not become results: a fresh directory, or an empty one.
     if let Ok(mut entries) = std::fs::read_dir(&a.out) {
         anyhow::ensure!(
@@ -325,10 +508,15 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     )?;
     let exe = std::env::current_exe().context("locate own binary")?;
     println!(
-        "sweep: {} runs, {} at a time, recording to {}",
+        "sweep: {} runs, {} at a time, recording to {}{}",
         runs.len(),
         jobs,
-        a.out.display()
+        a.out.display(),
+        if summary_only {
+            " (--keep summary: runs that agree keep manifest.json, check.json, session.json only)"
+        } else {
+            ""
+        }
     );
     let bar = indicatif::ProgressBar::new(runs.len() as u64);
     bar.set_style(
@@ -351,7 +539,7 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
             s.spawn(|| loop {
                 let next = queue.lock().map(|mut q| q.pop()).unwrap_or(None);
                 let Some(r) = next else { break };
-                let res = run_one(&exe, &a.out, r);
+                let res = run_one(&exe, &a.out, r, summary_only);
                 bar.inc(1);
                 if let Ok(mut v) = results.lock() {
                     v.push(res);
@@ -363,5 +551,158 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     let mut results = results.into_inner().unwrap_or_default();
     results.sort_by_key(|r| r.spec.index);
     output::write_all(&a.out, &results)?;
-    Ok(std::process::ExitCode::SUCCESS)
+    let code = exit_code(&results);
+    if code != 0 {
+        println!("exit {code}: {}", exit_meaning(code));
+    }
+    Ok(std::process::ExitCode::from(code))
+}
+
+/// The sweep's exit code: 0 when every run agreed; otherwise the most serious
+/// outcome of any run, in this order: 5 a run failed (its process, or no outcome),
+/// 1 a replay failed or a run disagreed, 8 a run's config was refused, 6 a safety
+/// stop, 7 a peer timeout, 4 another incomplete run, 3 an undecided run.
+pub fn exit_code(rs: &[RunResult]) -> u8 {
+    use crate::cli::run_exit::{PEER_TIMEOUT, REFUSED, SAFETY_STOP};
+    let has = |s: &str| rs.iter().any(|r| r.status == s);
+    if has("failed") {
+        5
+    } else if has("replay_fails") || has("disagree") {
+        1
+    } else if has("refused") {
+        REFUSED
+    } else if has("safety_stop") {
+        SAFETY_STOP
+    } else if has("peer_timeout") {
+        PEER_TIMEOUT
+    } else if has("incomplete") {
+        4
+    } else if has("undecided") {
+        3
+    } else {
+        0
+    }
+}
+
+fn exit_meaning(code: u8) -> &'static str {
+    match code {
+        5 => "a run failed (see summary.txt)",
+        1 => "a run's replay failed or it disagreed with its prediction",
+        8 => "a run's config was refused",
+        6 => "a run ended in a safety stop",
+        7 => "a run ended in a peer timeout",
+        4 => "a run is incomplete",
+        3 => "a run is undecided",
+        _ => "",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(mode: &str, period: f64, be: f64, profile1: Option<&str>) -> RunSpec {
+        RunSpec {
+            index: 0,
+            mode: mode.into(),
+            period,
+            plant: "thesis-x".into(),
+            duration: 0.0,
+            k: 30.0,
+            b: 0.0,
+            ke: 1.0,
+            be,
+            delay: 1,
+            tick_jitter: None,
+            playout: None,
+            netem_up: None,
+            netem_down: None,
+            profile1: profile1.map(String::from),
+            profile2: None,
+            repeat: 0,
+            seed: None,
+        }
+    }
+
+    #[test]
+    fn auto_duration_follows_the_time_constant_not_a_fixed_floor() {
+        let tau = |s: &RunSpec| {
+            let c = s.prediction_config().unwrap();
+            sim::predict::predict(&c, sim::plant::Axis::X)
+                .unwrap()
+                .dominant_pole
+                .time_constant_s
+        };
+        // A fast loop (run's design at T = 1 ms, tau = 0.011 s): far below the old
+        // 60 s lockstep floor (60 000 ticks), still >= 10 tau and >= 400 ticks.
+        let mut fast = spec("lockstep", 0.001, 33.0, None);
+        (fast.k, fast.ke) = (10.0, 1300.0);
+        let d = auto_duration(&fast).unwrap();
+        assert!(
+            d < 1.0 && d >= 10.0 * tau(&fast) - 0.001 && d >= 0.4 - 1e-9,
+            "{d} s, tau {}",
+            tau(&fast)
+        );
+        // Near the boundary (rho = 0.9993, tau = 14.9 s): 10 tau.
+        let slow = spec("lockstep", 0.01, 14.8, None);
+        let d = auto_duration(&slow).unwrap();
+        assert!((d - 10.0 * tau(&slow)).abs() < 0.02, "{d}");
+        // A late input start adds its settling time.
+        let late = spec("lockstep", 0.01, 14.8, Some("step:1@3000"));
+        assert!(
+            (auto_duration(&late).unwrap() - auto_duration(&slow).unwrap() - 30.0).abs() < 0.02
+        );
+        // A profile that never settles gets the longest run.
+        let sine = spec("lockstep", 0.01, 11.6, Some("sine:1,2"));
+        assert_eq!(auto_duration(&sine).unwrap(), 600.0);
+        // Real time: at least 2 s.
+        assert!(auto_duration(&spec("realtime", 0.01, 11.6, None)).unwrap() >= 2.0);
+    }
+
+    #[test]
+    fn the_sweep_exit_code_is_its_most_serious_run_outcome() {
+        let r = |status: &str| RunResult {
+            spec: spec("lockstep", 0.01, 12.0, None),
+            predicted: "stable".into(),
+            rho: 0.9,
+            observed: "converging".into(),
+            agree: Some(true),
+            replay_holds: true,
+            dir: String::new(),
+            error: None,
+            complete: Some(true),
+            status: status.into(),
+            exit_code: Some(0),
+            tau_predicted_s: None,
+            observed_rho: None,
+            delay_mean_ticks: [None, None],
+            held_fraction: [None, None],
+            miss_rate: None,
+            recording_kept: true,
+        };
+        assert_eq!(exit_code(&[r("agree"), r("agree")]), 0);
+        for (s, c) in [
+            ("undecided", 3),
+            ("incomplete", 4),
+            ("peer_timeout", 7),
+            ("safety_stop", 6),
+            ("refused", 8),
+            ("disagree", 1),
+            ("replay_fails", 1),
+            ("failed", 5),
+        ] {
+            assert_eq!(exit_code(&[r("agree"), r(s)]), c, "{s}");
+        }
+        assert_eq!(exit_code(&[r("undecided"), r("safety_stop")]), 6);
+        assert_eq!(exit_code(&[r("failed"), r("disagree")]), 5);
+    }
+
+    #[test]
+    fn keep_defaults_by_size_and_refuses_unknown_values() {
+        assert!(!keep_summary(None, KEEP_ALL_MAX_RUNS).unwrap());
+        assert!(keep_summary(None, KEEP_ALL_MAX_RUNS + 1).unwrap());
+        assert!(!keep_summary(Some("all"), 1000).unwrap());
+        assert!(keep_summary(Some("summary"), 1).unwrap());
+        assert!(keep_summary(Some("some"), 1).is_err());
+    }
 }
