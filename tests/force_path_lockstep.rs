@@ -154,8 +154,8 @@ fn prediction_agrees_with_observation_on_both_sides_of_the_margin() {
         "{err}"
     );
     assert!(!dir.join("user1.csv").exists(), "nothing may run");
-    // ... and with --allow-unstable it diverges (safety stop: incomplete, exit 4), as
-    // predicted.
+    // ... and with --allow-unstable it diverges, as predicted: a safety stop (run's
+    // exit 6; the check itself calls the run incomplete, exit 4 in check.json).
     let out = Command::new(bin())
         .args(&args)
         .arg("--allow-unstable")
@@ -164,8 +164,9 @@ fn prediction_agrees_with_observation_on_both_sides_of_the_margin() {
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert_eq!(out.status.code(), Some(4), "{text}");
+    assert_eq!(out.status.code(), Some(6), "{text}");
     let v = check_json(&dir);
+    assert_eq!(v["exit_code"], 4, "{text}");
     assert_eq!(v["predicted"], "unstable", "{text}");
     assert_eq!(v["observed"]["observed"], "diverging", "{text}");
     assert_eq!(v["agree"], true, "{text}");

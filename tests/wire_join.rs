@@ -36,19 +36,24 @@ fn join(sender: Sender, sid: u64, slot: SlotRequest, config_hash: u64) -> Vec<u8
 }
 
 /// Sends `bytes` from a fresh socket and returns the first Welcome or Reject (20 s
-/// hang guard).
+/// hang guard). A Retry (address verification, docs/wire.md) is answered as a
+/// client does: the same Join again with the cookie appended to its token.
 fn answer(addr: SocketAddr, bytes: &[u8]) -> Packet {
+    let orig = bytes;
+    let mut bytes = bytes.to_vec();
     let s = UdpSocket::bind("127.0.0.1:0").unwrap();
     s.set_read_timeout(Some(Duration::from_millis(200)))
         .unwrap();
     let limit = Instant::now() + Duration::from_secs(20);
     let mut buf = [0u8; 2048];
     while Instant::now() < limit {
-        s.send_to(bytes, addr).unwrap();
+        s.send_to(&bytes, addr).unwrap();
         if let Ok(n) = s.recv(&mut buf) {
             if let Ok(p) = decode(&buf[..n]) {
-                if matches!(p.message, Message::Welcome(_) | Message::Reject(_)) {
-                    return p;
+                match p.message {
+                    Message::Welcome(_) | Message::Reject(_) => return p,
+                    Message::Retry(r) => bytes = with_cookie(orig, &r.cookie),
+                    _ => {}
                 }
             }
         }
@@ -76,6 +81,18 @@ fn spawn(out: &std::path::Path, args: &[&str]) -> (Proc, SocketAddr) {
         }
         Err(_) => spawn_server(out, args),
     }
+}
+
+/// The Join in `bytes` with `cookie` appended to its token.
+fn with_cookie(bytes: &[u8], cookie: &[u8]) -> Vec<u8> {
+    let mut p = decode(bytes).unwrap();
+    if let Message::Join(j) = &mut p.message {
+        j.token.extend_from_slice(cookie);
+    }
+    let mut b = vec![0u8; protocol::MAX_PACKET_LEN];
+    let n = encode_into(&p, &mut b).unwrap();
+    b.truncate(n);
+    b
 }
 
 fn reject_reason(p: &Packet) -> Option<RejectReason> {

@@ -166,6 +166,7 @@ fn kind_title(kind: MessageKind) -> &'static str {
         MessageKind::Leave => "Leave",
         MessageKind::Heartbeat => "Heartbeat",
         MessageKind::Reject => "Reject",
+        MessageKind::Retry => "Retry",
         MessageKind::Uplink => "Uplink",
         MessageKind::Downlink => "Downlink",
     }
