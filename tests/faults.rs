@@ -15,7 +15,8 @@ mod common;
 use common::{bin, spawn_server, wait_exit, Proc};
 
 use sim::netloop::record::{
-    UserRow, FLAG_RESYNC, FLAG_SKIPPED, FLAG_STALE, FLAG_WATCHDOG, FLAG_Y1_STALE, FLAG_Y2_STALE,
+    ServerRow, UserRow, FLAG_COUPLING_HELD, FLAG_RESYNC, FLAG_SKIPPED, FLAG_STALE, FLAG_WATCHDOG,
+    FLAG_Y1_STALE, FLAG_Y2_STALE,
 };
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -23,15 +24,16 @@ use std::time::{Duration, Instant};
 
 /// The force watchdog's step bound, N per tick.
 const STEP_BOUND_N: f64 = 0.1;
-/// The ramp at the defaults, ticks at 1 kHz (50 ms): the force is at zero at most
-/// this many ticks after the first stale tick (50 steps of |F|/50; rounding can leave
+/// The ramp at the defaults, ticks at 1 kHz (40 ms): the force is at zero at most
+/// this many ticks after the first stale tick (40 steps of |F|/40; rounding can leave
 /// a last sliver). A count of ticks, deterministic.
-const RAMP_TICKS: u64 = 50;
-/// Trip plus ramp (50 ms + 50 ms) plus slack, ticks: from the last fresh datum to zero
-/// force. The trip is a wall-clock decision, so a loop running late (catching up
-/// owed ticks on this shared VM) counts a few more ticks than 100 (measured 94–107,
-/// `docs/security.md`); the slack keeps this a check of the mechanism, not of timing.
-const FADE_TICKS: u64 = 100 + 20;
+const RAMP_TICKS: u64 = sim::netloop::watchdog::DEFAULT_RAMP_MS as u64;
+/// Trip plus ramp (50 ms + 40 ms = 90 ticks at 1 kHz) plus slack, ticks: from the last
+/// fresh datum to zero force. The bound is 100 ms; the trip is a wall-clock
+/// decision, so a loop running late (catching up owed ticks on a loaded VM) counts a
+/// few more ticks (`docs/security.md`'s table gives the measured spread). The slack
+/// keeps this a check of the mechanism, not of timing.
+const FADE_TICKS: u64 = sim::netloop::watchdog::DEFAULT_TRIP_MS as u64 + RAMP_TICKS + 20;
 
 /// A fault to inject.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -208,6 +210,7 @@ fn faulted_run(name: &str, fault: Fault, c: Coupling, secret: bool) -> Outcome {
         .ok()
         .map(|t| serde_json::from_str(&t).unwrap());
     let _ = std::fs::copy(sdir.join("server.csv"), dir.join("server.csv"));
+    let _ = std::fs::copy(sdir.join("session.json"), dir.join("session.json"));
     let out = Command::new(bin()).arg("check").arg(&dir).output().unwrap();
     let check =
         String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
@@ -301,6 +304,30 @@ fn flagged(rows: &[UserRow], flag: u32) -> usize {
     rows.iter().filter(|r| r.flags & flag != 0).count()
 }
 
+/// The server's rows of a run (empty when it left none).
+fn server_rows(o: &Outcome) -> Vec<ServerRow> {
+    recorder::read_rows(&o.dir.join("server.csv"), ServerRow::parse).unwrap_or_default()
+}
+
+/// Largest |C_1| the VE rendered over the run, N (x axis).
+fn max_ve_force(sv: &[ServerRow]) -> f64 {
+    sv.iter().map(|r| r.c1[0].abs()).fold(0.0, f64::max)
+}
+
+/// Lowest passivity-observer energy of either user, J.
+fn min_po_energy(o: &Outcome) -> f64 {
+    o.rows
+        .iter()
+        .flatten()
+        .map(|r| r.po_energy_j)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The VE force the main job renders at rest is the human force, 1 N; an outage may
+/// not build up more than this (N, x axis). Before the VE and the coupling were held
+/// through an outage, a 300 ms client stall left 13–77 N in the VE (`docs/security.md`).
+const VE_FORCE_BOUND_N: f64 = 3.0;
+
 /// The force at both hands never stepped by more than the loop's own step plus the
 /// watchdog's bound, and both recordings are whole.
 fn assert_safe(o: &Outcome, name: &str) {
@@ -352,20 +379,32 @@ fn a_client_stalled_300_ms_resynchronises_and_no_force_steps() {
     assert_eq!(o.exits, [Some(0), Some(0)], "{name}: {:?}", o.exits);
     assert_eq!(o.rows[0].len(), 3000);
     assert_eq!(o.rows[1].len(), 3000);
-    // The server held, then faded, user 2's Y, and the run replays exactly.
-    let sv = recorder::read_rows(
-        &o.dir.join("server.csv"),
-        sim::netloop::record::ServerRow::parse,
-    )
-    .unwrap();
-    assert!(sv.iter().any(|r| r.flags & FLAG_Y2_STALE != 0));
+    // The server held, then faded, user 2's Y, and held the VE meanwhile: V does not
+    // move on the stale ticks.
+    let sv = server_rows(&o);
+    let stale: Vec<&ServerRow> = sv.iter().filter(|r| r.flags & FLAG_Y2_STALE != 0).collect();
+    assert!(!stale.is_empty(), "{name}: no stale VE tick");
     assert!(sv.iter().all(|r| r.flags & FLAG_Y1_STALE == 0));
+    assert!(
+        stale.iter().all(|r| r.v == stale[0].v),
+        "{name}: the VE moved while user 2 was silent"
+    );
+    // User 1 held its coupling while its forces were stale, so no stretch built up:
+    // the VE force stays near the 1 N the hands push with.
+    assert!(flagged(&o.rows[0], FLAG_COUPLING_HELD) > 0, "{name}");
+    let c_max = max_ve_force(&sv);
+    assert!(
+        c_max <= VE_FORCE_BOUND_N,
+        "{name}: |C_1| reached {c_max} N ({})",
+        o.dir.display()
+    );
     assert!(o.check.contains("replay: holds"), "{name}: {}", o.check);
     println!(
-        "{name}: max step {:.4} N ({:.4} N beyond the loop's own), skipped {}, {} ms",
+        "{name}: max step {:.4} N ({:.4} N beyond the loop's own), skipped {}, max |C1| {c_max:.3} N, min PO {:.4} J, {} ms",
         max_step(r2),
         excess_step(r2),
         flagged(r2, FLAG_SKIPPED),
+        min_po_energy(&o),
         o.wall_ms
     );
 }
@@ -447,9 +486,14 @@ fn fault_table() {
         ("kill -9 server", Fault::KillServer),
         ("SIGTERM server", Fault::TermServer),
     ];
-    println!("| fault | coupling | secret | trials | largest F step, N (beyond the loop's own) | ticks to zero force | exits u1/u2/server | rows complete | check |");
-    println!("|---|---|---|---|---|---|---|---|---|");
-    for (label, fault) in faults {
+    println!("| fault | coupling | secret | trials | largest F step, N (beyond the loop's own) | ticks to zero force | largest VE force \\|C1\\|, N | lowest PO energy, J | exits u1/u2/server | rows complete | check |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    // FAULT_ONLY=<text>: only the faults whose label contains it.
+    let only = std::env::var("FAULT_ONLY").unwrap_or_default();
+    for (label, fault) in faults
+        .into_iter()
+        .filter(|(l, _)| l.contains(only.as_str()))
+    {
         for (cname, c) in [("default", default_coupling()), ("thesis", THESIS)] {
             for secret in [true, false] {
                 let mut steps = Vec::new();
@@ -457,6 +501,8 @@ fn fault_table() {
                 let mut exits = Vec::new();
                 let mut complete = 0;
                 let mut checks = Vec::new();
+                let mut ve_max = 0.0f64;
+                let mut po_min = f64::INFINITY;
                 for t in 0..trials {
                     let o = faulted_run(&format!("table-{t}"), fault, c, secret);
                     let s = [max_step(&o.rows[0]), max_step(&o.rows[1])];
@@ -468,6 +514,8 @@ fn fault_table() {
                         .map(|r| fade_ticks(r).map_or("-".into(), |v| v.to_string()))
                         .collect();
                     fades.push(f.join("/"));
+                    ve_max = ve_max.max(max_ve_force(&server_rows(&o)));
+                    po_min = po_min.min(min_po_energy(&o));
                     let code = |c: Option<i32>| c.map_or("killed".into(), |v| v.to_string());
                     exits.push(format!(
                         "{}/{}/{}",
@@ -485,6 +533,11 @@ fn fault_table() {
                     } else {
                         "no check"
                     };
+                    let complete_run = if o.check.contains("complete: NO") {
+                        ", incomplete"
+                    } else {
+                        ""
+                    };
                     let agree = if o.check.contains("observation agree") {
                         ", agrees"
                     } else if o.check.contains("DISAGREE") {
@@ -492,11 +545,11 @@ fn fault_table() {
                     } else {
                         ", undecided"
                     };
-                    checks.push(format!("{verdict}{agree}"));
+                    checks.push(format!("{verdict}{agree}{complete_run}"));
                     let _ = std::fs::remove_dir_all(&o.dir);
                 }
                 println!(
-                    "| {label} | {cname} | {} | {trials} | {} | {} | {} | {complete}/{trials} | {} |",
+                    "| {label} | {cname} | {} | {trials} | {} | {} | {ve_max:.2} | {po_min:.3} | {} | {complete}/{trials} | {} |",
                     if secret { "yes" } else { "no" },
                     steps.join(", "),
                     fades.join(", "),

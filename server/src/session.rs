@@ -31,7 +31,10 @@
 //! client's force-watchdog state machine (held, ramped to zero over the default ramp
 //! time at ≤ 0.1 N per tick, returned bumplessly when uplinks return). The row records the
 //! `Y` used and the decision (`FLAG_Y1_STALE`, `FLAG_Y2_STALE`), so the replay runs
-//! the same. Downlinks to the silent user itself are not sent either (a stalled
+//! the same. While either user is silent the VE itself is held
+//! ([`sim::netloop::server_step::ve_hold`]): it renders its spring at the state it
+//! had and does not integrate the live user's `Y` against the silent partner, which
+//! otherwise built up 13–77 N in a 300 ms client stall. Downlinks to the silent user itself are not sent either (a stalled
 //! process's socket buffer would fill with them and drop the closing Leave), and the
 //! peer timeout's Leave goes to both users, so a client that wakes from a long stall
 //! learns that its session ended.
@@ -42,7 +45,7 @@ use protocol::{
 };
 use sim::netloop::record::ServerRow;
 use sim::netloop::record::{FLAG_Y1_STALE, FLAG_Y2_STALE};
-use sim::netloop::server_step::{ve_step, VeState};
+use sim::netloop::server_step::{ve_hold, ve_step, VeState};
 use sim::netloop::watchdog::{ForceWatchdog, WatchdogConfig};
 use sim::netloop::LoopConfig;
 use std::net::SocketAddr;
@@ -545,7 +548,14 @@ impl Session {
         let y2v = self.fade[1].apply_stale(self.silent[1], yv(y2)).force;
         // Lockstep force-path delays: the VE uses Y_i[m − u_i] (pass-through at u = 0).
         let (y1v, y2v) = (self.lines.up(0, y1v), self.lines.up(1, y2v));
-        let (c1, c2, v) = ve_step(&mut self.ve, &self.cfg.ve, self.cfg.period_s, y1v, y2v);
+        // While either user is silent the VE is held: it does not integrate the live
+        // user's Y against a partner whose data has stopped (the faded Y still
+        // returns bumplessly when the uplinks do).
+        let (c1, c2, v) = if self.silent[0] || self.silent[1] {
+            ve_hold(&self.ve, &self.cfg.ve)
+        } else {
+            ve_step(&mut self.ve, &self.cfg.ve, self.cfg.period_s, y1v, y2v)
+        };
         // ... and user i applies C_i[m − w_i] at its tick m.
         let c_sent = [self.lines.down(0, c1), self.lines.down(1, c2)];
         let y_tick = |k: usize, s: Option<Slotted>| {

@@ -117,8 +117,8 @@ fn a_silent_users_y_is_held_then_faded_at_the_step_bound_and_flagged() {
         );
     }
     // Held (3 N) while user 2 is not yet silent, then faded: never more than 0.1 N
-    // per tick, and at zero over the 50 ms default ramp (3 N / 50 ticks = 0.06 N per
-    // tick, within the 0.1 N bound): the 50th faded tick is the first at zero.
+    // per tick, and at zero over the 40 ms default ramp (3 N / 40 ticks = 0.075 N per
+    // tick, within the 0.1 N bound): the 40th faded tick is the first at zero.
     assert!(rows[..10]
         .iter()
         .all(|r| r.y2[0] == 3.0 && r.flags & FLAG_Y2_STALE == 0));
@@ -128,9 +128,16 @@ fn a_silent_users_y_is_held_then_faded_at_the_step_bound_and_flagged() {
         assert!((w[1].y2[0] - w[0].y2[0]).abs() <= 0.1 + 1e-12);
     }
     let zero_at = rows.iter().position(|r| r.y2[0] == 0.0).unwrap();
-    assert_eq!(zero_at, 10 + 49);
+    assert_eq!(zero_at, 10 + 39);
     // Not a constant: while user 2 is silent the VE is not driven by its last Y.
     assert!(rows.last().unwrap().y2[0] == 0.0);
+    // Nor by user 1's: the VE is held (V and C_1 = k·V fixed) from the first silent
+    // tick, where before it had been integrating Y_1 − Y_2 = −3 N every tick.
+    assert_ne!(rows[9].v, rows[8].v);
+    for r in &rows[10..] {
+        assert_eq!(r.v, rows[9].v);
+        assert_eq!(r.c1[0], 10.0 * r.v[0]);
+    }
     // The silent user itself gets no downlinks either (its socket would fill up).
     assert_eq!(downlinks_to(&out, a(2)), 10);
 }

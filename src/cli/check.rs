@@ -260,16 +260,12 @@ impl EffectiveDelay {
     }
 
     fn line(&self) -> String {
-        let ages: Vec<String> = self
-            .xj_age_ticks
-            .iter()
-            .map(|(k, v)| format!("{k}: {v}"))
-            .collect();
+        let ages = self.ages_text();
         format!(
             "user {}: remote velocity age in ticks {{{}}}; VE force held (an earlier tick's \
              force applied, this tick's not yet arrived) on {} of {} ticks{}",
             self.user,
-            ages.join(", "),
+            ages,
             self.c_held_ticks,
             self.ticks,
             if self.playout_late_ticks > 0 {
@@ -283,6 +279,52 @@ impl EffectiveDelay {
         )
     }
 }
+
+impl EffectiveDelay {
+    /// The age histogram as text: every age when there are at most
+    /// [`AGES_SHOWN`], otherwise the [`AGES_SHOWN`] most common ones and a summary of
+    /// the rest (an outage gives one tick at each of hundreds of ages; `check.json`
+    /// keeps them all).
+    fn ages_text(&self) -> String {
+        let text = |v: &[(&AgeKey, &u64)]| {
+            v.iter()
+                .map(|(k, n)| format!("{k}: {n}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let all: Vec<(&AgeKey, &u64)> = self.xj_age_ticks.iter().collect();
+        if all.len() <= AGES_SHOWN {
+            return text(&all);
+        }
+        // The most common ages by count, in age order, then "none" (ticks before the
+        // first sample) if any, then the rest as one range.
+        let mut ticks: Vec<(&AgeKey, &u64)> = all
+            .iter()
+            .copied()
+            .filter(|(k, _)| matches!(k, AgeKey::Ticks(_)))
+            .collect();
+        ticks.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
+        let (shown, rest) = ticks.split_at(AGES_SHOWN.min(ticks.len()));
+        let mut shown = shown.to_vec();
+        shown.sort_by(|a, b| a.0.cmp(b.0));
+        shown.extend(all.iter().copied().filter(|(k, _)| **k == AgeKey::None));
+        let (Some(lo), Some(hi)) = (
+            rest.iter().map(|(k, _)| *k).min(),
+            rest.iter().map(|(k, _)| *k).max(),
+        ) else {
+            return text(&shown);
+        };
+        let n: u64 = rest.iter().map(|(_, v)| **v).sum();
+        format!(
+            "{}, and {} other ages ({lo} to {hi}) on {n} ticks",
+            text(&shown),
+            rest.len()
+        )
+    }
+}
+
+/// Ages printed one by one in `check`'s delay line before the rest is summarised.
+const AGES_SHOWN: usize = 8;
 
 /// Reads one recorded file; a missing or unreadable file is no rows plus a reason.
 fn read_or_reason<T>(
@@ -674,6 +716,35 @@ pub fn run(a: &CheckArgs) -> Result<std::process::ExitCode> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn delay(ages: &[(AgeKey, u64)]) -> EffectiveDelay {
+        EffectiveDelay {
+            user: 1,
+            xj_age_ticks: ages.iter().copied().collect(),
+            c_held_ticks: 0,
+            ticks: ages.iter().map(|(_, v)| v).sum(),
+            playout_late_ticks: 0,
+        }
+    }
+
+    #[test]
+    fn a_few_ages_are_all_printed_an_outage_tail_is_summarised() {
+        let few = delay(&[
+            (AgeKey::Ticks(1), 990),
+            (AgeKey::Ticks(2), 9),
+            (AgeKey::None, 1),
+        ]);
+        assert_eq!(few.ages_text(), "1: 990, 2: 9, none: 1");
+        // An outage: one tick at each age 2..=301 beside 2695 ticks at age 1.
+        let mut ages = vec![(AgeKey::Ticks(1), 2695), (AgeKey::None, 1)];
+        ages.extend((2..=301).map(|a| (AgeKey::Ticks(a), 1)));
+        let t = delay(&ages).ages_text();
+        assert_eq!(
+            t,
+            "1: 2695, 2: 1, 3: 1, 4: 1, 5: 1, 6: 1, 7: 1, 8: 1, none: 1, \
+             and 293 other ages (9 to 301) on 293 ticks"
+        );
+    }
 
     fn rows(late_us: &[f64]) -> Vec<UserRow> {
         late_us

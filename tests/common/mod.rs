@@ -6,8 +6,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// The hapticnet binary under test.
-pub fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_hapticnet")
+/// The `hapticnet` binary under test. `HNET_BIN` runs another build (an older one,
+/// to measure a change against it) with the same tests.
+pub fn bin() -> String {
+    std::env::var("HNET_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_hapticnet").to_string())
 }
 
 /// A fresh scratch directory for test `name` (removed first if it exists).

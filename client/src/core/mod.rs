@@ -33,6 +33,13 @@
 //! force at the hand by 6.6 N in one tick; with a threshold of 10 VE ticks, bursts of
 //! 3 to 6 ticks still stepped it by up to 3.5 N.)
 //!
+//! **Coupling hold.** A tick that follows a stale one does not step the virtual
+//! coupling (`FLAG_COUPLING_HELD`): while the partner's data has stopped, the device
+//! moves under the hand with its force faded, and a coupling that kept integrating
+//! `X_i − X_j` against the frozen partner stretched to 13–16 N in a 300 ms stall and
+//! handed that energy to the VE when the data returned. The decision is the previous
+//! tick's recorded `FLAG_STALE`, so it is known before the coupling runs.
+//!
 //! **Liveness.** In real time a server heard from (any datagram) more than
 //! `server_timeout_us` ago is gone: the run ends early (exit 3). Time the client
 //! itself spent stopped is not the server's silence: a resync restarts the count.
@@ -93,6 +100,8 @@ pub struct ClientCore {
     /// When the server was last heard from, or the client last resumed, µs.
     heard_at_us: u64,
     resyncs: u64,
+    /// The last [`ClientCore::freshness`] decision was stale.
+    last_stale: bool,
 }
 
 impl ClientCore {
@@ -105,6 +114,7 @@ impl ClientCore {
             fresh_tick: 0,
             heard_at_us: now_us,
             resyncs: 0,
+            last_stale: false,
         }
     }
 
@@ -147,7 +157,7 @@ impl ClientCore {
             self.fresh_at_us = now_us;
             self.fresh_tick = n;
         }
-        if self.cfg.realtime {
+        let f = if self.cfg.realtime {
             Freshness {
                 stale: now_us.saturating_sub(self.fresh_at_us) >= self.cfg.trip_us,
                 rebase: gap.is_some_and(|g| g >= REBASE_GAP_TICKS),
@@ -157,7 +167,15 @@ impl ClientCore {
                 stale: n.saturating_sub(self.fresh_tick) >= self.cfg.trip_ticks,
                 rebase: false,
             }
-        }
+        };
+        self.last_stale = f.stale;
+        f
+    }
+
+    /// Whether the next tick holds its virtual coupling (`FLAG_COUPLING_HELD`): the
+    /// last tick run was stale (see the module docs).
+    pub fn hold_coupling(&self) -> bool {
+        self.last_stale
     }
 
     /// [`ClientCore::freshness`]'s stale decision alone.

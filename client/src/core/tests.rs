@@ -138,3 +138,19 @@ fn a_skipped_ve_tick_or_a_late_first_force_is_a_discontinuity_flowing_data_is_no
     let mut l = lockstep();
     assert!(!l.freshness(0, Some(500), 0).rebase);
 }
+
+#[test]
+fn the_coupling_holds_on_the_tick_after_a_stale_one_and_resumes_with_fresh_data() {
+    let mut c = rt();
+    assert!(!c.hold_coupling());
+    assert!(!c.stale(0, Some(0), 0));
+    assert!(!c.hold_coupling());
+    // 50 ms on the wall clock without a newer VE force: stale, and the next tick holds.
+    assert!(c.stale(50, Some(0), 50 * MS));
+    assert!(c.hold_coupling());
+    assert!(c.stale(51, Some(0), 51 * MS));
+    assert!(c.hold_coupling());
+    // Fresh data: the next tick steps the coupling again.
+    assert!(!c.stale(52, Some(51), 52 * MS));
+    assert!(!c.hold_coupling());
+}

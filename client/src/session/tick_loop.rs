@@ -174,7 +174,14 @@ pub(super) fn run_loop(
         if used_xj_tick != n.checked_sub(nominal as u64) {
             flags |= FLAG_XJ_HELD;
         }
-        let (o, y) = me.couple(cfg, x, xj);
+        // After a stale tick the coupling holds instead of integrating against the
+        // stopped partner (the core's decision, recorded for the replay).
+        let (o, y) = if core.hold_coupling() {
+            flags |= FLAG_COUPLING_HELD;
+            me.hold_coupling()
+        } else {
+            me.couple(cfg, x, xj)
+        };
         let up = Uplink { x, y, flags: 0 };
         let _ = tx.try_send((n, Message::Uplink(up)));
         // Wait for this tick's VE force. In lockstep a lost datagram would stall the

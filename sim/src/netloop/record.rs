@@ -45,6 +45,11 @@ pub const FLAG_STALE: u32 = 1 << 10;
 pub const FLAG_Y1_STALE: u32 = 1 << 11;
 /// Server row: as [`FLAG_Y1_STALE`] for user 2.
 pub const FLAG_Y2_STALE: u32 = 1 << 12;
+/// User row: the virtual coupling was held at this tick (`O`, `Y` are the previous
+/// tick's; its state did not change) because the previous tick's VE force was stale
+/// ([`FLAG_STALE`]): the coupling does not integrate the device's motion against a
+/// partner whose data has stopped, so no stretch (energy) builds up over an outage.
+pub const FLAG_COUPLING_HELD: u32 = 1 << 13;
 
 /// One user's view of one tick. Forces in N, velocities in m/s.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

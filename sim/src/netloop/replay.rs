@@ -7,9 +7,10 @@
 use super::config::{ConfigError, LoopConfig};
 use super::offline::Trajectory;
 use super::record::{
-    ServerRow, UserRow, FLAG_RESYNC, FLAG_SKIPPED, FLAG_STALE, FLAG_Y1_STALE, FLAG_Y2_STALE,
+    ServerRow, UserRow, FLAG_COUPLING_HELD, FLAG_RESYNC, FLAG_SKIPPED, FLAG_STALE, FLAG_Y1_STALE,
+    FLAG_Y2_STALE,
 };
-use super::server_step::{ve_step, VeState};
+use super::server_step::{ve_hold, ve_step, VeState};
 use super::user::UserSide;
 use super::watchdog::{ForceWatchdog, WatchdogConfig};
 
@@ -22,8 +23,9 @@ pub struct UserTickSchedule {
     pub c_tick: Option<u64>,
     /// The recorded flags that drive the replay: [`FLAG_SKIPPED`] (the client did not
     /// run the tick: the device held the last applied force, the coupling held),
-    /// [`FLAG_RESYNC`] (the watchdog slews from the held force) and [`FLAG_STALE`]
-    /// (the watchdog's wall-clock trip decision). 0 in the nominal schedule.
+    /// [`FLAG_RESYNC`] (the watchdog slews from the held force), [`FLAG_STALE`]
+    /// (the watchdog's wall-clock trip decision) and [`FLAG_COUPLING_HELD`] (the
+    /// coupling held after a stale tick). 0 in the nominal schedule.
     pub flags: u32,
 }
 
@@ -34,7 +36,8 @@ pub struct ServerTickSchedule {
     pub y1_tick: Option<u64>,
     /// Client tick of `Y_2` used.
     pub y2_tick: Option<u64>,
-    /// The recorded hold/fade decisions: [`FLAG_Y1_STALE`], [`FLAG_Y2_STALE`].
+    /// The recorded hold/fade decisions: [`FLAG_Y1_STALE`], [`FLAG_Y2_STALE`]; with
+    /// either, the VE is held ([`ve_hold`]).
     pub flags: u32,
 }
 
@@ -75,7 +78,7 @@ impl Schedule {
                 .map(|r| UserTickSchedule {
                     xj_tick: r.xj_tick,
                     c_tick: r.c_tick,
-                    flags: r.flags & (FLAG_SKIPPED | FLAG_RESYNC | FLAG_STALE),
+                    flags: r.flags & (FLAG_SKIPPED | FLAG_RESYNC | FLAG_STALE | FLAG_COUPLING_HELD),
                 })
                 .collect()
         };
@@ -141,7 +144,9 @@ pub fn replay(cfg: &LoopConfig, sched: &Schedule) -> Result<Trajectory, ReplayEr
 /// replays exactly. Skipped ticks (`FLAG_SKIPPED`) hold the last applied force on the
 /// device and the coupling's previous output. The server's hold/fade of a silent
 /// user's `Y` (`FLAG_Y1_STALE`, `FLAG_Y2_STALE`) runs the same state machine at the
-/// default ramp and step bound; without those flags it passes `Y` through bit for bit.
+/// default ramp and step bound, and the VE is held on those ticks; without those flags
+/// it passes `Y` through bit for bit. A held coupling (`FLAG_COUPLING_HELD`) keeps its
+/// previous output, as on a skipped tick.
 pub fn replay_with_watchdog(
     cfg: &LoopConfig,
     sched: &Schedule,
@@ -175,9 +180,8 @@ pub fn replay_with_watchdog(
         let mut y = [[0.0; 3]; 2];
         for i in 0..2 {
             let j = 1 - i;
-            if sched.users[i][idx].flags & FLAG_SKIPPED != 0 {
-                let cs = users[i].coupling_state();
-                (o[i], y[i]) = (cs.o_prev, cs.y_prev);
+            if sched.users[i][idx].flags & (FLAG_SKIPPED | FLAG_COUPLING_HELD) != 0 {
+                (o[i], y[i]) = users[i].hold_coupling();
                 hy[i].push(y[i]);
                 continue;
             }
@@ -196,7 +200,11 @@ pub fn replay_with_watchdog(
         let y2 = fades[1]
             .apply_stale(ss.flags & FLAG_Y2_STALE != 0, y2)
             .force;
-        let (c1, _c2, v) = ve_step(&mut ve, &cfg.ve, t, y1, y2);
+        let (c1, _c2, v) = if ss.flags & (FLAG_Y1_STALE | FLAG_Y2_STALE) != 0 {
+            ve_hold(&ve, &cfg.ve)
+        } else {
+            ve_step(&mut ve, &cfg.ve, t, y1, y2)
+        };
         hc1.push(c1);
         tr.server.push(ServerRow {
             tick: n,
@@ -339,6 +347,31 @@ mod tests {
         }
         assert_eq!(tr.server[299].y2, [0.0; 3]);
         assert_ne!(off.server[299].y2, [0.0; 3]);
+        // The VE is held on the flagged ticks: V stops where it was at tick 49 and
+        // C_1 is the spring's k·V; the nominal run's V moves on.
+        for r in &tr.server[50..] {
+            assert_eq!(r.v, tr.server[49].v);
+            assert_eq!(r.c1[0], cfg().ve.k * r.v[0]);
+        }
+        assert_ne!(off.server[299].v, off.server[49].v);
+    }
+
+    #[test]
+    fn a_held_coupling_keeps_its_output_and_resumes_from_it() {
+        let mut s = Schedule::nominal(&cfg(), 300);
+        for n in 100..200 {
+            s.users[0][n].flags = FLAG_COUPLING_HELD;
+        }
+        let tr = replay(&cfg(), &s).unwrap();
+        let off = replay(&cfg(), &Schedule::nominal(&cfg(), 300)).unwrap();
+        assert_eq!(tr.user1[99], off.user1[99]);
+        for r in &tr.user1[100..200] {
+            assert_eq!((r.o, r.y), (tr.user1[99].o, tr.user1[99].y));
+        }
+        // Without the flag the coupling moves: the decision is the flag's.
+        assert_ne!(off.user1[150].y, off.user1[99].y);
+        // After the hold the coupling steps again, from the held state.
+        assert_ne!(tr.user1[200].y, tr.user1[199].y);
     }
 
     /// The thesis-analysis loop (T = 0.01 s, k = 30, Ke = 1, be = 14.8, d = 1).

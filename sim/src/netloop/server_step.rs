@@ -38,6 +38,19 @@ pub fn ve_step(
     (c1, c2, v)
 }
 
+/// A VE tick at which the VE is held (a user is silent, real time): the state does
+/// not change, `V_1[n] = V_1[n−1]`, and the force is the spring's alone,
+/// `C_1[n] = k·V_1[n]` (the damper sees no motion), `C_2[n] = −C_1[n]`. The VE does
+/// not integrate the live user's `Y` against a partner whose data has stopped: a
+/// 300 ms client stall otherwise drove the VE to 1.3–7.7 m/s and `C_1` to 13–77 N
+/// (`docs/security.md`). Returns `(C_1[n], C_2[n], V_1[n])`.
+#[inline(always)]
+pub fn ve_hold(state: &VeState, ve: &Ve) -> ([f64; 3], [f64; 3], [f64; 3]) {
+    let v = state.v_prev;
+    let c1 = v.map(|va| ve.k * va);
+    (c1, c1.map(|c| -c), v)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -54,6 +67,24 @@ mod tests {
             assert_eq!(c1[0], 2.0 * v[0]);
             assert_eq!(c2[0], -c1[0]);
         }
+    }
+
+    #[test]
+    fn a_held_ve_keeps_its_state_and_renders_the_spring() {
+        let mut s = VeState::default();
+        let ve = Ve { k: 10.0, b: 3.0 };
+        for _ in 0..5 {
+            ve_step(&mut s, &ve, 0.01, [2.0, 0.0, 0.0], [0.5, 0.0, 0.0]);
+        }
+        let before = s;
+        let (c1, c2, v) = ve_hold(&s, &ve);
+        assert_eq!(s, before);
+        assert_eq!(v, before.v_prev);
+        assert_eq!(c1[0], 10.0 * v[0]);
+        assert_eq!(c2[0], -c1[0]);
+        // A held tick then a step: the integrator resumes from the held state.
+        let (_, _, v2) = ve_step(&mut s, &ve, 0.01, [2.0, 0.0, 0.0], [0.5, 0.0, 0.0]);
+        assert!(v2[0] > v[0]);
     }
 
     #[test]

@@ -80,6 +80,13 @@ impl UserSide {
         )
     }
 
+    /// Steps 2-3 held ([`super::record::FLAG_COUPLING_HELD`], and skipped ticks): the
+    /// coupling does not run; returns the previous `(O_i, Y_i)`.
+    #[inline(always)]
+    pub fn hold_coupling(&self) -> ([f64; 3], [f64; 3]) {
+        (self.coupling.o_prev, self.coupling.y_prev)
+    }
+
     /// Step 6 at tick `n` with the VE force `c` (N): `Ks·(R − C)`, clamped, held on the
     /// device for one tick.
     #[inline(always)]

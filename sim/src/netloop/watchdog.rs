@@ -43,10 +43,12 @@ pub struct WatchdogConfig {
 
 /// Default trip time: 50 ms without data.
 pub const DEFAULT_TRIP_MS: f64 = 50.0;
-/// Default ramp time to zero: 50 ms, so that trip plus ramp stay within 100 ms of the
-/// last fresh datum for any force up to 5 N (at the 0.1 N step bound). It was 100 ms,
-/// and a killed partner's force reached zero only 150 ms after its last datum.
-pub const DEFAULT_RAMP_MS: f64 = 50.0;
+/// Default ramp time to zero: 40 ms, so that trip plus ramp (90 ms) stay within 100 ms
+/// of the last fresh datum for any force up to 4 N (at the 0.1 N step bound), with
+/// 10 ms to spare for a loop that runs late (the trip is a wall-clock decision, the
+/// ramp a count of ticks). At 50 ms a killed partner's force reached zero 93–109 ticks
+/// after its last datum on this VM, at 100 ms (the first default) 150.
+pub const DEFAULT_RAMP_MS: f64 = 40.0;
 /// Default largest force step per tick, N.
 pub const DEFAULT_MAX_STEP_N: f64 = 0.1;
 
@@ -434,9 +436,9 @@ mod tests {
     #[test]
     fn from_ms_rounds_up_to_whole_ticks() {
         let c = WatchdogConfig::default_for(0.001);
-        assert_eq!((c.trip_ticks, c.ramp_ticks), (50, 50));
+        assert_eq!((c.trip_ticks, c.ramp_ticks), (50, 40));
         let c = WatchdogConfig::default_for(0.01);
-        assert_eq!((c.trip_ticks, c.ramp_ticks), (5, 5));
+        assert_eq!((c.trip_ticks, c.ramp_ticks), (5, 4));
         assert_eq!(
             WatchdogConfig::from_ms(0.001, 0.0, 0.0, f64::NAN).trip_ticks,
             1
