@@ -5,11 +5,13 @@
 //! seconds apart on the same machine is what the figures are judged by. Each group
 //! lives in its own submodule: [`jury`] (Jury map vs numpy), [`sim_loop`] (offline
 //! ticks/s vs a hand-inlined loop), [`codec`] (encode/decode vs memcpy), [`net`]
-//! (lockstep RTT vs plain UDP ping-pong) and [`rt`] (pacer lateness vs busy spin).
+//! (lockstep RTT vs plain UDP ping-pong), [`rt`] (pacer lateness vs busy spin) and
+//! [`live`] (the clients' lateness with and without `run --live`).
 
 mod codec;
 mod jury;
 mod jury_delay;
+mod live;
 mod net;
 pub(crate) use net::pct;
 mod rt;
@@ -28,7 +30,7 @@ pub struct BenchArgs {
     /// Print one JSON object keyed by figure name instead of the table.
     #[arg(long)]
     pub json: bool,
-    /// Comma-separated groups to run (jury, sim, codec, net, rt); default all.
+    /// Comma-separated groups to run (jury, sim, codec, net, rt, live); default all.
     #[arg(long)]
     pub only: Option<String>,
     /// Python interpreter for the numpy baselines.
@@ -189,7 +191,7 @@ fn print_table(figs: &[Figure]) {
     }
 }
 
-const GROUPS: [&str; 5] = ["jury", "sim", "codec", "net", "rt"];
+const GROUPS: [&str; 6] = ["jury", "sim", "codec", "net", "rt", "live"];
 
 /// Runs `bench`.
 pub fn run(a: &BenchArgs) -> Result<std::process::ExitCode> {
@@ -217,6 +219,7 @@ pub fn run(a: &BenchArgs) -> Result<std::process::ExitCode> {
             "codec" => codec::run(&ctx)?,
             "net" => net::run(&ctx)?,
             "rt" => rt::run(&ctx)?,
+            "live" => live::run(&ctx)?,
             o => bail!("unknown group {o}"),
         };
         if !a.json {
