@@ -27,11 +27,20 @@ const GAMMA2: f64 = 2.0 * U / (1.0 - 2.0 * U);
 
 /// Certain comparison `p > q` (both ≥ 0) with entry error `e`: Some(true/false), or
 /// None when uncertain or within the relative tolerance `tol`.
+///
+/// The maxima are plain selects, not `f64::max` (whose NaN rule costs a few
+/// instructions at every level of every point of a map): a NaN anywhere makes a
+/// comparison below false, and the answer None, either way.
 #[inline]
 fn certain(p: f64, q: f64, e: f64, tol: f64) -> Option<bool> {
-    let big = p.max(q);
+    let big = if p > q { p } else { q };
+    let floor = if big > f64::MIN_POSITIVE {
+        big
+    } else {
+        f64::MIN_POSITIVE
+    };
     let gap = (p - q).abs();
-    if gap > 2.0 * e + 2.0 * U * big && gap > tol * big.max(f64::MIN_POSITIVE) {
+    if gap > 2.0 * e + 2.0 * U * big && gap > tol * floor {
         Some(p > q)
     } else {
         None
@@ -46,13 +55,15 @@ pub fn jury_verdict_checked(asc: &[f64], tol: f64) -> Option<Verdict> {
     while len > 1 && asc[len - 1] == 0.0 {
         len -= 1;
     }
-    if len == 0 || asc[..len].iter().any(|c| !c.is_finite()) {
+    if len == 0 {
         return None;
     }
     let n = len - 1;
     if n > MAX_CHECKED_DEGREE {
         return None;
     }
+    // A NaN or ±inf coefficient makes the first row's norm non-finite: `core`
+    // refuses it there (one pass over the coefficients, not two).
     let asc = &asc[..len];
     dispatch::<false>(asc, n, tol, 1.0)
 }
@@ -81,7 +92,8 @@ pub fn jury_verdict_checked_scaled(asc: &[f64], r: f64) -> Option<Verdict> {
 #[inline(always)]
 fn dispatch<const SCALED: bool>(asc: &[f64], n: usize, tol: f64, r: f64) -> Option<Verdict> {
     match n {
-        0 => Some(Verdict::Stable),
+        // A nonzero constant has no zeros (a non-finite one decides nothing).
+        0 => asc[0].is_finite().then_some(Verdict::Stable),
         1 => core::<2, SCALED>(asc, n, tol, r),
         2 => core::<3, SCALED>(asc, n, tol, r),
         3 => core::<4, SCALED>(asc, n, tol, r),
@@ -123,9 +135,16 @@ fn core<const CAP: usize, const SCALED: bool>(
         row[i] = b;
         rev[n - i] = b;
         norm += b.abs();
-        big = big.max(b.abs());
+        // A select, as in `certain` (a NaN is refused below through `norm`).
+        if b.abs() > big {
+            big = b.abs();
+        }
         d1 += b;
         dm1 += if i % 2 == 0 { b } else { -b };
+    }
+    if !norm.is_finite() {
+        // A NaN or ±inf coefficient (or a sum of finite ones that overflows).
+        return None;
     }
     if n % 2 == 1 {
         dm1 = -dm1;
@@ -218,6 +237,11 @@ mod tests {
         );
         // A root at z = 1: D(1) = 0, undecidable by the table.
         assert_eq!(jury_verdict_checked(&from_real_roots(&[0.5, 1.0]), t), None);
+        // Not finite: no answer, at any degree.
+        assert_eq!(jury_verdict_checked(&[f64::NAN], t), None);
+        assert_eq!(jury_verdict_checked(&[0.5, f64::INFINITY, 1.0], t), None);
+        assert_eq!(jury_verdict_checked(&[0.5, f64::NAN, 1.0], t), None);
+        assert_eq!(jury_verdict_checked(&[f64::MAX, f64::MAX, 1.0], t), None);
         // Degree above the stack rows.
         assert_eq!(jury_verdict_checked(&from_real_roots(&[0.5; 64]), t), None);
         // Scaled: the root at 1 is outside radius 1 − 1e-9 and inside 1 + 1e-9.
