@@ -246,3 +246,77 @@ fn keep_summary_leaves_small_run_directories_and_keep_all_the_recordings() {
         let _ = std::fs::remove_dir_all(&d);
     }
 }
+
+/// The columns of `sweep.csv` by name, for run `row`.
+fn sweep_row(dir: &std::path::Path, row: usize) -> std::collections::HashMap<String, String> {
+    let mut r = csv::Reader::from_path(dir.join("sweep.csv")).unwrap();
+    let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let rec = r.records().nth(row).unwrap().unwrap();
+    h.into_iter().zip(rec.iter().map(String::from)).collect()
+}
+
+/// `sweep --uplink-ticks/--downlink-ticks` (issue #14): every run gets the server's
+/// force-path delay lines, and is predicted with them. At `run`'s design (k = 10,
+/// Ke = 1300, be = 33, T = 1 ms, d = 1) u = w = 2 is stable and u = w = 3 is not; each
+/// sweep's one run is predicted, observed and checked on its own side. In real time
+/// the flags are refused before the first run (the network is the force path there).
+#[test]
+fn a_sweep_runs_and_predicts_its_force_path_delays() {
+    let base = [
+        "sweep",
+        "--mode",
+        "lockstep",
+        "--period",
+        "0.001",
+        "--k",
+        "10",
+        "--ke",
+        "1300",
+        "--be",
+        "33",
+        "--delay",
+        "1",
+        "--duration",
+        "3",
+    ];
+    for (ticks, predicted, observed) in [
+        ("2", "stable", "converging"),
+        ("3", "unstable", "diverging"),
+    ] {
+        let dir = tmp(&format!("sweep-force-path-{ticks}"));
+        let mut args = base.to_vec();
+        args.extend(["--uplink-ticks", ticks, "--downlink-ticks", ticks]);
+        let text = run_ok(&args, &dir);
+        let row = sweep_row(&dir, 0);
+        assert_eq!(row["predicted"], predicted, "{text}");
+        assert_eq!(row["observed"], observed, "{text}");
+        assert_eq!(row["agree"], "true", "{text}");
+        assert_eq!(row["replay_holds"], "true", "{text}");
+        assert_eq!(row["uplink_ticks"], format!("{ticks},{ticks}"));
+        assert_eq!(row["downlink_ticks"], format!("{ticks},{ticks}"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    // Without the force path the same run is predicted stable: the delay lines, not
+    // the config, made the u = w = 3 run unstable.
+    let dir = tmp("sweep-force-path-0");
+    let text = run_ok(&base, &dir);
+    assert_eq!(sweep_row(&dir, 0)["predicted"], "stable", "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+    // Real time: refused before anything runs.
+    let dir = tmp("sweep-force-path-rt");
+    let (err, code) = refused(
+        &[
+            "sweep",
+            "--mode",
+            "realtime",
+            "--uplink-ticks",
+            "2",
+            "--duration",
+            "2",
+        ],
+        &dir,
+    );
+    assert_ne!(code, Some(0), "{err}");
+    assert!(err.contains("lockstep"), "{err}");
+    assert!(!dir.join("runs").exists(), "nothing may run");
+}

@@ -153,6 +153,8 @@ mod tests {
             playout: None,
             netem_up: up.map(String::from),
             netem_down: None,
+            uplink_ticks: [0, 0],
+            downlink_ticks: [0, 0],
             profile1: None,
             profile2: None,
             repeat: 0,

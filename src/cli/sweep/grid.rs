@@ -97,6 +97,12 @@ pub struct SweepFile {
     pub tick_jitter: Option<Vec<String>>,
     /// Playout delay D, ticks (applies to every jittered run).
     pub playout: Option<u32>,
+    /// Force-path uplink delays `[u1, u2]`, ticks (lockstep; every run). As
+    /// `run --uplink-ticks`.
+    pub uplink_ticks: Option<[usize; 2]>,
+    /// Force-path downlink delays `[w1, w2]`, ticks (lockstep; every run). As
+    /// `run --downlink-ticks`.
+    pub downlink_ticks: Option<[usize; 2]>,
     /// netem specs for both clients' uplinks ("" for none).
     pub netem_up: Option<Vec<String>>,
     /// netem specs for both clients' downlinks ("" for none).
@@ -158,6 +164,10 @@ pub struct RunSpec {
     pub netem_up: Option<String>,
     /// netem spec of the downlinks, if any.
     pub netem_down: Option<String>,
+    /// Force-path uplink delays `[u1, u2]`, ticks (lockstep).
+    pub uplink_ticks: [usize; 2],
+    /// Force-path downlink delays `[w1, w2]`, ticks (lockstep).
+    pub downlink_ticks: [usize; 2],
     /// User 1's human force profile, if not `run`'s default.
     pub profile1: Option<String>,
     /// User 2's human force profile, if not `run`'s default.
@@ -203,6 +213,14 @@ impl RunSpec {
         }
         if let Some(n) = &self.netem_up {
             f.push(format!("--netem-up={n}"));
+        }
+        for (name, [a, b]) in [
+            ("--uplink-ticks", self.uplink_ticks),
+            ("--downlink-ticks", self.downlink_ticks),
+        ] {
+            if [a, b] != [0, 0] {
+                f.push(format!("{name}={a},{b}"));
+            }
         }
         if let Some(n) = &self.netem_down {
             f.push(format!("--netem-down={n}"));
@@ -260,6 +278,8 @@ impl RunSpec {
             });
         }
         let mut c = c.prediction_config();
+        c.uplink = self.uplink_ticks;
+        c.downlink = self.downlink_ticks;
         let fp = crate::cli::netem_delay::from_netem(
             [[self.netem_up.as_deref(), self.netem_down.as_deref()]; 2],
             self.period,
@@ -284,6 +304,9 @@ impl RunSpec {
             self.b,
             1.0,
         );
+        let mut c = c;
+        c.uplink = self.uplink_ticks;
+        c.downlink = self.downlink_ticks;
         c.validate()?;
         Ok(c)
     }
@@ -407,6 +430,11 @@ pub fn expand(
     for &d in &ds {
         anyhow::ensure!(d >= 1.0 && d.fract() == 0.0, "delay {d}: whole ticks >= 1");
     }
+    let force_path = crate::cli::force_path_args::ForcePathArgs {
+        uplink_ticks: f.uplink_ticks,
+        downlink_ticks: f.downlink_ticks,
+    };
+    force_path.check_mode(&mode)?;
     let mut runs = Vec::new();
     // Odometer over the axes (the last index varies fastest).
     let dims: Vec<usize> = sizes.iter().map(|(_, n)| *n).collect();
@@ -429,6 +457,8 @@ pub fn expand(
             playout: j.as_ref().and(f.playout),
             netem_up: ups[ix[6]].clone(),
             netem_down: downs[ix[7]].clone(),
+            uplink_ticks: f.uplink_ticks.unwrap_or([0, 0]),
+            downlink_ticks: f.downlink_ticks.unwrap_or([0, 0]),
             profile1: prof.as_ref().map(|p| p.0.clone()),
             profile2: prof.as_ref().map(|p| p.1.clone()),
             repeat: ix[11] as u32,

@@ -89,6 +89,10 @@ pub struct SweepArgs {
     /// everything). Default: all up to 20 runs, summary above.
     #[arg(long)]
     pub keep: Option<String>,
+    /// Force-path delays of every run (lockstep: the server's delay lines, as `run
+    /// --uplink-ticks/--downlink-ticks`; each run's prediction includes them).
+    #[command(flatten)]
+    pub force_path: crate::cli::force_path_args::ForcePathArgs,
     /// Output directory.
     #[arg(long, default_value = "sweeps/latest")]
     pub out: PathBuf,
@@ -286,6 +290,12 @@ fn merged(a: &SweepArgs) -> Result<SweepFile> {
     }
     if a.keep.is_some() {
         f.keep = a.keep.clone();
+    }
+    if a.force_path.uplink_ticks.is_some() {
+        f.uplink_ticks = a.force_path.uplink_ticks;
+    }
+    if a.force_path.downlink_ticks.is_some() {
+        f.downlink_ticks = a.force_path.downlink_ticks;
     }
     Ok(f)
 }
@@ -617,6 +627,8 @@ mod tests {
             playout: None,
             netem_up: None,
             netem_down: None,
+            uplink_ticks: [0, 0],
+            downlink_ticks: [0, 0],
             profile1: profile1.map(String::from),
             profile2: None,
             repeat: 0,

@@ -16,7 +16,8 @@ fn csv(out: &Path, rs: &[RunResult]) -> Result<()> {
         w,
         "index,mode,period_s,k,b,ke,be,delay,tick_jitter,playout,netem_up,netem_down,duration_s,predicted,rho,observed,agree,replay_holds,dir,error,complete,status,\
          plant,profile1,profile2,repeat,seed,netem_seed,tau_predicted_s,rho_observed,tau_observed_s,\
-         delay_mean_u1_ticks,delay_mean_u2_ticks,held_fraction_u1,held_fraction_u2,miss_rate,recording"
+         delay_mean_u1_ticks,delay_mean_u2_ticks,held_fraction_u1,held_fraction_u2,miss_rate,recording,\
+         uplink_ticks,downlink_ticks"
     )?;
     let f = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
     for r in rs {
@@ -25,7 +26,7 @@ fn csv(out: &Path, rs: &[RunResult]) -> Result<()> {
             |o: &Option<String>| format!("\"{}\"", o.clone().unwrap_or_default().replace('"', "'"));
         writeln!(
             w,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{},{}\",\"{},{}\"",
             s.index,
             s.mode,
             s.period,
@@ -63,6 +64,10 @@ fn csv(out: &Path, rs: &[RunResult]) -> Result<()> {
             f(r.held_fraction[1]),
             f(r.miss_rate),
             if r.recording_kept { "kept" } else { "summary" },
+            s.uplink_ticks[0],
+            s.uplink_ticks[1],
+            s.downlink_ticks[0],
+            s.downlink_ticks[1],
         )?;
     }
     w.flush()?;
