@@ -127,6 +127,42 @@ fn unstable_complete_run_diverges_and_agrees() {
     let r = run(&a, &dir);
     labels("unstable", &r, "diverging", Some(true), true, 0);
     assert!(r.1["observed"]["growth_factor"].as_f64().unwrap() >= 2.0);
+    // Never saturated (0.1 N inputs): its rate is held against the realized one, and
+    // matches it (observed 1.003235 against 1.003246 per tick).
+    let axis = &r.1["axes"][0];
+    assert!(axis["rate_saturated_at_tick"].is_null(), "{}", r.2);
+    assert_eq!(axis["rate_check"]["matches"], true, "{}", r.2);
+}
+
+/// The flagship's run 0019 (k = 30, Ke = 1, be = 15.4, d = 1, 830 ticks): predicted
+/// unstable (ρ = 1.01212), it diverges, and the force saturates at tick 185. Past the
+/// clamp the loop is not the linear one, and its envelope grows at 1.01363/tick; the
+/// rate tolerance called that inconsistent with the linear loop and the run
+/// "disagreed" (3 of the flagship's 63 runs). The rate is not held against the linear
+/// loop's where the force saturated: the run agrees, and says why the rate was not
+/// judged. (An unsaturated run's rate is still judged:
+/// `unstable_complete_run_diverges_and_agrees`, and the rate-tolerance unit tests.)
+#[test]
+fn a_saturated_unstable_run_agrees_without_judging_its_rate() {
+    let dir = tmp("corpus-saturated");
+    let mut a = K30.to_vec();
+    a.extend([
+        "15.4",
+        "--allow-unstable",
+        "--po-threshold=inf",
+        "--duration",
+        "8.3",
+    ]);
+    let r = run(&a, &dir);
+    labels("saturated", &r, "diverging", Some(true), true, 0);
+    let axis = &r.1["axes"][0];
+    assert!(axis["rate_saturated_at_tick"].as_u64().is_some(), "{}", r.2);
+    assert!(axis["rate_check"].is_null(), "{}", r.2);
+    assert!(
+        r.2.contains("not held against the realized rate"),
+        "{}",
+        r.2
+    );
 }
 
 /// The run: input from tick 300, the passivity observer stops it at tick

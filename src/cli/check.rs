@@ -182,8 +182,13 @@ pub struct AxisOutcome {
     /// Observed per-tick rate `exp(λ·T)` of the deciding fit (None if no fit).
     pub observed_rho_per_tick: Option<f64>,
     /// The observed rate held against the exact realized one, with its tolerance
-    /// (None: no fit, or the realized rate is an estimate or marginal).
+    /// (None: no fit, the realized rate is an estimate or marginal, or the force
+    /// saturated in the window: see `rate_saturated_at_tick`).
     pub rate_check: Option<sim::check::RateCheck>,
+    /// The first tick at which the force saturated (was clamped) inside the window
+    /// the class is decided on: the loop was not linear there, so its rate is not
+    /// held against the linear loop's (`sim::check::saturated_in_window`).
+    pub rate_saturated_at_tick: Option<u64>,
     /// This axis's agreement (None: undecided).
     pub agree: Option<bool>,
 }
@@ -518,6 +523,14 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
             .growth_rate_per_s
             .is_finite()
             .then(|| (observed.growth_rate_per_s * cfg.period_s).exp());
+        // The observed rate is held against the linear loop's only where the loop was
+        // linear: no saturated tick in the window the class is decided on.
+        let saturated_at = sim::check::saturated_in_window(
+            &clamped[..c.len().min(clamped.len())],
+            observed.window_start_tick,
+            observed.window_ticks,
+        );
+        let judged_rho = observed_rho.filter(|_| saturated_at.is_none());
         axes.push(AxisOutcome {
             axis: axis.suffix().to_string(),
             predicted: p.verdict,
@@ -527,9 +540,10 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
                 p.verdict,
                 rho_r,
                 observed.observed,
-                observed_rho,
+                judged_rho,
             ),
-            rate_check: sim::check::rate_check(rho_r, observed_rho),
+            rate_check: sim::check::rate_check(rho_r, judged_rho),
+            rate_saturated_at_tick: saturated_at,
             observed_rho_per_tick: observed_rho,
             realized,
             realized_error,
@@ -685,6 +699,12 @@ fn rates_line(tag: &str, a: &AxisOutcome, period_s: f64) -> String {
         (None, None) => "realized not computed".to_string(),
     };
     let observed = match (a.observed_rho_per_tick, &a.rate_check) {
+        (Some(r), _) if a.rate_saturated_at_tick.is_some() => format!(
+            "observed {r:.8}/tick ({}); not held against the realized rate: the force \
+             saturated at tick {} in the decided window, where the loop is not linear",
+            tau(r),
+            a.rate_saturated_at_tick.unwrap_or_default()
+        ),
         (Some(r), Some(c)) => format!("observed {r:.8}/tick ({}); {}", tau(r), c.describe()),
         (Some(r), None) => format!("observed {r:.8}/tick ({})", tau(r)),
         (None, _) => "observed: no fit".to_string(),

@@ -65,6 +65,29 @@ pub fn rate_check(realized_rho: Option<f64>, observed_rho: Option<f64>) -> Optio
     })
 }
 
+/// Whether an observed rate may be held against the realized one at all: only when
+/// the force never saturated in the input-free window `[start, start + ticks)` that
+/// the class is decided on. The realized rate is the linear loop's; a clamped tick
+/// makes the loop that ran nonlinear (the plant's input is cut while the coupling and
+/// the VE keep integrating), so a saturated run's envelope grows at a rate no mode of
+/// the linear loop has. Measured on the flagship: at be = 15.4, d = 1 the force
+/// saturated at tick 185 of 830 and the envelope then grew at 1.01363/tick against the
+/// linear loop's 1.01212 (ratio of logs 1.12), which the tolerance called
+/// inconsistent; 3 of the flagship's 63 runs disagreed that way. Returns the first
+/// clamped tick in the window, if any (None: the rate may be judged).
+pub fn saturated_in_window(clamped: &[bool], start: u64, ticks: u64) -> Option<u64> {
+    let a = usize::try_from(start)
+        .unwrap_or(usize::MAX)
+        .min(clamped.len());
+    let b = usize::try_from(start.saturating_add(ticks))
+        .unwrap_or(usize::MAX)
+        .min(clamped.len());
+    clamped[a..b]
+        .iter()
+        .position(|&c| c)
+        .map(|i| (a + i) as u64)
+}
+
 impl RateCheck {
     /// One phrase for the check's summary.
     pub fn describe(&self) -> String {
@@ -114,6 +137,23 @@ mod tests {
         let c = rate_check(Some(0.999330), Some(0.998756)).unwrap();
         assert!(c.consistent && !c.matches, "{c:?}");
         assert!(c.ratio > 1.5);
+    }
+
+    #[test]
+    fn only_a_clamp_inside_the_input_free_window_stops_the_rate_from_being_judged() {
+        let mut c = vec![false; 1000];
+        assert_eq!(saturated_in_window(&c, 300, 700), None);
+        // A clamp before the window (during the input's transient) does not count ...
+        c[100] = true;
+        assert_eq!(saturated_in_window(&c, 300, 700), None);
+        // ... one inside it does, and the first one is named.
+        c[650] = true;
+        c[900] = true;
+        assert_eq!(saturated_in_window(&c, 300, 700), Some(650));
+        // A window past the recording, or an empty one, has nothing clamped.
+        assert_eq!(saturated_in_window(&c, 2000, 10), None);
+        assert_eq!(saturated_in_window(&c, 650, 0), None);
+        assert_eq!(saturated_in_window(&c, u64::MAX, u64::MAX), None);
     }
 
     #[test]
