@@ -169,3 +169,104 @@ fn discrete_thesis_x_plant_and_d_at_1() {
     assert!((poles[0] - 0.990017).abs() < 5e-7 && (poles[1] - 0.048317).abs() < 5e-7);
     assert!((p.eval(1.0) - 5.6203873e-5).abs() < 1e-12);
 }
+
+/// The power series `Σ c_n z^{-n}` of `num(z)/den(z)` (descending coefficients,
+/// `deg num ≤ deg den`), first `n` terms: the sequence whose z-transform it is.
+fn series(num: &[f64], den: &[f64], n: usize) -> Vec<f64> {
+    let m = den.len() - 1;
+    let mut nn = vec![0.0; m + 1 - num.len()];
+    nn.extend_from_slice(num);
+    let mut c: Vec<f64> = Vec::with_capacity(n);
+    for i in 0..n {
+        let mut v = if i <= m { nn[i] } else { 0.0 };
+        for k in 1..=m.min(i) {
+            v -= den[k] * c[i - k];
+        }
+        c.push(v / den[0]);
+    }
+    c
+}
+
+/// (4-54), as printed: `C_1(z)` for the unit step `R_1 = z/(z − 1)` (and
+/// `R_2 = −R_1`) at k = 1, T = 0.01 s; `(num, den)` descending.
+fn thesis_4_54(ke: f64, be: f64) -> (Vec<f64>, Vec<f64>) {
+    let num = [
+        ke + 100.0 * be,
+        2.0 * ke + 100.0 * be,
+        ke - 100.0 * be,
+        -100.0 * be,
+        0.0,
+    ]
+    .map(|c| 0.175637 * c);
+    let den = [
+        0.25e5,
+        -0.75948e5 + 0.175637 * (100.0 * be + ke),
+        0.781126e5 + 0.1756371 * ke,
+        -0.35127e2 * be - 0.1756371 * ke - 0.2835e5,
+        -0.1756371 * ke + 0.119587e4,
+        17.563710 * be,
+    ];
+    (num.to_vec(), den.to_vec())
+}
+
+/// (4-54) is the loop's step response: `C_1(z) = z·Q(z) / ((z − 1)·P(z))`, with P the
+/// raw (4-51) and `Q = 2·Ks·k·T·((be + T·Ke) z − be)·(z + 1)²·c'` its coupling term
+/// (the printed bracket is `100·((be + 0.01 Ke) z − be)(z + 1)²` expanded, and
+/// 0.175637 = 12 500 · 2 · 0.01 · c'). Checked two ways:
+/// * our rational function, from the same plant, equals the offline simulation's
+///   `C_1` (the code every run executes) to 1e-9 N over 400 ticks (the long
+///   division's own rounding: 1.4e-10 N measured);
+/// * its coefficients, scaled to the printed leading 0.25·10⁵, equal the printed ones
+///   to 1e-5 of the largest, except one digit: D1's z⁴ constant is printed
+///   −0.75948·10⁵ where (z − 1)·(4-51)·12 500 gives −0.7595835·10⁵ (75 958 printed as
+///   75 948; 1.3e-4 off). The printed digits cannot be checked by simulating them: the
+///   slow mode at 0.9995 makes the series hypersensitive to 5-digit rounding (the
+///   printed D1, typo included, has zeros at 1.018 ± 0.065j and diverges).
+#[test]
+fn reproduces_4_54_as_the_step_response() {
+    use sim::netloop::charpoly::{char_poly_symmetric_raw, discrete_plant};
+    for &(ke, be) in &[(1.0, 17.0), (322.0, 0.0), (50.0, 5.0)] {
+        let c = cfg(ke, be, 1.0, 0.0, 1.0);
+        let tr = sim::netloop::simulate(&c, 400).unwrap();
+        let run: Vec<f64> = tr.server.iter().map(|r| r.c1[0]).collect();
+        // Ours: z·Q / ((z − 1)·P).
+        let p = char_poly_symmetric_raw(&c, Axis::X).unwrap();
+        let g = discrete_plant(&c.plants[0], Axis::X, c.period_s).unwrap();
+        let t = c.period_s;
+        let q = Poly::new(vec![-be, be + t * ke])
+            .mul(&Poly::new(vec![1.0, 2.0, 1.0]))
+            .mul(&g.num)
+            .scale(2.0 * c.ks * c.ve.k * t)
+            .mul(&Poly::new(vec![0.0, 1.0]));
+        let den = p.mul(&Poly::new(vec![-1.0, 1.0]));
+        let ours = series(&q.descending(), &den.descending(), 400);
+        let err = ours
+            .iter()
+            .zip(&run)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        println!("(4-54) Ke={ke} be={be}: ours vs the run: max |ΔC1| = {err:.2e} N");
+        assert!(err < 1e-9, "Ke={ke} be={be}: {err}");
+        // Coefficients against the printed ones, at the printed scale.
+        let s = 0.25e5 / den.leading();
+        let (num, mut pden) = thesis_4_54(ke, be);
+        let (qd, dd) = (q.scale(s).descending(), den.scale(s).descending());
+        compare(&format!("(4-54) N1 Ke={ke} be={be}"), &qd, &num, 1e-5);
+        let off = |printed: &[f64]| {
+            let scale = printed.iter().map(|c| c.abs()).fold(0.0, f64::max);
+            (dd[1] - printed[1]).abs() / scale
+        };
+        assert!(
+            off(&pden) > 1e-4,
+            "the z^4 typo should show: {}",
+            off(&pden)
+        );
+        pden[1] += -0.7595835e5 - -0.75948e5;
+        compare(
+            &format!("(4-54) D1 Ke={ke} be={be} (z^4 corrected)"),
+            &dd,
+            &pden,
+            1e-5,
+        );
+    }
+}
