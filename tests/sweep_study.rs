@@ -223,8 +223,9 @@ fn keep_summary_leaves_small_run_directories_and_keep_all_the_recordings() {
         let n = size(&run);
         assert!(n < 64 * 1024, "{r}: {n} bytes under --keep summary");
     }
-    let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
-    assert_eq!(csv.matches(",summary\n").count(), 2, "{csv}");
+    for row in 0..2 {
+        assert_eq!(sweep_row(&dir, row)["recording"], "summary", "run {row}");
+    }
     // --keep all: every recording, and server.csv once (moved, not copied).
     let all = tmp("sweep-keep-all");
     let mut a = args.to_vec();
