@@ -430,6 +430,9 @@ fn a_client_stalled_past_the_peer_timeout_learns_its_session_ended() {
     assert!(o.rows[1].len() < 3000 && o.rows[0].len() < 3000);
     // The partner faded to zero force within trip + ramp of its last fresh datum.
     assert_fades(&o.rows[0], name);
+    // Nothing built up while user 2 was stopped (the old build reached 313 N here).
+    let c_max = max_ve_force(&server_rows(&o));
+    assert!(c_max <= VE_FORCE_BOUND_N, "{name}: |C_1| reached {c_max} N");
 }
 
 #[test]
@@ -442,6 +445,11 @@ fn a_stalled_server_fades_both_forces_and_the_run_goes_on() {
     }
     assert_eq!(o.exits, [Some(0), Some(0)], "{name}: {:?}", o.exits);
     assert!(o.check.contains("replay: holds"), "{name}: {}", o.check);
+    // Both couplings held while the server was stopped: no force built up for the
+    // server's backlog to play into the VE (the old build reached 63 N here).
+    assert!(o.rows.iter().all(|r| flagged(r, FLAG_COUPLING_HELD) > 0));
+    let c_max = max_ve_force(&server_rows(&o));
+    assert!(c_max <= VE_FORCE_BOUND_N, "{name}: |C_1| reached {c_max} N");
 }
 
 #[test]
