@@ -41,18 +41,19 @@ pub const COOKIE_BUCKET_MS: u64 = 10_000;
 /// Domain separation of the cookie MAC.
 pub const COOKIE_LABEL: &[u8] = b"hapticnet/1 cookie";
 
+/// Calls `f` with the MAC input parts of `addr`'s cookie in `bucket` (no allocation:
+/// a server computes these for every unverified Join, hostile ones included).
+fn with_parts<R>(addr: SocketAddr, bucket: u64, f: impl FnOnce(&[&[u8]]) -> R) -> R {
+    let (port, b) = (addr.port().to_le_bytes(), bucket.to_le_bytes());
+    match addr.ip() {
+        std::net::IpAddr::V4(a) => f(&[COOKIE_LABEL, &a.octets(), &port, &b]),
+        std::net::IpAddr::V6(a) => f(&[COOKIE_LABEL, &a.octets(), &port, &b]),
+    }
+}
+
 /// The cookie for `addr` in time bucket `bucket` under `key`.
 pub fn cookie_for(key: &MacKey, addr: SocketAddr, bucket: u64) -> Cookie {
-    let ip: Vec<u8> = match addr.ip() {
-        std::net::IpAddr::V4(a) => a.octets().to_vec(),
-        std::net::IpAddr::V6(a) => a.octets().to_vec(),
-    };
-    let tag = key.tag(&[
-        COOKIE_LABEL,
-        &ip,
-        &addr.port().to_le_bytes(),
-        &bucket.to_le_bytes(),
-    ]);
+    let tag = with_parts(addr, bucket, |parts| key.tag(parts));
     let mut c = [0u8; COOKIE_LEN];
     c.copy_from_slice(&tag[..COOKIE_LEN]);
     c
@@ -67,10 +68,10 @@ pub fn issue(key: &MacKey, addr: SocketAddr, now_ms: u64) -> Cookie {
 /// the clock `now_ms` (constant-time comparison).
 pub fn verify(key: &MacKey, cookie: &Cookie, addr: SocketAddr, now_ms: u64) -> bool {
     let b = now_ms / COOKIE_BUCKET_MS;
-    let same = |c: &Cookie| c.iter().zip(cookie).fold(0u8, |d, (x, y)| d | (x ^ y)) == 0;
+    let matches = |bucket| with_parts(addr, bucket, |parts| key.verify_prefix(parts, cookie));
     // Both buckets are always computed, so the time taken does not tell which matched.
-    let now = same(&cookie_for(key, addr, b));
-    let prev = b > 0 && same(&cookie_for(key, addr, b - 1));
+    let now = matches(b);
+    let prev = matches(b.saturating_sub(1)) && b > 0;
     now | prev
 }
 

@@ -45,6 +45,12 @@ impl MacKey {
 
     /// Does `tag` equal [`MacKey::tag`] of `parts`? Constant time in the tag bytes.
     pub fn verify(&self, parts: &[&[u8]], tag: &[u8; TAG_LEN]) -> bool {
+        self.verify_prefix(parts, tag)
+    }
+
+    /// Is `tag` the first `tag.len()` bytes of HMAC-SHA256 over `parts` (any length
+    /// from 1 to 32: a tag, an address cookie)? Constant time in the tag bytes.
+    pub fn verify_prefix(&self, parts: &[&[u8]], tag: &[u8]) -> bool {
         self.keyed(parts).verify_truncated_left(tag).is_ok()
     }
 }
