@@ -504,9 +504,10 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
             .iter()
             .map(|r| r.c[axis.index()])
             .collect();
+        let clamped = &clamped[..c.len().min(clamped.len())];
         let observed = classify(ClassifyInput {
             c1: &c,
-            clamped: &clamped[..c.len().min(clamped.len())],
+            clamped,
             period_s: cfg.period_s,
             steady_state_n: p.c1_steady_state,
             dominant_freq_rad_s: p.dominant_pole.freq_rad_s,
@@ -526,7 +527,7 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
         // The observed rate is held against the linear loop's only where the loop was
         // linear: no saturated tick in the window the class is decided on.
         let saturated_at = sim::check::saturated_in_window(
-            &clamped[..c.len().min(clamped.len())],
+            clamped,
             observed.window_start_tick,
             observed.window_ticks,
         );

@@ -12,6 +12,7 @@
 
 use super::net::pct;
 use super::{Better, Ctx, Figure};
+use crate::cli::loop_args::defaults::PERIOD_S;
 use anyhow::{bail, Context, Result};
 use sim::netloop::record::UserRow;
 use std::io::{BufRead, BufReader, Write};
@@ -19,9 +20,11 @@ use std::net::TcpStream;
 use std::path::Path;
 use std::process::{Command, Stdio};
 
-/// Lateness of every tick of one run, µs, and the SSE frames a subscriber read.
+/// Lateness of every tick of one run, µs, its deadline misses (as `check` counts
+/// them), and the SSE frames a subscriber read.
 struct Arm {
     late_us: Vec<f64>,
+    missed: u64,
     frames: u64,
 }
 
@@ -38,7 +41,6 @@ fn one_run(dir: &Path, seconds: u32, live: bool) -> Result<Arm> {
     }
     let mut child = cmd.spawn().context("spawn run")?;
     let mut out = BufReader::new(child.stdout.take().context("run's stdout")?);
-    let mut frames = 0u64;
     let mut reader = None;
     if live {
         let mut line = String::new();
@@ -73,11 +75,12 @@ fn one_run(dir: &Path, seconds: u32, live: bool) -> Result<Arm> {
     // Drain run's stdout so it never blocks on a full pipe.
     std::io::copy(&mut out, &mut std::io::sink())?;
     let status = child.wait()?;
-    if let Some(h) = reader {
-        frames = h
+    let frames = match reader {
+        Some(h) => h
             .join()
-            .map_err(|_| anyhow::anyhow!("SSE reader panicked"))??;
-    }
+            .map_err(|_| anyhow::anyhow!("SSE reader panicked"))??,
+        None => 0,
+    };
     if !status.success() {
         bail!(
             "run {} exited with {status} (see {})",
@@ -89,13 +92,19 @@ fn one_run(dir: &Path, seconds: u32, live: bool) -> Result<Arm> {
             dir.display()
         );
     }
-    let mut late_us = Vec::new();
-    for u in ["user1.csv", "user2.csv"] {
+    let (mut late_us, mut missed) = (Vec::new(), 0);
+    for (i, u) in ["user1.csv", "user2.csv"].into_iter().enumerate() {
         let rows = recorder::read_rows(&dir.join(u), UserRow::parse)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
+        // The bench runs `run`'s default period.
+        missed += crate::cli::check::DeadlineMisses::of(i + 1, &rows, PERIOD_S).missed_ticks;
         late_us.extend(rows.iter().map(|r| r.late_us));
     }
-    Ok(Arm { late_us, frames })
+    Ok(Arm {
+        late_us,
+        missed,
+        frames,
+    })
 }
 
 /// Runs the group.
@@ -104,21 +113,20 @@ pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
     let root = std::env::temp_dir().join(format!("hapticnet-bench-live-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
     let (mut off, mut on) = (Vec::new(), Vec::new());
-    let mut frames = 0u64;
+    let (mut m_off, mut m_on, mut frames) = (0u64, 0u64, 0u64);
     for p in 0..pairs {
         let a = one_run(&root.join(format!("off-{p}")), seconds, false)?;
         off.extend(a.late_us);
+        m_off += a.missed;
         let b = one_run(&root.join(format!("on-{p}")), seconds, true)?;
         on.extend(b.late_us);
+        m_on += b.missed;
         frames += b.frames;
     }
     let _ = std::fs::remove_dir_all(&root);
     for v in [&mut off, &mut on] {
         v.sort_by(|a, b| a.total_cmp(b));
     }
-    // A miss is a tick that started more than half a period (500 µs) late, as `check`
-    // counts it.
-    let misses = |v: &[f64]| v.iter().filter(|&&l| l > 500.0).count() as f64;
     let ticks = on.len();
     let what = "the same runs without --live (alternating)";
     let note = format!(
@@ -127,7 +135,7 @@ pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
         off.len()
     );
     let (p99_on, p99_off) = (pct(&on, 0.99), pct(&off, 0.99));
-    let (m_on, m_off) = (misses(&on), misses(&off));
+    let (m_on, m_off) = (m_on as f64, m_off as f64);
     let out = vec![
         Figure::new(
             "live_late_p99_us",
@@ -162,7 +170,7 @@ pub fn run(ctx: &Ctx) -> Result<Vec<Figure>> {
             "not disturbed: ratio <= 2 (or within 3 ticks)",
             Some(m_on <= 2.0 * m_off || m_on - m_off <= 3.0),
         )
-        .note("miss = a tick started more than 500 us (T/2) late, as `check` counts it"),
+        .note("miss = a tick started more than T/2 late (`check`'s DeadlineMisses)"),
     ];
     Ok(out)
 }
