@@ -34,7 +34,8 @@
 //! the same. While either user is silent the VE itself is held
 //! ([`sim::netloop::server_step::ve_hold`]): it renders its spring at the state it
 //! had and does not integrate the live user's `Y` against the silent partner, which
-//! otherwise built up 13–77 N in a 300 ms client stall. Downlinks to the silent user itself are not sent either (a stalled
+//! otherwise built up 13–77 N in a 300 ms client stall. The fade then only shapes the
+//! return: the VE resumes with the silent user's `Y` coming back from its faded value. Downlinks to the silent user itself are not sent either (a stalled
 //! process's socket buffer would fill with them and drop the closing Leave), and the
 //! peer timeout's Leave goes to both users, so a client that wakes from a long stall
 //! learns that its session ended.

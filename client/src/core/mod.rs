@@ -36,7 +36,8 @@
 //! **Coupling hold.** A tick that follows a stale one does not step the virtual
 //! coupling (`FLAG_COUPLING_HELD`): while the partner's data has stopped, the device
 //! moves under the hand with its force faded, and a coupling that kept integrating
-//! `X_i − X_j` against the frozen partner stretched to 13–16 N in a 300 ms stall and
+//! `X_i − X_j` against the frozen partner stretched to 15–17 N in a 300 ms stall (68 N
+//! in one loaded run) and
 //! handed that energy to the VE when the data returned. The decision is the previous
 //! tick's recorded `FLAG_STALE`, so it is known before the coupling runs.
 //!
