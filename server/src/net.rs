@@ -171,7 +171,7 @@ impl SpentJoins {
 }
 
 /// Counter name: a Reject to an unverified address not sent because the budget
-/// ([`PLAIN_REJECTS_PER_TICK`]) was spent.
+/// (`PLAIN_REJECTS_PER_TICK`: 20 per 50 ms timer tick) was spent.
 pub const REJECT_NOT_SENT: &str = "reject not sent (rate limit)";
 
 /// Unauthenticated Rejects allowed per 50 ms timer tick.
