@@ -135,12 +135,11 @@ fn unstable_complete_run_diverges_and_agrees() {
 }
 
 /// The flagship's run 0019 (k = 30, Ke = 1, be = 15.4, d = 1, 830 ticks): predicted
-/// unstable (ρ = 1.01212), it diverges, and the force saturates at tick 185. Past the
-/// clamp the loop is not the linear one, and its envelope grows at 1.01363/tick; the
-/// rate tolerance called that inconsistent with the linear loop and the run
-/// "disagreed" (3 of the flagship's 63 runs). The rate is not held against the linear
-/// loop's where the force saturated: the run agrees, and says why the rate was not
-/// judged. (An unsaturated run's rate is still judged:
+/// unstable (ρ = 1.01212), it diverges, and the force saturates at tick 185. The fits
+/// stop at the clamp, so the late fit covers the early response (about ticks
+/// 137–185) and reads 1.01363/tick; the rate tolerance called that inconsistent with
+/// the realized rate and the run "disagreed" (3 of the flagship's 63 runs). The rate
+/// of a fit that saturation cut short is not judged: the run agrees, and says why. (An unsaturated run's rate is still judged:
 /// `unstable_complete_run_diverges_and_agrees`, and the rate-tolerance unit tests.)
 #[test]
 fn a_saturated_unstable_run_agrees_without_judging_its_rate() {

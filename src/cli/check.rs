@@ -186,8 +186,8 @@ pub struct AxisOutcome {
     /// saturated in the window: see `rate_saturated_at_tick`).
     pub rate_check: Option<sim::check::RateCheck>,
     /// The first tick at which the force saturated (was clamped) inside the window
-    /// the class is decided on: the loop was not linear there, so its rate is not
-    /// held against the linear loop's (`sim::check::saturated_in_window`).
+    /// the class is decided on: the fits stop there, so the rate of a fit cut short is
+    /// not held against the realized one (`sim::check::saturated_in_window`).
     pub rate_saturated_at_tick: Option<u64>,
     /// This axis's agreement (None: undecided).
     pub agree: Option<bool>,
@@ -524,8 +524,8 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
             .growth_rate_per_s
             .is_finite()
             .then(|| (observed.growth_rate_per_s * cfg.period_s).exp());
-        // The observed rate is held against the linear loop's only where the loop was
-        // linear: no saturated tick in the window the class is decided on.
+        // The observed rate is held against the realized one only when no saturation
+        // cut the fit short: no clamped tick in the window the class is decided on.
         let saturated_at = sim::check::saturated_in_window(
             clamped,
             observed.window_start_tick,
@@ -702,7 +702,7 @@ fn rates_line(tag: &str, a: &AxisOutcome, period_s: f64) -> String {
     let observed = match (a.observed_rho_per_tick, &a.rate_check) {
         (Some(r), _) if a.rate_saturated_at_tick.is_some() => format!(
             "observed {r:.8}/tick ({}); not held against the realized rate: the force \
-             saturated at tick {} in the decided window, where the loop is not linear",
+             saturated at tick {} in the decided window, which cut the fit short",
             tau(r),
             a.rate_saturated_at_tick.unwrap_or_default()
         ),

@@ -67,14 +67,18 @@ pub fn rate_check(realized_rho: Option<f64>, observed_rho: Option<f64>) -> Optio
 
 /// Whether an observed rate may be held against the realized one at all: only when
 /// the force never saturated in the input-free window `[start, start + ticks)` that
-/// the class is decided on. The realized rate is the linear loop's; a clamped tick
-/// makes the loop that ran nonlinear (the plant's input is cut while the coupling and
-/// the VE keep integrating), so a saturated run's envelope grows at a rate no mode of
-/// the linear loop has. Measured on the flagship: at be = 15.4, d = 1 the force
-/// saturated at tick 185 of 830 and the envelope then grew at 1.01363/tick against the
-/// linear loop's 1.01212 (ratio of logs 1.12), which the tolerance called
-/// inconsistent; 3 of the flagship's 63 runs disagreed that way. Returns the first
-/// clamped tick in the window, if any (None: the rate may be judged).
+/// the class is decided on. The classifier's fits stop at the first clamped tick
+/// (`classify`), so a saturation inside the window cuts the fit short, to the stretch
+/// before the clamp: early in the response, where the decaying modes still shape the
+/// envelope, and a mixture of modes can grow faster than the slowest one for a
+/// while. Measured on the flagship: at be = 15.4, d = 1 the force saturated at tick
+/// 185 of 830, the late fit covered about ticks 137–185 and read 1.01363/tick against
+/// the slowest mode's 1.01212 (ratio of logs 1.12), which the tolerance called
+/// inconsistent; 3 of the flagship's 63 runs disagreed that way. The same loop with
+/// 100× smaller inputs saturates at tick 567, its fit spans 2.3 s and reads
+/// 1.01211/tick. A fit that saturation cut short decides the class, not the rate.
+/// Returns the first clamped tick in the window, if any (None: the rate may be
+/// judged).
 pub fn saturated_in_window(clamped: &[bool], start: u64, ticks: u64) -> Option<u64> {
     let a = usize::try_from(start)
         .unwrap_or(usize::MAX)
