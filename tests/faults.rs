@@ -201,7 +201,7 @@ fn faulted_run(name: &str, fault: Fault, c: Coupling, secret: bool) -> Outcome {
             .code()
     };
     let read = |u: usize| {
-        recorder::read_rows(&dir.join(format!("user{u}.csv")), UserRow::parse)
+        recorder::read_rows::<UserRow>(&dir.join(format!("user{u}.csv")), [true, false, false])
             .unwrap_or_else(|e| panic!("{name}: user{u}.csv unreadable: {e}"))
     };
     let rows = [read(1), read(2)];
@@ -306,7 +306,8 @@ fn flagged(rows: &[UserRow], flag: u32) -> usize {
 
 /// The server's rows of a run (empty when it left none).
 fn server_rows(o: &Outcome) -> Vec<ServerRow> {
-    recorder::read_rows(&o.dir.join("server.csv"), ServerRow::parse).unwrap_or_default()
+    recorder::read_rows::<ServerRow>(&o.dir.join("server.csv"), [true, false, false])
+        .unwrap_or_default()
 }
 
 /// Largest |C_1| the VE rendered over the run, N (x axis).

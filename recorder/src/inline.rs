@@ -19,6 +19,7 @@
 //! fsyncs a file when its recorder closes. Per session: one fd and a few KiB.
 
 use crate::{CsvRow, RecordError, RecordSummary};
+use sim::netloop::record::AxisSet;
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -115,6 +116,8 @@ pub struct InlineRecorder<R: CsvRow> {
     pool: SyncSender<Job>,
     /// Rows formatted but not yet handed to the pool.
     pending_rows: u64,
+    /// The active axes whose columns are written.
+    axes: AxisSet,
     last_send: Instant,
     rows: u64,
     dropped: u64,
@@ -122,8 +125,13 @@ pub struct InlineRecorder<R: CsvRow> {
 }
 
 impl<R: CsvRow> InlineRecorder<R> {
-    /// Creates `path` (and its directory); the header goes out with the first chunk.
-    pub fn create(path: &Path, pool: &WriterPool) -> Result<InlineRecorder<R>, RecordError> {
+    /// Creates `path` (and its directory) for a run with active `axes` (only their
+    /// per-axis columns are written); the header goes out with the first chunk.
+    pub fn create(
+        path: &Path,
+        pool: &WriterPool,
+        axes: AxisSet,
+    ) -> Result<InlineRecorder<R>, RecordError> {
         let io = |source| RecordError::Io {
             path: path.to_path_buf(),
             source,
@@ -133,7 +141,7 @@ impl<R: CsvRow> InlineRecorder<R> {
         }
         let file = File::create(path).map_err(io)?;
         let mut w = row_writer();
-        w.write_record(R::header()).map_err(|e| io(e.into()))?;
+        w.write_record(R::header(axes)).map_err(|e| io(e.into()))?;
         w.flush().map_err(io)?;
         Ok(InlineRecorder {
             w,
@@ -141,6 +149,7 @@ impl<R: CsvRow> InlineRecorder<R> {
             path: path.to_path_buf(),
             pool: pool.sender(),
             pending_rows: 0,
+            axes,
             last_send: Instant::now(),
             rows: 0,
             dropped: 0,
@@ -153,7 +162,7 @@ impl<R: CsvRow> InlineRecorder<R> {
     pub fn push(&mut self, row: R) {
         let r = self
             .w
-            .write_record(row.fields())
+            .write_record(row.fields(self.axes))
             .map_err(std::io::Error::from)
             .and_then(|()| self.w.flush());
         if r.is_err() {
@@ -212,13 +221,15 @@ mod tests {
     use super::*;
     use sim::netloop::record::ServerRow;
 
+    const X: AxisSet = [true, false, false];
+
     #[test]
     fn pooled_rows_round_trip_in_order_for_two_files() {
         let dir = std::env::temp_dir().join(format!("hapticnet-inline-{}", std::process::id()));
         let pool = WriterPool::new().unwrap();
         let (pa, pb) = (dir.join("a.csv"), dir.join("b.csv"));
-        let mut a = InlineRecorder::<ServerRow>::create(&pa, &pool).unwrap();
-        let mut b = InlineRecorder::<ServerRow>::create(&pb, &pool).unwrap();
+        let mut a = InlineRecorder::<ServerRow>::create(&pa, &pool, X).unwrap();
+        let mut b = InlineRecorder::<ServerRow>::create(&pb, &pool, X).unwrap();
         for n in 0..2500u64 {
             let row = ServerRow {
                 tick: n,
@@ -235,10 +246,10 @@ mod tests {
         assert_eq!((sa.rows, sa.dropped), (2500, 0));
         assert_eq!((sb.rows, sb.dropped), (1250, 0));
         drop(pool); // writes everything queued
-        let back = crate::read_rows(&pa, ServerRow::parse).unwrap();
+        let back = crate::read_rows::<ServerRow>(&pa, X).unwrap();
         assert_eq!(back.len(), 2500);
         assert!(back.iter().enumerate().all(|(i, r)| r.tick == i as u64));
-        let back = crate::read_rows(&pb, ServerRow::parse).unwrap();
+        let back = crate::read_rows::<ServerRow>(&pb, X).unwrap();
         assert!(back.iter().enumerate().all(|(i, r)| r.tick == 2 * i as u64));
         std::fs::remove_dir_all(&dir).ok();
     }

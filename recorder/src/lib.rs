@@ -12,7 +12,7 @@
 //! in a torn line; [`read_rows`] drops such a torn last line and returns every
 //! complete row: a killed writer loses at most its last flush interval.
 
-use sim::netloop::record::{server_header, user_header, ServerRow, UserRow};
+use sim::netloop::record::{AxisSet, RecordRow};
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -95,31 +95,11 @@ impl std::io::Write for RowBoundaryFile {
     }
 }
 
-/// A row that can be written as CSV.
-pub trait CsvRow: Copy + Send + 'static {
-    /// Column names.
-    fn header() -> Vec<String>;
-    /// Field values in header order.
-    fn fields(&self) -> Vec<String>;
-}
+/// A row that can be recorded from the loop: a [`RecordRow`] (its columns, written
+/// for the active axes only) that is cheap to hand to the writer thread.
+pub trait CsvRow: RecordRow + Copy + Send + 'static {}
 
-impl CsvRow for UserRow {
-    fn header() -> Vec<String> {
-        user_header()
-    }
-    fn fields(&self) -> Vec<String> {
-        UserRow::fields(self)
-    }
-}
-
-impl CsvRow for ServerRow {
-    fn header() -> Vec<String> {
-        server_header()
-    }
-    fn fields(&self) -> Vec<String> {
-        ServerRow::fields(self)
-    }
-}
+impl<R: RecordRow + Copy + Send + 'static> CsvRow for R {}
 
 /// What a closed recorder reports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -160,8 +140,9 @@ pub struct Recorder<R: CsvRow> {
 }
 
 impl<R: CsvRow> Recorder<R> {
-    /// Creates `path` (and its directory), writes the header, starts the writer.
-    pub fn create(path: &Path) -> Result<Recorder<R>, RecordError> {
+    /// Creates `path` (and its directory), writes the header with the columns of the
+    /// active `axes` only, starts the writer.
+    pub fn create(path: &Path, axes: AxisSet) -> Result<Recorder<R>, RecordError> {
         let io = |source| RecordError::Io {
             path: path.to_path_buf(),
             source,
@@ -181,7 +162,7 @@ impl<R: CsvRow> Recorder<R> {
                 };
                 let mut w =
                     csv::Writer::from_writer(RowBoundaryFile::new(file.try_clone().map_err(io)?));
-                w.write_record(R::header()).map_err(|e| io(e.into()))?;
+                w.write_record(R::header(axes)).map_err(|e| io(e.into()))?;
                 // Each flush hands whole rows to the RowBoundaryFile, which writes
                 // them out at most every FLUSH_INTERVAL_MS.
                 w.flush().map_err(io)?;
@@ -196,7 +177,7 @@ impl<R: CsvRow> Recorder<R> {
                     loop {
                         match rx.try_recv() {
                             Ok(r) => {
-                                w.write_record(r.fields()).map_err(|e| io(e.into()))?;
+                                w.write_record(r.fields(axes)).map_err(|e| io(e.into()))?;
                                 rows += 1;
                             }
                             Err(TryRecvError::Empty) => break,
@@ -250,41 +231,51 @@ impl<R: CsvRow> Recorder<R> {
     }
 }
 
-/// Writes a whole table at once (offline results), in the same format as a recording.
-pub fn write_rows<R: CsvRow>(path: &Path, rows: &[R]) -> Result<(), RecordError> {
+/// Writes a whole table at once (offline results), in the same format as a recording
+/// (the columns of the active `axes` only).
+pub fn write_rows<R: RecordRow>(path: &Path, rows: &[R], axes: AxisSet) -> Result<(), RecordError> {
     let io = |source| RecordError::Io {
         path: path.to_path_buf(),
         source,
     };
     let mut w = csv::Writer::from_path(path).map_err(|e| io(e.into()))?;
-    w.write_record(R::header()).map_err(|e| io(e.into()))?;
+    w.write_record(R::header(axes)).map_err(|e| io(e.into()))?;
     for r in rows {
-        w.write_record(r.fields()).map_err(|e| io(e.into()))?;
+        w.write_record(r.fields(axes)).map_err(|e| io(e.into()))?;
     }
     w.flush().map_err(io)
 }
 
-/// Reads a recorded CSV back into rows.
+/// Reads a recorded CSV back into rows, finding the columns by header name: the
+/// per-axis columns of the axes in `need` (a run's active axes) must be there, those
+/// of other axes are ignored (read as 0), so a file of any layout with the needed
+/// columns reads back, the older all-axes one included.
 ///
 /// A file whose last line has no newline was cut mid-write (the writer was killed
 /// while a write was in progress, or the file is read while one is): that torn last
-/// line is dropped, and every complete row before it is returned. Any other bad row
-/// is an error naming the file and row.
-pub fn read_rows<T>(
-    path: &Path,
-    parse: fn(&[&str]) -> Result<T, String>,
-) -> Result<Vec<T>, String> {
+/// line is dropped, and every complete row before it is returned. A header without a
+/// needed column is an error naming the column and the file; any other bad row is an
+/// error naming the file and row.
+pub fn read_rows<R: RecordRow>(path: &Path, need: AxisSet) -> Result<Vec<R>, String> {
     let mut bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     if !bytes.is_empty() && bytes.last() != Some(&b'\n') {
         let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
         bytes.truncate(keep);
     }
     let mut rd = csv::Reader::from_reader(bytes.as_slice());
+    let header = rd
+        .headers()
+        .map_err(|e| format!("{} header: {e}", path.display()))?
+        .clone();
+    let header: Vec<&str> = header.iter().collect();
+    let cols = R::columns(&header, need).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut out = Vec::new();
     for (i, rec) in rd.records().enumerate() {
         let rec = rec.map_err(|e| format!("{} row {}: {e}", path.display(), i + 2))?;
         let f: Vec<&str> = rec.iter().collect();
-        out.push(parse(&f).map_err(|e| format!("{} row {}: {e}", path.display(), i + 2))?);
+        out.push(
+            R::parse(&cols, &f).map_err(|e| format!("{} row {}: {e}", path.display(), i + 2))?,
+        );
     }
     Ok(out)
 }
@@ -292,12 +283,15 @@ pub fn read_rows<T>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sim::netloop::record::UserRow;
+
+    const X: AxisSet = [true, false, false];
 
     #[test]
     fn rows_round_trip_through_a_file() {
         let dir = std::env::temp_dir().join(format!("hapticnet-rec-{}", std::process::id()));
         let path = dir.join("user1.csv");
-        let rec = Recorder::<UserRow>::create(&path).unwrap();
+        let rec = Recorder::<UserRow>::create(&path, X).unwrap();
         let sink = rec.sink();
         for n in 0..500u64 {
             let mut r = UserRow {
@@ -310,7 +304,7 @@ mod tests {
         drop(sink);
         let s = rec.close().unwrap();
         assert_eq!(s.rows, 500);
-        let back = read_rows(&path, UserRow::parse).unwrap();
+        let back = read_rows::<UserRow>(&path, X).unwrap();
         assert_eq!(back.len(), 500);
         assert_eq!(back[7].x[0], 0.7000000000000001);
         std::fs::remove_dir_all(&dir).ok();
@@ -322,7 +316,7 @@ mod tests {
     fn open_file_holds_only_whole_rows() {
         let dir = std::env::temp_dir().join(format!("hapticnet-rec-open-{}", std::process::id()));
         let path = dir.join("user1.csv");
-        let rec = Recorder::<UserRow>::create(&path).unwrap();
+        let rec = Recorder::<UserRow>::create(&path, X).unwrap();
         let sink = rec.sink();
         for n in 0..3000u64 {
             let mut r = UserRow {
@@ -352,11 +346,11 @@ mod tests {
             bytes = std::fs::read(&path).unwrap();
         }
         assert_eq!(bytes.last(), Some(&b'\n'), "the open file ends mid-row");
-        let rows = read_rows(&path, UserRow::parse).unwrap();
+        let rows = read_rows::<UserRow>(&path, X).unwrap();
         assert!(rows.iter().enumerate().all(|(i, r)| r.tick == i as u64));
         drop(sink);
         assert_eq!(rec.close().unwrap().rows, 3000);
-        assert_eq!(read_rows(&path, UserRow::parse).unwrap().len(), 3000);
+        assert_eq!(read_rows::<UserRow>(&path, X).unwrap().len(), 3000);
         std::fs::remove_dir_all(&dir).ok();
     }
 
@@ -373,22 +367,36 @@ mod tests {
                 ..Default::default()
             })
             .collect();
-        write_rows(&path, &rows).unwrap();
+        write_rows(&path, &rows, X).unwrap();
         let mut text = std::fs::read_to_string(&path).unwrap();
         text.push_str("5,0.005,1.0,0.3");
         std::fs::write(&path, &text).unwrap();
-        assert_eq!(read_rows(&path, UserRow::parse).unwrap().len(), 5);
+        assert_eq!(read_rows::<UserRow>(&path, X).unwrap().len(), 5);
         text.push('\n');
         std::fs::write(&path, &text).unwrap();
-        assert!(read_rows(&path, UserRow::parse)
+        assert!(read_rows::<UserRow>(&path, X)
             .unwrap_err()
             .contains("row 7"));
         std::fs::remove_dir_all(&dir).ok();
     }
 
+    /// An x-only file read by a reader that needs all three axes is refused, the
+    /// error naming the missing column and the file; read for x it is fine.
+    #[test]
+    fn a_header_without_a_needed_column_is_refused_by_name() {
+        let dir = std::env::temp_dir().join(format!("hapticnet-rec-cols-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("user2.csv");
+        write_rows(&path, &[UserRow::default()], X).unwrap();
+        let e = read_rows::<UserRow>(&path, [true; 3]).unwrap_err();
+        assert!(e.contains("`R_y`") && e.contains("user2.csv"), "{e}");
+        assert_eq!(read_rows::<UserRow>(&path, X).unwrap().len(), 1);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
     #[test]
     fn missing_file_is_a_clear_error() {
-        let e = read_rows(Path::new("/nonexistent/user1.csv"), UserRow::parse).unwrap_err();
+        let e = read_rows::<UserRow>(Path::new("/nonexistent/user1.csv"), X).unwrap_err();
         assert!(e.contains("/nonexistent/user1.csv"), "{e}");
     }
 }

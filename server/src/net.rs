@@ -694,7 +694,7 @@ impl Server {
             }
             let dir = session_dir(&self.opts.out, sid);
             let path = dir.join("server.csv");
-            let rec = match InlineRecorder::<ServerRow>::create(&path, &self.pool) {
+            let rec = match InlineRecorder::<ServerRow>::create(&path, &self.pool, self.cfg.axes) {
                 Ok(r) => r,
                 Err(e) => {
                     tracing::error!("{e}");

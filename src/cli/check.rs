@@ -5,7 +5,9 @@ use super::run_files::RunFiles;
 use anyhow::{Context, Result};
 use clap::Args;
 use sim::check::{classify, CheckStatus, ClassifyInput, Completeness, ServerEnd};
-use sim::netloop::record::{ServerRow, UserRow, FLAG_CLAMPED, FLAG_SAFETY_STOP};
+use sim::netloop::record::{
+    AxisSet, RecordRow, ServerRow, UserRow, FLAG_CLAMPED, FLAG_SAFETY_STOP,
+};
 use sim::netloop::LoopConfig;
 use sim::plant::Axis;
 use sim::predict::predict;
@@ -331,14 +333,16 @@ impl EffectiveDelay {
 /// Ages printed one by one in `check`'s delay line before the rest is summarised.
 const AGES_SHOWN: usize = 8;
 
-/// Reads one recorded file; a missing or unreadable file is no rows plus a reason.
-fn read_or_reason<T>(
+/// Reads one recorded file, needing the columns of the run's active `axes`; a
+/// missing or unreadable file (a needed column absent included) is no rows plus a
+/// reason.
+fn read_or_reason<T: RecordRow>(
     files: &RunFiles,
     name: &str,
-    parse: fn(&[&str]) -> Result<T, String>,
+    axes: AxisSet,
     problems: &mut Vec<String>,
 ) -> Vec<T> {
-    match recorder::read_rows(&files.path(name), parse) {
+    match recorder::read_rows::<T>(&files.path(name), axes) {
         Ok(v) => v,
         Err(e) => {
             problems.push(format!("{name}: unreadable ({e})"));
@@ -377,9 +381,9 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
     let cfg: LoopConfig =
         serde_json::from_value(man["config"].clone()).context("manifest.json: bad config")?;
     let mut problems = Vec::new();
-    let u1 = read_or_reason(files, "user1.csv", UserRow::parse, &mut problems);
-    let u2 = read_or_reason(files, "user2.csv", UserRow::parse, &mut problems);
-    let sv = read_or_reason(files, "server.csv", ServerRow::parse, &mut problems);
+    let u1: Vec<UserRow> = read_or_reason(files, "user1.csv", cfg.axes, &mut problems);
+    let u2: Vec<UserRow> = read_or_reason(files, "user2.csv", cfg.axes, &mut problems);
+    let sv: Vec<ServerRow> = read_or_reason(files, "server.csv", cfg.axes, &mut problems);
     let end = server_end(files, &mut problems);
     let ticks = |r: &[UserRow]| r.iter().map(|r| r.tick).collect::<Vec<u64>>();
     let (t1, t2) = (ticks(&u1), ticks(&u2));

@@ -45,9 +45,9 @@ pub fn run(a: &SimulateArgs) -> Result<std::process::ExitCode> {
     anyhow::ensure!(a.ticks <= max, "--ticks {}: at most {max}", a.ticks);
     let tr = sim::netloop::simulate(&cfg, a.ticks)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("create {}", a.out.display()))?;
-    recorder::write_rows(&a.out.join("user1.csv"), &tr.user1)?;
-    recorder::write_rows(&a.out.join("user2.csv"), &tr.user2)?;
-    recorder::write_rows(&a.out.join("server.csv"), &tr.server)?;
+    recorder::write_rows(&a.out.join("user1.csv"), &tr.user1, cfg.axes)?;
+    recorder::write_rows(&a.out.join("user2.csv"), &tr.user2, cfg.axes)?;
+    recorder::write_rows(&a.out.join("server.csv"), &tr.server, cfg.axes)?;
     println!(
         "wrote {} ticks to {}/{{user1,user2,server}}.csv",
         a.ticks,

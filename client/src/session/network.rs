@@ -97,7 +97,7 @@ pub(super) async fn run_session(
     if user == 1 {
         write_manifest(opts, &cfg, &wire, &watchdog)?;
     }
-    let rec = Recorder::<UserRow>::create(&opts.out.join(format!("user{user}.csv")))?;
+    let rec = Recorder::<UserRow>::create(&opts.out.join(format!("user{user}.csv")), cfg.axes)?;
     let sink = rec.sink();
     let (down_tx, down_rx): (SyncSender<NetEvent>, Receiver<NetEvent>) = sync_channel(4096);
     let (up_tx, mut up_rx) = tokio::sync::mpsc::channel::<(u64, Message)>(4096);

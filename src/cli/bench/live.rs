@@ -94,7 +94,7 @@ fn one_run(dir: &Path, seconds: u32, live: bool) -> Result<Arm> {
     }
     let (mut late_us, mut missed) = (Vec::new(), 0);
     for (i, u) in ["user1.csv", "user2.csv"].into_iter().enumerate() {
-        let rows = recorder::read_rows(&dir.join(u), UserRow::parse)
+        let rows = recorder::read_rows::<UserRow>(&dir.join(u), [true, false, false])
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         // The bench runs `run`'s default period.
         missed += crate::cli::check::DeadlineMisses::of(i + 1, &rows, PERIOD_S).missed_ticks;

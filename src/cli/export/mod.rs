@@ -60,24 +60,40 @@ fn optional_file(path: &Path) -> Result<Option<Vec<u8>>> {
     }
 }
 
-/// Reads the recordings of `dir`. Errors: not a directory, a missing or malformed
-/// CSV (see [`table::read`]), a manifest that is not JSON.
+/// The active axes of a run from its manifest's `config.axes` (None when the
+/// manifest does not name them).
+fn manifest_axes(text: &str) -> Result<Option<sim::netloop::record::AxisSet>> {
+    let v: serde_json::Value = serde_json::from_str(text).context("manifest.json is not JSON")?;
+    match v.get("config").and_then(|c| c.get("axes")) {
+        None => Ok(None),
+        Some(a) => serde_json::from_value(a.clone())
+            .map(Some)
+            .context("manifest.json: config.axes is not three booleans"),
+    }
+}
+
+/// The header line of a CSV, split.
+fn header_of(path: &Path) -> Result<Vec<String>> {
+    let mut rd =
+        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(rd
+        .headers()
+        .with_context(|| format!("{}: reading the header", path.display()))?
+        .iter()
+        .map(str::to_string)
+        .collect())
+}
+
+/// Reads the recordings of `dir`: the columns of the active axes its manifest names
+/// (without them, of the axes each file has columns for). Errors: not a directory,
+/// a missing or malformed CSV or one without a needed column (see [`table::read`]),
+/// a manifest that is not JSON or whose axes are not three booleans.
 pub fn read_run(dir: &Path) -> Result<Run> {
     if !dir.is_dir() {
         bail!(
             "{}: not a run directory (it does not exist or is not a directory)",
             dir.display()
         );
-    }
-    let mut tables = Vec::new();
-    for (stem, _, _) in SOURCES {
-        let header = if stem == "server" {
-            sim::netloop::record::server_header()
-        } else {
-            sim::netloop::record::user_header()
-        };
-        let path = dir.join(format!("{stem}.csv"));
-        tables.push((stem, table::read(&path, &header)?));
     }
     let manifest = optional_file(&dir.join("manifest.json"))?
         .map(|b| {
@@ -87,6 +103,39 @@ pub fn read_run(dir: &Path) -> Result<Run> {
             Ok::<_, anyhow::Error>(text)
         })
         .transpose()?;
+    let axes = manifest
+        .as_deref()
+        .map(manifest_axes)
+        .transpose()?
+        .flatten();
+    let mut tables = Vec::new();
+    for (stem, _, _) in SOURCES {
+        let layout = if stem == "server" {
+            sim::netloop::record::SERVER_LAYOUT
+        } else {
+            sim::netloop::record::USER_LAYOUT
+        };
+        let path = dir.join(format!("{stem}.csv"));
+        // Without axes in a manifest, the axes the file has columns for.
+        let axes = match axes {
+            Some(a) => a,
+            None => {
+                let h = header_of(&path)?;
+                let found = layout.axes_in(&h.iter().map(String::as_str).collect::<Vec<_>>());
+                if !found.contains(&true) {
+                    bail!(
+                        "{}: no axis has all its columns (the header has {} columns, and \
+                         without axes in manifest.json export needs one complete axis)",
+                        path.display(),
+                        h.len()
+                    );
+                }
+                found
+            }
+        };
+        let known = layout.header(sim::netloop::record::ALL_AXES);
+        tables.push((stem, table::read(&path, &layout.header(axes), &known)?));
+    }
     let check = optional_file(&dir.join("check.json"))?;
     Ok(Run {
         tables,

@@ -1,7 +1,9 @@
-//! A recorded CSV (`user1.csv`, `user2.csv`, `server.csv`) read into typed columns,
-//! exactly as written: the same column names in the same order, every value
-//! parsed back to the `f64`/integer the recorder formatted (floats are written in
-//! Rust's shortest round-trip form, so parsing gives the identical bits).
+//! A recorded CSV (`user1.csv`, `user2.csv`, `server.csv`) read into typed columns:
+//! the columns of the run's active axes, found by name in the header (a recording
+//! holds only those; an older one holds all three axes, and the inactive axes'
+//! columns are left out), every value parsed back to the `f64`/integer the recorder
+//! formatted (floats are written in Rust's shortest round-trip form, so parsing
+//! gives the identical bits).
 //!
 //! Unlike `recorder::read_rows`, which drops a torn last line so that `check` can
 //! judge a run that was cut off, export refuses a file whose last line has no
@@ -85,14 +87,17 @@ impl Table {
     }
 }
 
-/// Reads a recorded CSV whose header must be exactly `expected` (the recorder's
-/// `user_header()` or `server_header()`).
+/// Reads the columns `expected` (the recorder's `user_header(axes)` or
+/// `server_header(axes)` for the run's active axes), in that order, from a recorded
+/// CSV, finding each by name in its header. Columns of the header that are in
+/// `known` (every column a recording can have: the all-axes header) but not in
+/// `expected` are left out.
 ///
 /// Errors (each naming the file): a missing or unreadable file, an empty file, a
-/// header that differs from `expected`, a last line without a newline (the file was
-/// cut mid-write), a row with the wrong number of fields, a value that does not
-/// parse as its column's kind.
-pub fn read(path: &Path, expected: &[String]) -> Result<Table> {
+/// header without an expected column (named) or with a column not in `known`, a
+/// last line without a newline (the file was cut mid-write), a row with the wrong
+/// number of fields, a value that does not parse as its column's kind.
+pub fn read(path: &Path, expected: &[String], known: &[String]) -> Result<Table> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
     if bytes.is_empty() {
         bail!("{}: empty file (no header)", path.display());
@@ -113,18 +118,24 @@ pub fn read(path: &Path, expected: &[String]) -> Result<Table> {
         .iter()
         .map(str::to_string)
         .collect();
-    if header != expected {
+    if let Some(odd) = header.iter().find(|h| !known.contains(h)) {
         bail!(
-            "{}: unexpected header (not a hapticnet recording of this version): got {} columns \
-             starting {:?}, expected {} starting {:?}",
-            path.display(),
-            header.len(),
-            header.iter().take(3).collect::<Vec<_>>(),
-            expected.len(),
-            expected.iter().take(3).collect::<Vec<_>>()
+            "{}: unexpected header (not a hapticnet recording of this version): column `{odd}`",
+            path.display()
         );
     }
-    let mut columns: Vec<Column> = header
+    // Field index of each expected column.
+    let mut at = Vec::with_capacity(expected.len());
+    for name in expected {
+        match header.iter().position(|h| h == name) {
+            Some(i) => at.push(i),
+            None => bail!(
+                "{}: no column `{name}` in the header (the run's active axes need it)",
+                path.display()
+            ),
+        }
+    }
+    let mut columns: Vec<Column> = expected
         .iter()
         .map(|name| Column {
             name: name.clone(),
@@ -141,8 +152,16 @@ pub fn read(path: &Path, expected: &[String]) -> Result<Table> {
         // Line i + 2: the header is line 1.
         let line = i + 2;
         let rec = rec.with_context(|| format!("{} line {line}", path.display()))?;
-        for (col, field) in columns.iter_mut().zip(rec.iter()) {
-            push(&mut col.values, field)
+        if rec.len() != header.len() {
+            bail!(
+                "{} line {line}: {} fields, the header has {}",
+                path.display(),
+                rec.len(),
+                header.len()
+            );
+        }
+        for (col, &i) in columns.iter_mut().zip(&at) {
+            push(&mut col.values, &rec[i])
                 .with_context(|| format!("{} line {line}, column {}", path.display(), col.name))?;
         }
         rows += 1;
@@ -216,7 +235,7 @@ mod tests {
             "ok.csv",
             "tick,t_s,xj_tick_x,flags\n0,0.0,-1,0\n1,0.001,0,5\n",
         );
-        let t = read(&p, &hdr()).unwrap();
+        let t = read(&p, &hdr(), &hdr()).unwrap();
         assert_eq!(t.rows, 2);
         assert_eq!(t.columns[0].values, Values::Tick(vec![0, 1]));
         assert_eq!(t.columns[1].values, Values::Float(vec![0.0, 0.001]));
@@ -227,23 +246,49 @@ mod tests {
     #[test]
     fn a_torn_last_line_is_refused() {
         let p = temp("torn.csv", "tick,t_s,xj_tick_x,flags\n0,0.0,-1,0\n1,0.0");
-        let e = format!("{:#}", read(&p, &hdr()).unwrap_err());
+        let e = format!("{:#}", read(&p, &hdr(), &hdr()).unwrap_err());
         assert!(e.contains("truncated"), "{e}");
     }
 
     #[test]
     fn a_wrong_header_a_short_row_and_a_bad_value_are_refused() {
         let p = temp("hdr.csv", "tick,t_s,flags\n0,0.0,0\n");
-        assert!(format!("{:#}", read(&p, &hdr()).unwrap_err()).contains("unexpected header"));
+        assert!(format!("{:#}", read(&p, &hdr(), &hdr()).unwrap_err()).contains("`xj_tick_x`"));
+        let p = temp("odd.csv", "tick,t_s,xj_tick_x,flags,what\n0,0.0,-1,0,1\n");
+        assert!(
+            format!("{:#}", read(&p, &hdr(), &hdr()).unwrap_err()).contains("unexpected header")
+        );
         let p = temp("short.csv", "tick,t_s,xj_tick_x,flags\n0,0.0\n");
-        assert!(format!("{:#}", read(&p, &hdr()).unwrap_err()).contains("line 2"));
+        assert!(format!("{:#}", read(&p, &hdr(), &hdr()).unwrap_err()).contains("line 2"));
         let p = temp("bad.csv", "tick,t_s,xj_tick_x,flags\n0,zero,-1,0\n");
-        let e = format!("{:#}", read(&p, &hdr()).unwrap_err());
+        let e = format!("{:#}", read(&p, &hdr(), &hdr()).unwrap_err());
         assert!(e.contains("column t_s") && e.contains("bad number"), "{e}");
         let p = temp("neg.csv", "tick,t_s,xj_tick_x,flags\n0,0.0,-2,0\n");
-        assert!(read(&p, &hdr()).is_err());
+        assert!(read(&p, &hdr(), &hdr()).is_err());
         let p = temp("empty.csv", "");
-        assert!(format!("{:#}", read(&p, &hdr()).unwrap_err()).contains("empty"));
+        assert!(format!("{:#}", read(&p, &hdr(), &hdr()).unwrap_err()).contains("empty"));
+    }
+
+    /// By name: the columns come out in the expected order whatever the file's, the
+    /// known columns not expected are left out, and a missing one is named.
+    #[test]
+    fn columns_are_found_by_name_and_a_missing_one_is_named() {
+        let known: Vec<String> = ["tick", "t_s", "xj_tick_x", "xj_tick_y", "flags"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let p = temp(
+            "order.csv",
+            "flags,xj_tick_y,t_s,tick,xj_tick_x\n5,3,0.5,9,-1\n",
+        );
+        let t = read(&p, &hdr(), &known).unwrap();
+        let names: Vec<&str> = t.columns.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["tick", "t_s", "xj_tick_x", "flags"]);
+        assert_eq!(t.columns[0].values, Values::Tick(vec![9]));
+        assert_eq!(t.columns[2].values, Values::OptTick(vec![None]));
+        let p = temp("noxj.csv", "tick,t_s,xj_tick_y,flags\n0,0.0,-1,0\n");
+        let e = format!("{:#}", read(&p, &hdr(), &known).unwrap_err());
+        assert!(e.contains("`xj_tick_x`") && e.contains("noxj.csv"), "{e}");
     }
 
     #[test]

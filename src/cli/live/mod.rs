@@ -162,7 +162,11 @@ fn follow(
     done: mpsc::Receiver<Option<f64>>,
     state: State,
 ) {
+    use sim::netloop::record::{Columns, RecordRow, UserRow};
     let mut tails = files.map(tail::Tail::new);
+    // Found by name in each file's header once it is read (the feed shows x only);
+    // a header without them is reported once and that file is not shown.
+    let mut columns: [Option<Result<Columns, ()>>; 2] = [None, None];
     let mut f = feed::Feed::new(period_s, predicted_rho);
     let frame = Duration::from_secs_f64(1.0 / feed::FRAME_HZ);
     loop {
@@ -175,9 +179,19 @@ fn follow(
             Err(mpsc::RecvTimeoutError::Disconnected) => true,
         };
         for (i, t) in tails.iter_mut().enumerate() {
-            for line in t.poll() {
+            let lines = t.poll();
+            if let (None, Some(h)) = (&columns[i], t.header()) {
+                let h: Vec<&str> = h.split(',').collect();
+                columns[i] = Some(UserRow::columns(&h, [true, false, false]).map_err(|e| {
+                    tracing::warn!("live view: user{}.csv: {e}; not shown", i + 1);
+                }));
+            }
+            let Some(Ok(cols)) = &columns[i] else {
+                continue;
+            };
+            for line in lines {
                 let fields: Vec<&str> = line.split(',').collect();
-                if let Ok(row) = sim::netloop::record::UserRow::parse(&fields) {
+                if let Ok(row) = UserRow::parse(cols, &fields) {
                     f.push(i as u8 + 1, &row);
                 }
             }

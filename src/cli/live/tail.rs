@@ -11,7 +11,8 @@ use std::path::PathBuf;
 pub struct Tail {
     path: PathBuf,
     offset: u64,
-    header_seen: bool,
+    /// The header line, once read.
+    header: Option<String>,
     pending: Vec<u8>,
 }
 
@@ -21,13 +22,19 @@ impl Tail {
         Tail {
             path,
             offset: 0,
-            header_seen: false,
+            header: None,
             pending: Vec::new(),
         }
     }
 
-    /// The data lines completed since the last poll (the header is skipped). An
-    /// unreadable or missing file gives none.
+    /// The header line, once a poll has read it (the columns are found by name in
+    /// it).
+    pub fn header(&self) -> Option<&str> {
+        self.header.as_deref()
+    }
+
+    /// The data lines completed since the last poll (the header is kept apart, see
+    /// [`Tail::header`]). An unreadable or missing file gives none.
     pub fn poll(&mut self) -> Vec<String> {
         let Ok(mut f) = std::fs::File::open(&self.path) else {
             return Vec::new();
@@ -46,8 +53,8 @@ impl Tail {
         let complete: Vec<u8> = self.pending.drain(..=last_nl).collect();
         let mut lines = Vec::new();
         for line in String::from_utf8_lossy(&complete).lines() {
-            if !self.header_seen {
-                self.header_seen = true;
+            if self.header.is_none() {
+                self.header = Some(line.to_string());
                 continue;
             }
             lines.push(line.to_string());
@@ -73,6 +80,7 @@ mod tests {
         write!(f, "tick,t_s\n0,0.0\n1,0.0").unwrap();
         f.flush().unwrap();
         assert_eq!(t.poll(), vec!["0,0.0"]);
+        assert_eq!(t.header(), Some("tick,t_s"));
         write!(f, "01\n2,0.002\n").unwrap();
         f.flush().unwrap();
         assert_eq!(t.poll(), vec!["1,0.001", "2,0.002"]);

@@ -147,10 +147,10 @@ fn run_report(dir: &Path) -> Result<String> {
     )?;
     let cfg: LoopConfig =
         serde_json::from_value(man["config"].clone()).context("manifest config")?;
-    let u1 =
-        recorder::read_rows(&dir.join("user1.csv"), UserRow::parse).map_err(anyhow::Error::msg)?;
-    let u2 =
-        recorder::read_rows(&dir.join("user2.csv"), UserRow::parse).map_err(anyhow::Error::msg)?;
+    let u1 = recorder::read_rows::<UserRow>(&dir.join("user1.csv"), cfg.axes)
+        .map_err(anyhow::Error::msg)?;
+    let u2 = recorder::read_rows::<UserRow>(&dir.join("user2.csv"), cfg.axes)
+        .map_err(anyhow::Error::msg)?;
     let pcfg = cfg.prediction_config();
     // The prediction `check` made: with the netem force path, if any.
     let (pcfg_fp, _) = super::netem_delay::apply_recorded(dir, pcfg.clone())?;
