@@ -53,6 +53,12 @@ pub struct RunArgs {
     /// Base seed of the impairment (user u gets seed + u).
     #[arg(long, default_value_t = 1)]
     pub netem_seed: u64,
+    /// Carry the netem flags on standalone `hapticnet netem` proxy processes, one per
+    /// client (same model and seeds), instead of inside the clients; the proxies'
+    /// event logs and statistics go to netem-userN.log/.txt as before
+    /// (`docs/netem.md`). Without a netem flag the proxies only forward.
+    #[arg(long)]
+    pub via_proxy: bool,
     /// udp, or quic: QUIC datagrams over TLS 1.3, the clients pinning the certificate
     /// the spawned server prints.
     #[arg(long, value_enum, default_value_t = super::net_cmds::TransportArg::Udp)]
@@ -134,8 +140,6 @@ fn refuse_loop_flags_with_server(a: &RunArgs) -> Result<()> {
 /// printing. `sweep` calls it on every run of its grid before the first one starts.
 pub fn validate(a: &RunArgs) -> Result<()> {
     refuse_loop_flags_with_server(a)?;
-    let s = a.session.resolve()?;
-    s.wire()?;
     let spec = |v: Option<&String>, flag: &str| -> Result<()> {
         if let Some(v) = v {
             v.parse::<netem::NetemConfig>()
@@ -147,6 +151,13 @@ pub fn validate(a: &RunArgs) -> Result<()> {
     spec(a.netem_down.as_ref(), "--netem-down")?;
     spec(a.netem_up2.as_ref(), "--netem-up2")?;
     spec(a.netem_down2.as_ref(), "--netem-down2")?;
+    if a.server.is_some() {
+        // The running server's config applies: nothing of the loop is ours to check
+        // (`run` states the force path at T = 1 ms and `check` derives it again).
+        return Ok(());
+    }
+    let s = a.session.resolve()?;
+    s.wire()?;
     let fp = super::netem_delay::from_netem(
         [
             [a.netem_up.as_deref(), a.netem_down.as_deref()],
@@ -391,6 +402,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
     // Per client and direction: --netem-up/--netem-down for both, --netem-up2 /
     // --netem-down2 override them for user 2.
     let mut netem_flags: [Vec<String>; 2] = [Vec::new(), Vec::new()];
+    let mut specs: [[Option<&str>; 2]; 2] = [[None; 2]; 2];
     for (u, flags) in netem_flags.iter_mut().enumerate() {
         let (up, down) = if u == 1 {
             (
@@ -400,6 +412,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         } else {
             (a.netem_up.as_ref(), a.netem_down.as_ref())
         };
+        specs[u] = [up.map(String::as_str), down.map(String::as_str)];
         for (flag, v) in [("--netem-up", up), ("--netem-down", down)] {
             if let Some(v) = v {
                 // Validate here so a typo fails before any process starts.
@@ -410,6 +423,26 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         }
     }
     write_netem_specs(a, &dir)?;
+    // --via-proxy: the impairment runs in a proxy process per client, the client
+    // sends to it and impairs nothing itself.
+    let mut proxies = Vec::new();
+    let mut targets = [addr; 2];
+    if a.via_proxy {
+        for u in 0..2 {
+            let p = super::run_proxy::spawn(
+                &exe,
+                u as u8 + 1,
+                addr,
+                specs[u],
+                a.netem_seed + u as u64 + 1,
+                &dir,
+            )?;
+            println!("user {}: through the netem proxy at {}", u + 1, p.addr);
+            targets[u] = p.addr;
+            netem_flags[u].clear();
+            proxies.push(p);
+        }
+    }
     let spawn_client = |u: u8| -> Result<Kill> {
         let mut cmd = Command::new(&exe);
         with_secret(&mut cmd);
@@ -418,7 +451,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
             cmd.arg("client")
                 .args([
                     "--server",
-                    &addr.to_string(),
+                    &targets[u as usize - 1].to_string(),
                     "--user",
                     &u.to_string(),
                     "--session",
@@ -479,6 +512,11 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         }
     }
     progress.finish();
+    for p in proxies {
+        if let Some(problem) = p.stop(&dir) {
+            failed.push(problem);
+        }
+    }
     if let Some(sig) = stopped {
         stop_children([&mut c1, &mut c2, &mut server]);
         bail!("run stopped by signal {sig}; its server and clients were told to stop (SIGTERM)");
@@ -634,12 +672,15 @@ fn copy_session_files(sdir: &std::path::Path, dir: &std::path::Path) -> Result<(
 /// The file in a run directory with the netem specs `run` gave each client.
 pub const NETEM_FILE: &str = "netem.json";
 
-/// Writes [`NETEM_FILE`] (per user: uplink and downlink spec; the base seed) when
-/// any netem flag is given, so that the report can show what impaired the run.
+/// Writes [`NETEM_FILE`] (per user: uplink and downlink spec; the base seed; `via`:
+/// `client` for the clients' in-process impairment, `proxy` for `--via-proxy`) when
+/// any netem flag or `--via-proxy` is given, so that the report can show what
+/// impaired the run.
 fn write_netem_specs(a: &RunArgs, dir: &std::path::Path) -> Result<()> {
-    if [&a.netem_up, &a.netem_down, &a.netem_up2, &a.netem_down2]
-        .iter()
-        .all(|v| v.is_none())
+    if !a.via_proxy
+        && [&a.netem_up, &a.netem_down, &a.netem_up2, &a.netem_down2]
+            .iter()
+            .all(|v| v.is_none())
     {
         return Ok(());
     }
@@ -650,6 +691,7 @@ fn write_netem_specs(a: &RunArgs, dir: &std::path::Path) -> Result<()> {
             "down": a.netem_down2.as_ref().or(a.netem_down.as_ref()),
         },
         "seed": a.netem_seed,
+        "via": if a.via_proxy { "proxy" } else { "client" },
     });
     let p = dir.join(NETEM_FILE);
     std::fs::write(&p, serde_json::to_string_pretty(&v)?)

@@ -118,6 +118,10 @@ pub fn netem(page: &mut Page, dir: &Path) {
                 ));
             }
             lines.push(format!("base seed {}", v["seed"]));
+            lines.push(match v["via"].as_str() {
+                Some("proxy") => "impaired by standalone netem proxies (run --via-proxy)".into(),
+                _ => "impaired inside the clients".to_string(),
+            });
         }
         None => lines.push("no netem impairment recorded (no netem.json)".into()),
     }

@@ -229,6 +229,20 @@ impl RunSpec {
         f
     }
 
+    /// The `hapticnet run` flags of this run for where the sweep sends it: the loop
+    /// flags ([`RunSpec::flags`]) when each run spawns its server, the client-side
+    /// ones against an external server; `--via-proxy` when asked.
+    pub fn flags_for(&self, t: &super::external::Target) -> Vec<String> {
+        let mut f = match &t.server {
+            Some(e) => super::external::client_flags(self, e),
+            None => self.flags(),
+        };
+        if t.via_proxy {
+            f.push("--via-proxy".to_string());
+        }
+        f
+    }
+
     /// The seed of the seed axis for this repeat: `seed + 1 000 000 · repeat`, so that
     /// the repeats of one seed never reuse another seed of a plausible axis.
     fn axis_seed(&self) -> Option<u64> {
@@ -249,11 +263,11 @@ impl RunSpec {
     /// Refuses a run that `run` would refuse, before any run of the grid starts: the
     /// flags are parsed by `run`'s own argument parser and validated by
     /// [`crate::cli::run::validate`] (loop, session, netem specs, force path).
-    pub fn validate(&self) -> Result<()> {
+    pub fn validate(&self, t: &super::external::Target) -> Result<()> {
         use clap::Parser;
         let argv = ["hapticnet".to_string(), "run".to_string()]
             .into_iter()
-            .chain(self.flags())
+            .chain(self.flags_for(t))
             .chain(["--out".to_string(), "unused".to_string()]);
         let cli = crate::cli::Cli::try_parse_from(argv)
             .map_err(|e| anyhow::anyhow!("{}", e.to_string().trim()))?;
@@ -484,13 +498,13 @@ pub fn expand(
 
 /// Validates every run of a grid before the first one starts; the error names the
 /// first refused run and its flags.
-pub fn validate_all(runs: &[RunSpec]) -> Result<()> {
+pub fn validate_all(runs: &[RunSpec], t: &super::external::Target) -> Result<()> {
     for r in runs {
-        r.validate().with_context(|| {
+        r.validate(t).with_context(|| {
             format!(
                 "run {:04} of the grid would be refused ({})",
                 r.index,
-                r.flags().join(" ")
+                r.flags_for(t).join(" ")
             )
         })?;
     }

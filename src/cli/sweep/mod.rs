@@ -3,6 +3,7 @@
 
 mod axes;
 mod boundary;
+mod external;
 mod grid;
 mod maps;
 mod output;
@@ -93,6 +94,22 @@ pub struct SweepArgs {
     /// --uplink-ticks/--downlink-ticks`; each run's prediction includes them).
     #[command(flatten)]
     pub force_path: crate::cli::force_path_args::ForcePathArgs,
+    /// Run every cell against this running server instead of spawning one per run.
+    /// Its config is fixed for the whole sweep (loop, plant, profiles, mode, length,
+    /// tick jitter: what the clients get in its Welcome, recorded in each run's
+    /// manifest); only client-side axes vary: --repeat, --seed, --netem-up,
+    /// --netem-down (in real time the netem delay enters the loop). A grid that sets
+    /// anything else is refused before the first run. Needs --server-out.
+    #[arg(long, requires = "server_out")]
+    pub server: Option<std::net::SocketAddr>,
+    /// With --server: that server's --out directory (each run copies its session's
+    /// server.csv from there, so every run is checked).
+    #[arg(long, requires = "server")]
+    pub server_out: Option<PathBuf>,
+    /// Carry every run's netem specs on standalone `hapticnet netem` proxies, one per
+    /// client (`run --via-proxy`), instead of inside the clients.
+    #[arg(long)]
+    pub via_proxy: bool,
     /// Output directory.
     #[arg(long, default_value = "sweeps/latest")]
     pub out: PathBuf,
@@ -363,15 +380,29 @@ fn auto_duration(r: &RunSpec) -> Result<f64> {
     Ok((d / t).round() * t)
 }
 
-fn run_one(exe: &Path, out: &Path, r: &RunSpec, summary_only: bool) -> RunResult {
+/// The prediction of a run's spec (verdict, ρ), or ("error", NaN).
+fn prediction_of(r: &RunSpec) -> (String, f64) {
+    let cfg = r.prediction_config();
+    match cfg.and_then(|c| Ok(sim::predict::predict(&c, sim::plant::Axis::X)?)) {
+        Ok(p) => (p.verdict.to_string(), p.max_root_modulus),
+        Err(_) => ("error".to_string(), f64::NAN),
+    }
+}
+
+fn run_one(
+    exe: &Path,
+    out: &Path,
+    r: &RunSpec,
+    summary_only: bool,
+    target: &external::Target,
+) -> RunResult {
     let rel = format!("runs/{:04}", r.index);
     let dir = out.join(&rel);
-    let cfg = r.prediction_config();
-    let (predicted, rho) =
-        match cfg.and_then(|c| Ok(sim::predict::predict(&c, sim::plant::Axis::X)?)) {
-            Ok(p) => (p.verdict.to_string(), p.max_root_modulus),
-            Err(_) => ("error".to_string(), f64::NAN),
-        };
+    // An external server's loop is known from the run's manifest, after the run.
+    let (predicted, rho) = match target.server {
+        None => prediction_of(r),
+        Some(_) => ("unknown".to_string(), f64::NAN),
+    };
     let mut res = RunResult {
         spec: r.clone(),
         predicted,
@@ -397,7 +428,7 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec, summary_only: bool) -> RunResult
     crate::cli::children::die_with_parent(&mut cmd);
     let output = cmd
         .arg("run")
-        .args(r.flags())
+        .args(r.flags_for(target))
         .arg("--out")
         .arg(&dir)
         .stdin(std::process::Stdio::null())
@@ -405,6 +436,13 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec, summary_only: bool) -> RunResult
     match output {
         Err(e) => res.error = Some(format!("spawn: {e}")),
         Ok(o) => {
+            if target.server.is_some() {
+                // The loop the server hosted, from the Welcome user 1 recorded.
+                match external::fill_from_manifest(&mut res.spec, &dir) {
+                    Ok(()) => (res.predicted, res.rho) = prediction_of(&res.spec),
+                    Err(e) => res.error = Some(format!("{e:#}")),
+                }
+            }
             // The run directory is fresh (the sweep's is), so a check.json in it is
             // this run's; its outcome must be the one `run` exited with.
             res.exit_code = o.status.code();
@@ -482,18 +520,39 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec, summary_only: bool) -> RunResult
 /// Runs `sweep`.
 pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     let f = merged(a)?;
-    let rule = duration_rule(&f)?;
+    let target = external::Target {
+        server: a.server.map(|addr| external::External {
+            addr,
+            out: a.server_out.clone().unwrap_or_default(),
+        }),
+        via_proxy: a.via_proxy,
+    };
+    let refused = |e: anyhow::Error| {
+        eprintln!("refused: {e:#}; nothing was run");
+        Ok(std::process::ExitCode::from(crate::cli::run_exit::REFUSED))
+    };
+    if let Some(ext) = &target.server {
+        if let Err(e) = external::refuse_server_side(&f, a.flagship, ext) {
+            return refused(e);
+        }
+    }
+    // Against an external server its session length applies (known from the
+    // manifest after each run).
+    let rule: DurationRule = match target.server {
+        Some(_) => Box::new(|_| Ok(0.0)),
+        None => duration_rule(&f)?,
+    };
     // Every run is validated before the first one starts (a typo in the last netem
     // spec used to surface only when its run started); a refused grid exits REFUSED.
-    let runs = match grid::expand(&f, &*rule).and_then(|r| grid::validate_all(&r).map(|_| r)) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("refused: {e:#}; nothing was run");
-            return Ok(std::process::ExitCode::from(crate::cli::run_exit::REFUSED));
-        }
-    };
+    let runs =
+        match grid::expand(&f, &*rule).and_then(|r| grid::validate_all(&r, &target).map(|_| r)) {
+            Ok(r) => r,
+            Err(e) => return refused(e),
+        };
     let summary_only = keep_summary(f.keep.as_deref(), runs.len())?;
-    let realtime = runs.iter().any(|r| r.mode == "realtime");
+    // An external server's mode is not known before its first Welcome: one at a
+    // time unless --jobs says otherwise.
+    let realtime = target.server.is_some() || runs.iter().any(|r| r.mode == "realtime");
     let jobs = f.jobs.unwrap_or(if realtime { 1 } else { 2 }).clamp(1, 16);
     if realtime && jobs > 1 {
         eprintln!(
@@ -517,11 +576,23 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
         serde_json::to_string_pretty(&runs)?,
     )?;
     let exe = std::env::current_exe().context("locate own binary")?;
+    if let Some(ext) = &target.server {
+        println!(
+            "sweep: against the running server at {} (its config in every run; records in {})",
+            ext.addr,
+            ext.out.display()
+        );
+    }
     println!(
-        "sweep: {} runs, {} at a time, recording to {}{}",
+        "sweep: {} runs, {} at a time, recording to {}{}{}",
         runs.len(),
         jobs,
         a.out.display(),
+        if a.via_proxy {
+            " (netem on standalone proxies)"
+        } else {
+            ""
+        },
         if summary_only {
             " (--keep summary: runs that agree keep manifest.json, check.json, session.json only)"
         } else {
@@ -549,7 +620,7 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
             s.spawn(|| loop {
                 let next = queue.lock().map(|mut q| q.pop()).unwrap_or(None);
                 let Some(r) = next else { break };
-                let res = run_one(&exe, &a.out, r, summary_only);
+                let res = run_one(&exe, &a.out, r, summary_only, &target);
                 bar.inc(1);
                 if let Ok(mut v) = results.lock() {
                     v.push(res);
