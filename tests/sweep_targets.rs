@@ -120,6 +120,14 @@ fn a_sweep_against_an_external_server_gives_complete_checked_runs() {
         assert_eq!(check["complete"], true);
         assert_eq!(check["replay"]["holds"], true);
     }
+    // sweep.json too holds the server's loop once the runs told it.
+    let specs: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sw.join("sweep.json")).unwrap()).unwrap();
+    assert!(specs
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|s| s["k"] == 12.0 && s["be"] == 16.0));
     // Every run was a session of the one external server.
     assert_eq!(sessions(&sout), 4);
     // SAFETY: kill(2) on our own child's pid.

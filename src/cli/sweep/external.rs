@@ -129,6 +129,38 @@ pub fn profile_text(p: &ForceProfile) -> String {
     }
 }
 
+/// Marks the spec's server-side fields unknown (mode and plant `unknown`, numbers
+/// NaN) until [`fill_from_manifest`] fills them: the sweep's own defaults are not
+/// the server's config.
+pub fn mark_unknown(r: &mut RunSpec) {
+    r.mode = UNKNOWN.to_string();
+    r.plant = UNKNOWN.to_string();
+    (r.period, r.duration, r.k, r.b, r.ke, r.be) =
+        (f64::NAN, f64::NAN, f64::NAN, f64::NAN, f64::NAN, f64::NAN);
+    r.delay = 0;
+    (r.tick_jitter, r.playout, r.profile1, r.profile2) = (None, None, None, None);
+    (r.uplink_ticks, r.downlink_ticks) = ([0, 0], [0, 0]);
+}
+
+/// The mode of a spec whose server-side fields are not known yet.
+pub const UNKNOWN: &str = "unknown";
+
+/// Copies the server-side fields of `from` (a run whose manifest was read) into
+/// `to` (one that recorded none, e.g. a run that failed before the Welcome): the
+/// external server hosts one config for every session of the sweep.
+pub fn copy_server_side(from: &RunSpec, to: &mut RunSpec) {
+    to.mode = from.mode.clone();
+    to.plant = from.plant.clone();
+    (to.period, to.duration, to.k, to.b, to.ke, to.be) =
+        (from.period, from.duration, from.k, from.b, from.ke, from.be);
+    to.delay = from.delay;
+    to.tick_jitter = from.tick_jitter.clone();
+    to.playout = from.playout;
+    to.profile1 = from.profile1.clone();
+    to.profile2 = from.profile2.clone();
+    (to.uplink_ticks, to.downlink_ticks) = (from.uplink_ticks, from.downlink_ticks);
+}
+
 /// Fills the spec's server-side fields (mode, T, plant, length, k, b, Ke, be, d,
 /// tick jitter, force-path delay lines, profiles) from the run's `manifest.json`,
 /// which user 1 wrote from the server's Welcome.

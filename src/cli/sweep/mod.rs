@@ -544,11 +544,14 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     };
     // Every run is validated before the first one starts (a typo in the last netem
     // spec used to surface only when its run started); a refused grid exits REFUSED.
-    let runs =
+    let mut runs =
         match grid::expand(&f, &*rule).and_then(|r| grid::validate_all(&r, &target).map(|_| r)) {
             Ok(r) => r,
             Err(e) => return refused(e),
         };
+    if target.server.is_some() {
+        runs.iter_mut().for_each(external::mark_unknown);
+    }
     let summary_only = keep_summary(f.keep.as_deref(), runs.len())?;
     // An external server's mode is not known before its first Welcome: one at a
     // time unless --jobs says otherwise.
@@ -631,12 +634,48 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     bar.finish_and_clear();
     let mut results = results.into_inner().unwrap_or_default();
     results.sort_by_key(|r| r.spec.index);
+    if target.server.is_some() {
+        fill_unrecorded(&mut results);
+        // sweep.json was written with the server's config unknown.
+        let specs: Vec<&RunSpec> = results.iter().map(|r| &r.spec).collect();
+        std::fs::write(
+            a.out.join("sweep.json"),
+            serde_json::to_string_pretty(&specs)?,
+        )?;
+    }
     output::write_all(&a.out, &results)?;
     let code = exit_code(&results);
     if code != 0 {
         println!("exit {code}: {}", exit_meaning(code));
     }
     Ok(std::process::ExitCode::from(code))
+}
+
+/// Against an external server: a run that recorded no manifest (it failed before
+/// the Welcome) gets the server-side fields of the first run that did (one server,
+/// one config), and says so.
+fn fill_unrecorded(results: &mut [RunResult]) {
+    let Some(known) = results
+        .iter()
+        .find(|r| r.spec.mode != external::UNKNOWN)
+        .map(|r| r.spec.clone())
+    else {
+        return;
+    };
+    for r in results
+        .iter_mut()
+        .filter(|r| r.spec.mode == external::UNKNOWN)
+    {
+        external::copy_server_side(&known, &mut r.spec);
+        let note = format!(
+            "the server's config from run {:04}'s manifest (this run recorded none)",
+            known.index
+        );
+        r.error = Some(match r.error.take() {
+            Some(e) => format!("{e}; {note}"),
+            None => note,
+        });
+    }
 }
 
 /// The sweep's exit code: 0 when every run agreed; otherwise the most serious
@@ -778,6 +817,44 @@ mod tests {
         }
         assert_eq!(exit_code(&[r("undecided"), r("safety_stop")]), 6);
         assert_eq!(exit_code(&[r("failed"), r("disagree")]), 5);
+    }
+
+    /// Against an external server a run without a manifest takes the config of one
+    /// that has one, and says so; with none known, the fields stay unknown.
+    #[test]
+    fn an_unrecorded_run_takes_the_servers_config_from_a_recorded_one() {
+        let res = |s: RunSpec| RunResult {
+            spec: s,
+            predicted: "unknown".into(),
+            rho: f64::NAN,
+            observed: "failed".into(),
+            agree: None,
+            replay_holds: false,
+            dir: String::new(),
+            error: None,
+            complete: None,
+            status: "failed".into(),
+            exit_code: None,
+            tau_predicted_s: None,
+            observed_rho: None,
+            delay_mean_ticks: [None, None],
+            held_fraction: [None, None],
+            miss_rate: None,
+            recording_kept: true,
+        };
+        let mut unknown = spec("lockstep", 0.01, 12.0, None);
+        external::mark_unknown(&mut unknown);
+        assert!(unknown.k.is_nan() && unknown.mode == external::UNKNOWN);
+        let mut only_unknown = vec![res(unknown.clone())];
+        fill_unrecorded(&mut only_unknown);
+        assert!(only_unknown[0].spec.k.is_nan() && only_unknown[0].error.is_none());
+        let mut known = spec("lockstep", 0.01, 16.0, None);
+        known.index = 1;
+        let mut rs = vec![res(unknown), res(known)];
+        fill_unrecorded(&mut rs);
+        assert_eq!((rs[0].spec.k, rs[0].spec.be), (30.0, 16.0));
+        assert!(rs[0].error.as_deref().unwrap().contains("run 0001"));
+        assert!(rs[1].error.is_none());
     }
 
     #[test]
