@@ -18,7 +18,8 @@ use std::sync::Mutex;
 /// from the other commands' on purpose: it studies the thesis's stability boundary,
 /// so an axis not given takes the thesis preset's value (lockstep, T = 0.01 s,
 /// k = 10 N/m, Ke = 1 N/m, be = 17 N·s/m, d = 1; T = 1 ms in real time), from
-/// `loop_args::defaults`.
+/// `loop_args::defaults`. With `--server` none of these applies: the running
+/// server's config is every run's.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
     /// A TOML file with the grid (keys as the flags; axes as lists or
