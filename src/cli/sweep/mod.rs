@@ -3,6 +3,7 @@
 
 mod axes;
 mod boundary;
+mod external;
 mod grid;
 mod maps;
 mod output;
@@ -17,7 +18,8 @@ use std::sync::Mutex;
 /// from the other commands' on purpose: it studies the thesis's stability boundary,
 /// so an axis not given takes the thesis preset's value (lockstep, T = 0.01 s,
 /// k = 10 N/m, Ke = 1 N/m, be = 17 N·s/m, d = 1; T = 1 ms in real time), from
-/// `loop_args::defaults`.
+/// `loop_args::defaults`. With `--server` none of these applies: the running
+/// server's config is every run's.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
     /// A TOML file with the grid (keys as the flags; axes as lists or
@@ -93,6 +95,22 @@ pub struct SweepArgs {
     /// --uplink-ticks/--downlink-ticks`; each run's prediction includes them).
     #[command(flatten)]
     pub force_path: crate::cli::force_path_args::ForcePathArgs,
+    /// Run every cell against this running server instead of spawning one per run.
+    /// Its config is fixed for the whole sweep (loop, plant, profiles, mode, length,
+    /// tick jitter: what the clients get in its Welcome, recorded in each run's
+    /// manifest); only client-side axes vary: --repeat, --seed, --netem-up,
+    /// --netem-down (in real time the netem delay enters the loop). A grid that sets
+    /// anything else is refused before the first run. Needs --server-out.
+    #[arg(long, requires = "server_out")]
+    pub server: Option<std::net::SocketAddr>,
+    /// With --server: that server's --out directory (each run copies its session's
+    /// server.csv from there, so every run is checked).
+    #[arg(long, requires = "server")]
+    pub server_out: Option<PathBuf>,
+    /// Carry every run's netem specs on standalone `hapticnet netem` proxies, one per
+    /// client (`run --via-proxy`), instead of inside the clients.
+    #[arg(long)]
+    pub via_proxy: bool,
     /// Output directory.
     #[arg(long, default_value = "sweeps/latest")]
     pub out: PathBuf,
@@ -363,15 +381,29 @@ fn auto_duration(r: &RunSpec) -> Result<f64> {
     Ok((d / t).round() * t)
 }
 
-fn run_one(exe: &Path, out: &Path, r: &RunSpec, summary_only: bool) -> RunResult {
+/// The prediction of a run's spec (verdict, ρ), or ("error", NaN).
+fn prediction_of(r: &RunSpec) -> (String, f64) {
+    let cfg = r.prediction_config();
+    match cfg.and_then(|c| Ok(sim::predict::predict(&c, sim::plant::Axis::X)?)) {
+        Ok(p) => (p.verdict.to_string(), p.max_root_modulus),
+        Err(_) => ("error".to_string(), f64::NAN),
+    }
+}
+
+fn run_one(
+    exe: &Path,
+    out: &Path,
+    r: &RunSpec,
+    summary_only: bool,
+    target: &external::Target,
+) -> RunResult {
     let rel = format!("runs/{:04}", r.index);
     let dir = out.join(&rel);
-    let cfg = r.prediction_config();
-    let (predicted, rho) =
-        match cfg.and_then(|c| Ok(sim::predict::predict(&c, sim::plant::Axis::X)?)) {
-            Ok(p) => (p.verdict.to_string(), p.max_root_modulus),
-            Err(_) => ("error".to_string(), f64::NAN),
-        };
+    // An external server's loop is known from the run's manifest, after the run.
+    let (predicted, rho) = match target.server {
+        None => prediction_of(r),
+        Some(_) => ("unknown".to_string(), f64::NAN),
+    };
     let mut res = RunResult {
         spec: r.clone(),
         predicted,
@@ -397,7 +429,7 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec, summary_only: bool) -> RunResult
     crate::cli::children::die_with_parent(&mut cmd);
     let output = cmd
         .arg("run")
-        .args(r.flags())
+        .args(r.flags_for(target))
         .arg("--out")
         .arg(&dir)
         .stdin(std::process::Stdio::null())
@@ -405,6 +437,13 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec, summary_only: bool) -> RunResult
     match output {
         Err(e) => res.error = Some(format!("spawn: {e}")),
         Ok(o) => {
+            if target.server.is_some() {
+                // The loop the server hosted, from the Welcome user 1 recorded.
+                match external::fill_from_manifest(&mut res.spec, &dir) {
+                    Ok(()) => (res.predicted, res.rho) = prediction_of(&res.spec),
+                    Err(e) => res.error = Some(format!("{e:#}")),
+                }
+            }
             // The run directory is fresh (the sweep's is), so a check.json in it is
             // this run's; its outcome must be the one `run` exited with.
             res.exit_code = o.status.code();
@@ -482,18 +521,42 @@ fn run_one(exe: &Path, out: &Path, r: &RunSpec, summary_only: bool) -> RunResult
 /// Runs `sweep`.
 pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     let f = merged(a)?;
-    let rule = duration_rule(&f)?;
+    let target = external::Target {
+        server: a.server.map(|addr| external::External {
+            addr,
+            out: a.server_out.clone().unwrap_or_default(),
+        }),
+        via_proxy: a.via_proxy,
+    };
+    let refused = |e: anyhow::Error| {
+        eprintln!("refused: {e:#}; nothing was run");
+        Ok(std::process::ExitCode::from(crate::cli::run_exit::REFUSED))
+    };
+    if let Some(ext) = &target.server {
+        if let Err(e) = external::refuse_server_side(&f, a.flagship, ext) {
+            return refused(e);
+        }
+    }
+    // Against an external server its session length applies (known from the
+    // manifest after each run).
+    let rule: DurationRule = match target.server {
+        Some(_) => Box::new(|_| Ok(0.0)),
+        None => duration_rule(&f)?,
+    };
     // Every run is validated before the first one starts (a typo in the last netem
     // spec used to surface only when its run started); a refused grid exits REFUSED.
-    let runs = match grid::expand(&f, &*rule).and_then(|r| grid::validate_all(&r).map(|_| r)) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("refused: {e:#}; nothing was run");
-            return Ok(std::process::ExitCode::from(crate::cli::run_exit::REFUSED));
-        }
-    };
+    let mut runs =
+        match grid::expand(&f, &*rule).and_then(|r| grid::validate_all(&r, &target).map(|_| r)) {
+            Ok(r) => r,
+            Err(e) => return refused(e),
+        };
+    if target.server.is_some() {
+        runs.iter_mut().for_each(external::mark_unknown);
+    }
     let summary_only = keep_summary(f.keep.as_deref(), runs.len())?;
-    let realtime = runs.iter().any(|r| r.mode == "realtime");
+    // An external server's mode is not known before its first Welcome: one at a
+    // time unless --jobs says otherwise.
+    let realtime = target.server.is_some() || runs.iter().any(|r| r.mode == "realtime");
     let jobs = f.jobs.unwrap_or(if realtime { 1 } else { 2 }).clamp(1, 16);
     if realtime && jobs > 1 {
         eprintln!(
@@ -517,11 +580,23 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
         serde_json::to_string_pretty(&runs)?,
     )?;
     let exe = std::env::current_exe().context("locate own binary")?;
+    if let Some(ext) = &target.server {
+        println!(
+            "sweep: against the running server at {} (its config in every run; records in {})",
+            ext.addr,
+            ext.out.display()
+        );
+    }
     println!(
-        "sweep: {} runs, {} at a time, recording to {}{}",
+        "sweep: {} runs, {} at a time, recording to {}{}{}",
         runs.len(),
         jobs,
         a.out.display(),
+        if a.via_proxy {
+            " (netem on standalone proxies)"
+        } else {
+            ""
+        },
         if summary_only {
             " (--keep summary: runs that agree keep manifest.json, check.json, session.json only)"
         } else {
@@ -549,7 +624,7 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
             s.spawn(|| loop {
                 let next = queue.lock().map(|mut q| q.pop()).unwrap_or(None);
                 let Some(r) = next else { break };
-                let res = run_one(&exe, &a.out, r, summary_only);
+                let res = run_one(&exe, &a.out, r, summary_only, &target);
                 bar.inc(1);
                 if let Ok(mut v) = results.lock() {
                     v.push(res);
@@ -560,12 +635,48 @@ pub fn run(a: &SweepArgs) -> Result<std::process::ExitCode> {
     bar.finish_and_clear();
     let mut results = results.into_inner().unwrap_or_default();
     results.sort_by_key(|r| r.spec.index);
+    if target.server.is_some() {
+        fill_unrecorded(&mut results);
+        // sweep.json was written with the server's config unknown.
+        let specs: Vec<&RunSpec> = results.iter().map(|r| &r.spec).collect();
+        std::fs::write(
+            a.out.join("sweep.json"),
+            serde_json::to_string_pretty(&specs)?,
+        )?;
+    }
     output::write_all(&a.out, &results)?;
     let code = exit_code(&results);
     if code != 0 {
         println!("exit {code}: {}", exit_meaning(code));
     }
     Ok(std::process::ExitCode::from(code))
+}
+
+/// Against an external server: a run that recorded no manifest (it failed before
+/// the Welcome) gets the server-side fields of the first run that did (one server,
+/// one config), and says so.
+fn fill_unrecorded(results: &mut [RunResult]) {
+    let Some(known) = results
+        .iter()
+        .find(|r| r.spec.mode != external::UNKNOWN)
+        .map(|r| r.spec.clone())
+    else {
+        return;
+    };
+    for r in results
+        .iter_mut()
+        .filter(|r| r.spec.mode == external::UNKNOWN)
+    {
+        external::copy_server_side(&known, &mut r.spec);
+        let note = format!(
+            "the server's config from run {:04}'s manifest (this run recorded none)",
+            known.index
+        );
+        r.error = Some(match r.error.take() {
+            Some(e) => format!("{e}; {note}"),
+            None => note,
+        });
+    }
 }
 
 /// The sweep's exit code: 0 when every run agreed; otherwise the most serious
@@ -707,6 +818,44 @@ mod tests {
         }
         assert_eq!(exit_code(&[r("undecided"), r("safety_stop")]), 6);
         assert_eq!(exit_code(&[r("failed"), r("disagree")]), 5);
+    }
+
+    /// Against an external server a run without a manifest takes the config of one
+    /// that has one, and says so; with none known, the fields stay unknown.
+    #[test]
+    fn an_unrecorded_run_takes_the_servers_config_from_a_recorded_one() {
+        let res = |s: RunSpec| RunResult {
+            spec: s,
+            predicted: "unknown".into(),
+            rho: f64::NAN,
+            observed: "failed".into(),
+            agree: None,
+            replay_holds: false,
+            dir: String::new(),
+            error: None,
+            complete: None,
+            status: "failed".into(),
+            exit_code: None,
+            tau_predicted_s: None,
+            observed_rho: None,
+            delay_mean_ticks: [None, None],
+            held_fraction: [None, None],
+            miss_rate: None,
+            recording_kept: true,
+        };
+        let mut unknown = spec("lockstep", 0.01, 12.0, None);
+        external::mark_unknown(&mut unknown);
+        assert!(unknown.k.is_nan() && unknown.mode == external::UNKNOWN);
+        let mut only_unknown = vec![res(unknown.clone())];
+        fill_unrecorded(&mut only_unknown);
+        assert!(only_unknown[0].spec.k.is_nan() && only_unknown[0].error.is_none());
+        let mut known = spec("lockstep", 0.01, 16.0, None);
+        known.index = 1;
+        let mut rs = vec![res(unknown), res(known)];
+        fill_unrecorded(&mut rs);
+        assert_eq!((rs[0].spec.k, rs[0].spec.be), (30.0, 16.0));
+        assert!(rs[0].error.as_deref().unwrap().contains("run 0001"));
+        assert!(rs[1].error.is_none());
     }
 
     #[test]
