@@ -172,6 +172,8 @@ pub fn to_loop_config(
         uplink: [0, 0],
         downlink: [0, 0],
         jitter: jitter_to_sim(&w.jitter)?,
+        // The wire has no hold field: a networked run holds R per tick.
+        force_hold: sim::netloop::ForceHold::PerTick,
     };
     cfg.validate()?;
     Ok(cfg)

@@ -208,10 +208,20 @@ fn one_sample_apart_is_not_plain_agreement() {
 
 /// Tables 4-x: the pairs are Jury-stable except Table 4-5's Ke = 0 (marginal); the
 /// printed e_ss is 1/k_v of the printed k_v in most rows (the thesis's internal
-/// consistency), and our loop's ramp error is 1/(4 k Ke Ks g) > 0, unlike the printed.
+/// consistency), and our loop's ramp error held per tick is 1/(4 k Ke Ks g) > 0, unlike
+/// the printed; under the continuous ramp of (4-58) no row has a finite e_ss: C1's
+/// slope DC(∞) is G_p(0)/g = 1.0022185 wherever Ke > 0 and it settles within the
+/// record (all but the two slowest rows), and below 1 for the marginal Ke = 0.
 #[test]
 fn tables_4_verdicts_and_consistency() {
-    let (mut n, mut consistent) = (0, 0);
+    let (mut n, mut consistent, mut settled) = (0, 0, 0);
+    let p = sim::netloop::charpoly::discrete_plant(
+        &sim::plant::PlantSpec::Thesis(sim::plant::Axis::X),
+        sim::plant::Axis::X,
+        0.01,
+    )
+    .unwrap();
+    let gp0_over_g = (22.53 / 304.0) / (0.01 * p.num.eval(1.0) / p.den.eval(1.0));
     for t in tables_4().unwrap() {
         for r in &t.rows {
             n += 1;
@@ -227,6 +237,15 @@ fn tables_4_verdicts_and_consistency() {
                 Some(e) => assert!(e > 0.0 && !marginal),
                 None => assert!(marginal),
             }
+            assert_eq!(r.ramp_error_continuous_n.value(), None);
+            match r.ramp_dc_continuous {
+                Some(dc) if !marginal => {
+                    settled += 1;
+                    assert!((dc - gp0_over_g).abs() < 1e-6, "{dc} vs {gp0_over_g}")
+                }
+                Some(dc) => assert!(dc < 1.0, "{dc}"),
+                None => assert!(!marginal),
+            }
             if r.e_ss_vs_printed_kv_rel.is_some_and(|x| x <= 0.005) {
                 consistent += 1;
             }
@@ -235,6 +254,10 @@ fn tables_4_verdicts_and_consistency() {
     println!("printed e_ss = 1/k_v(printed) within 0.5 % in {consistent} of {n} rows");
     assert_eq!(n, 34);
     assert_eq!(consistent, 23);
+    assert_eq!(
+        settled, 26,
+        "Ke > 0 rows whose continuous-ramp slope settled"
+    );
 }
 
 #[test]
@@ -299,12 +322,12 @@ fn markdown() {
         }
     }
     println!("\n**Tables 4-x**\n");
-    println!("| table | k | b | Ke | be | our verdict (ρ) | k_v printed → value | e_ss printed | 1/k_v | our loop's ramp error (N) |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("| table | k | b | Ke | be | our verdict (ρ) | k_v printed → value | e_ss printed | 1/k_v | e_ss, R held per tick (N) | continuous ramp: DC(∞) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for t in tables_4().unwrap() {
         for r in &t.rows {
             println!(
-                "| {} | {} | {} | {} | {} | {} ({:.7}) | {} → {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} ({:.7}) | {} → {} | {} | {} | {} | {} |",
                 t.id,
                 r.config.k_n_per_m,
                 r.config.b_n_s_per_m,
@@ -320,6 +343,8 @@ fn markdown() {
                 r.ramp_error_our_loop_n
                     .value()
                     .map_or("diverges".into(), |v| format!("{v:.5}")),
+                r.ramp_dc_continuous
+                    .map_or("does not settle".into(), |v| format!("{v:.7}")),
             );
         }
     }

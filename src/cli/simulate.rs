@@ -18,12 +18,26 @@ pub struct SimulateArgs {
     /// Force-path delays (issue #14), as a lockstep server's delay lines make them.
     #[command(flatten)]
     pub force_path: super::force_path_args::ForcePathArgs,
+    /// How the human force R enters the plant between ticks: `per-tick` (held, the
+    /// default and what every networked run does) or `linear` (the continuous ramp of
+    /// (4-58): R goes linearly across each tick; linear plants, no force clamp).
+    #[arg(long, value_enum, default_value_t = RHold::PerTick)]
+    pub r_hold: RHold,
     /// Number of ticks to simulate.
     #[arg(long, default_value_t = 3000)]
     pub ticks: u64,
     /// Output directory: user1.csv, user2.csv, server.csv are written there.
     #[arg(long, default_value = "out/simulate")]
     pub out: PathBuf,
+}
+
+/// `--r-hold`: [`sim::netloop::ForceHold`] on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RHold {
+    /// R held per tick (zero-order hold).
+    PerTick,
+    /// R linear across each tick (first-order hold of the continuous profile).
+    Linear,
 }
 
 /// Runs `simulate`.
@@ -40,6 +54,10 @@ pub fn run(a: &SimulateArgs) -> Result<std::process::ExitCode> {
     ];
     cfg.jitter = a.jitter.to_jitter()?;
     a.force_path.apply(&mut cfg);
+    cfg.force_hold = match a.r_hold {
+        RHold::PerTick => sim::netloop::ForceHold::PerTick,
+        RHold::Linear => sim::netloop::ForceHold::Linear,
+    };
     cfg.validate()?;
     let max = sim::netloop::config::MAX_RUN_TICKS;
     anyhow::ensure!(a.ticks <= max, "--ticks {}: at most {max}", a.ticks);

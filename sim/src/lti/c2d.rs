@@ -1,5 +1,5 @@
 //! Discretization of continuous-time models: exact zero-order hold (matrix
-//! exponential), backward rectangular `s → (z−1)/(Tz)` (thesis 3-15, 3-26) and Tustin.
+//! exponential), exact first-order (ramp-invariant) hold, backward rectangular `s → (z−1)/(Tz)` (thesis 3-15, 3-26) and Tustin.
 
 use super::poly::Poly;
 use super::ss::Ss;
@@ -34,6 +34,47 @@ pub fn zoh_ss(ss: &Ss, t_s: f64) -> ZohSs {
     ZohSs {
         phi,
         gamma,
+        c: ss.c.clone(),
+        d: ss.d,
+    }
+}
+
+/// The exact discretization of a state-space model whose input varies linearly across
+/// each period (first-order hold, ramp-invariant):
+/// `x[n+1] = Φ x[n] + Γ0 u[n] + Γ1 (u[n+1] − u[n])`, exact when `u(t)` is the straight
+/// line from `u[n]` at `nT` to `u[n+1]` at `(n+1)T`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FohSs {
+    /// `Φ = e^{AT}`.
+    pub phi: DMatrix<f64>,
+    /// `Γ0 = ∫₀ᵀ e^{Aτ} dτ · B`, the held part (the ZOH `Γ`).
+    pub gamma0: DVector<f64>,
+    /// `Γ1 = ∫₀ᵀ e^{Aτ} B (T − τ)/T dτ`, the weight of the change across the period.
+    pub gamma1: DVector<f64>,
+    /// Output row (unchanged).
+    pub c: DVector<f64>,
+    /// Feed-through (unchanged).
+    pub d: f64,
+}
+
+/// First-order-hold discretization of `ss` with period `t_s`, all three matrices from
+/// one augmented matrix exponential:
+/// `exp([[A T, B T, 0], [0, 0, 1], [0, 0, 0]]) = [[Φ, Γ0, Γ1], [0, 1, 1], [0, 0, 1]]`
+/// (the state `(x, u, w)` with `ẋ = Ax + Bu`, `u̇ = w/T`, `ẇ = 0` run over one period:
+/// from `u = 1, w = 0` it gives `Γ0`, from `u = 0, w = 1`, a ramp from 0 to 1, `Γ1`).
+pub fn foh_ss(ss: &Ss, t_s: f64) -> FohSs {
+    let n = ss.order();
+    let mut m = DMatrix::<f64>::zeros(n + 2, n + 2);
+    m.view_mut((0, 0), (n, n)).copy_from(&(&ss.a * t_s));
+    for i in 0..n {
+        m[(i, n)] = ss.b[i] * t_s;
+    }
+    m[(n, n + 1)] = 1.0;
+    let e = m.exp();
+    FohSs {
+        phi: e.view((0, 0), (n, n)).into_owned(),
+        gamma0: DVector::from_fn(n, |i, _| e[(i, n)]),
+        gamma1: DVector::from_fn(n, |i, _| e[(i, n + 1)]),
         c: ss.c.clone(),
         d: ss.d,
     }
@@ -170,6 +211,47 @@ mod tests {
         let g = g.monic();
         assert!((g.den.coeffs()[0] + p).abs() < 1e-14);
         assert!((g.num.coeffs()[0] - (1.0 - p)).abs() < 1e-14);
+    }
+
+    /// 1/(s + 1) under the continuous ramp u(t) = t: y(t) = t − 1 + e^{−t}. The FOH
+    /// step reproduces it at every sample; the ZOH step (u held at nT) does not.
+    #[test]
+    fn foh_first_order_follows_the_analytic_ramp_response() {
+        let ss = Ss::from_tf(&Tf::s(&[1.0], &[1.0, 1.0])).unwrap();
+        for t in [0.001, 0.01, 0.1, 0.5] {
+            let f = foh_ss(&ss, t);
+            let z = zoh_ss(&ss, t);
+            assert!((&f.phi - &z.phi).amax() < 1e-15 && (&f.gamma0 - &z.gamma).amax() < 1e-15);
+            let (mut x, mut xz) = (DVector::zeros(1), DVector::zeros(1));
+            let mut worst_zoh: f64 = 0.0;
+            // 10 s: long enough for the held ramp's T/2 lag to build up.
+            for n in 0..(10.0 / t) as usize {
+                let tn = n as f64 * t;
+                let exact = tn - 1.0 + (-tn).exp();
+                let y = f.c.dot(&x);
+                assert!((y - exact).abs() < 1e-12, "T={t} n={n}: {y} vs {exact}");
+                worst_zoh = worst_zoh.max((f.c.dot(&xz) - exact).abs());
+                let (u, u_next) = (tn, (n + 1) as f64 * t);
+                x = &f.phi * &x + &f.gamma0 * u + &f.gamma1 * (u_next - u);
+                xz = &z.phi * &xz + &z.gamma * u;
+            }
+            // The held ramp lags by about T/2 in steady state.
+            assert!(worst_zoh > 0.4 * t, "T={t}: ZOH error {worst_zoh}");
+        }
+    }
+
+    /// Γ1 against its closed form for an invertible A:
+    /// `Γ1 = (A⁻²(Φ − I)/T − A⁻¹) B` (integrate `e^{Aτ}(T − τ)/T` by parts).
+    #[test]
+    fn foh_gamma1_matches_its_closed_form_on_the_thesis_plant() {
+        let ss = Ss::from_tf(&Tf::s(&[22.53, 0.0], &[1.0, 304.0, 304.0])).unwrap();
+        let t = 0.01;
+        let f = foh_ss(&ss, t);
+        let ai = ss.a.clone().try_inverse().unwrap();
+        let id = DMatrix::<f64>::identity(2, 2);
+        let closed = (&ai * &ai * (&f.phi - &id) / t - &ai) * &ss.b;
+        let d = (&closed - &f.gamma1).amax() / closed.amax();
+        assert!(d < 1e-10, "{d}");
     }
 
     #[test]

@@ -57,6 +57,27 @@ pub enum ForceProfile {
 }
 
 impl ForceProfile {
+    /// `R(t)` just before `t = n·T` (the left limit), N: where the straight line of
+    /// [`ForceHold::Linear`] over tick `n − 1` ends. Equal to [`value`](Self::value)
+    /// except at a step's own tick, where it is the value before the switch; recorded
+    /// samples are read as a piecewise-linear signal through them.
+    #[inline(always)]
+    pub fn value_before(&self, n: u64, period_s: f64) -> f64 {
+        match self {
+            ForceProfile::Step {
+                amplitude_n,
+                start_tick,
+            } => {
+                if n > *start_tick {
+                    *amplitude_n
+                } else {
+                    0.0
+                }
+            }
+            _ => self.value(n, period_s),
+        }
+    }
+
     /// `R[n]` in N for tick `n` with period `period_s`.
     #[inline(always)]
     pub fn value(&self, n: u64, period_s: f64) -> f64 {
@@ -100,6 +121,42 @@ impl ForceProfile {
     }
 }
 
+/// How the human force `R_i` enters the plant between two ticks.
+///
+/// The thesis's R is a continuous-time signal (`E(s) = R(s) − C(s)`, (4-15)), while C
+/// is held by the ZOH (4-13). `PerTick` holds `R_i[n]` over the tick like C: exact
+/// for steps that switch at a tick, and what every networked run does. `Linear`
+/// feeds the plant the straight line from `R_i(nT)` to `R_i((n+1)T⁻)` (first-order
+/// hold of R, C still held): exact for the continuous ramps of (4-58), for which the
+/// held ramp is a staircase lagging T/2 behind it. Under `Linear` a step still steps
+/// at its tick (the line ends at the left limit, the value before the switch), so
+/// the step responses (4-54) are the same under both.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ForceHold {
+    /// `R_i[n]` held over tick n (zero-order hold): the default, and the only hold
+    /// the wire carries.
+    #[default]
+    PerTick,
+    /// `R_i` varies linearly across each tick (first-order hold of the continuous
+    /// profile); linear plants only, no force clamp, offline only.
+    Linear,
+}
+
+impl ForceHold {
+    /// True for [`ForceHold::PerTick`] (the default; a serialized config leaves it out).
+    pub fn is_per_tick(&self) -> bool {
+        *self == ForceHold::PerTick
+    }
+
+    /// The label the reproduction prints beside every number that depends on it.
+    pub fn label(&self) -> &'static str {
+        match self {
+            ForceHold::PerTick => "R held per tick",
+            ForceHold::Linear => "continuous ramp (R linear across each tick)",
+        }
+    }
+}
+
 /// Everything that defines one run of the loop. Index 0 is user 1, index 1 user 2.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LoopConfig {
@@ -134,6 +191,12 @@ pub struct LoopConfig {
     /// n is the server's of tick `n − w_i`. 0 (the default) is today's loop.
     #[serde(default)]
     pub downlink: [usize; 2],
+    /// How `R_i` enters the plant between ticks. [`ForceHold::PerTick`] (the default)
+    /// is left out of a serialized config, so every existing config, manifest and
+    /// hash is unchanged; the wire has no field for it (a networked run is always
+    /// per tick).
+    #[serde(default, skip_serializing_if = "ForceHold::is_per_tick")]
+    pub force_hold: ForceHold,
 }
 
 /// Why a configuration was refused.
@@ -161,6 +224,9 @@ pub enum ConfigError {
     /// [`MAX_DELAY_TICKS`].
     #[error("delay of {0} ticks is beyond the supported {max} ticks", max = MAX_DELAY_TICKS)]
     DelayTooLong(u64),
+    /// [`ForceHold::Linear`] with a plant or a clamp that cannot take it.
+    #[error("the continuous ramp (--r-hold linear) needs {0}")]
+    LinearHold(&'static str),
     /// Uplink/downlink delays together with tick-domain jitter (not modelled).
     #[error("uplink/downlink delays cannot be combined with tick-domain jitter")]
     ForcePathWithJitter,
@@ -257,6 +323,7 @@ impl LoopConfig {
             jitter: None,
             uplink: [0, 0],
             downlink: [0, 0],
+            force_hold: ForceHold::PerTick,
         }
     }
 
@@ -387,6 +454,20 @@ impl LoopConfig {
         }
         for d in self.cross_delays() {
             too_long(d as u64)?;
+        }
+        if self.force_hold == ForceHold::Linear {
+            if self.plants.contains(&PlantSpec::Nonlinear) {
+                // The RK4 sub-steps of the nonlinear PHANToM hold their input; a ramp
+                // across the tick is not modelled there.
+                return Err(ConfigError::LinearHold(
+                    "linear plants (the nonlinear PHANToM holds its force per tick)",
+                ));
+            }
+            if self.force_limit_n.is_some() {
+                // The clamp acts on a held value; clamping a line mid-tick would make
+                // the plant input nonlinear within the tick.
+                return Err(ConfigError::LinearHold("no force clamp"));
+            }
         }
         if self.jitter.is_some() && self.has_force_path_delay() {
             return Err(ConfigError::ForcePathWithJitter);

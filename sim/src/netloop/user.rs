@@ -3,8 +3,8 @@
 //! [`UserSide`], so the client-side orchestration exists exactly once.
 
 use super::client_step::{coupling_step, plant_force, CouplingState};
-use super::config::{ConfigError, LoopConfig};
-use crate::plant::{build_device, AnyDevice, Device};
+use super::config::{ConfigError, ForceHold, LoopConfig};
+use crate::plant::{build_device, build_device_first_order_hold, AnyDevice, Device};
 
 /// `R_i[n]` on the active axes, N.
 #[inline(always)]
@@ -49,9 +49,13 @@ pub struct Actuation {
 impl UserSide {
     /// User `user` (0 or 1) of `cfg`, at rest.
     pub fn new(cfg: &LoopConfig, user: usize) -> Result<UserSide, ConfigError> {
+        let build = match cfg.force_hold {
+            ForceHold::PerTick => build_device,
+            ForceHold::Linear => build_device_first_order_hold,
+        };
         Ok(UserSide {
             user,
-            device: build_device(&cfg.plants[user], cfg.period_s, cfg.axes)?,
+            device: build(&cfg.plants[user], cfg.period_s, cfg.axes)?,
             coupling: CouplingState::default(),
             po_energy_j: 0.0,
         })
@@ -88,7 +92,9 @@ impl UserSide {
     }
 
     /// Step 6 at tick `n` with the VE force `c` (N): `Ks·(R − C)`, clamped, held on the
-    /// device for one tick.
+    /// device for one tick. Under [`ForceHold::Linear`] (no clamp, linear plants) the
+    /// device gets the line from `Ks·(R[n] − C[n])` to `Ks·(R((n+1)T⁻) − C[n])` across
+    /// the tick; the recorded force is the line's start.
     #[inline(always)]
     pub fn actuate(&mut self, cfg: &LoopConfig, n: u64, c: [f64; 3]) -> Actuation {
         let r = human_force(cfg, self.user, n);
@@ -96,7 +102,19 @@ impl UserSide {
         let p = c[0] * x[0] + c[1] * x[1] + c[2] * x[2];
         self.po_energy_j += cfg.period_s * p;
         let (force_n, flags) = plant_force(cfg.ks, r, c, cfg.axes, cfg.force_limit_n);
-        self.device.step(force_n);
+        match cfg.force_hold {
+            ForceHold::PerTick => self.device.step(force_n),
+            ForceHold::Linear => {
+                let next = cfg.profiles[self.user].value_before(n + 1, cfg.period_s);
+                let mut ramp = [0.0; 3];
+                for a in 0..3 {
+                    if cfg.axes[a] {
+                        ramp[a] = cfg.ks * (next - r[a]);
+                    }
+                }
+                self.device.step_ramped(force_n, ramp);
+            }
+        }
         Actuation {
             r,
             force_n,

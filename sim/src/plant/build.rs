@@ -37,13 +37,55 @@ impl Device for AnyDevice {
     }
 }
 
+impl AnyDevice {
+    /// Advances one tick with a force going linearly from `force_n` to
+    /// `force_n + ramp_n` (N per axis) across it. Linear plants built by
+    /// [`build_device_first_order_hold`] integrate the line exactly. The nonlinear
+    /// PHANToM holds its input per tick (its RK4 sub-steps take a held force), so it
+    /// steps with `force_n` held; [`crate::netloop::LoopConfig::validate`] refuses a
+    /// linear hold with it, so the loop never asks.
+    #[inline]
+    pub fn step_ramped(&mut self, force_n: [f64; 3], ramp_n: [f64; 3]) {
+        match self {
+            AnyDevice::Linear(d) => d.step_ramped(force_n, ramp_n),
+            AnyDevice::Nonlinear(d) => d.step(force_n),
+        }
+    }
+}
+
 /// Builds the device for `spec` with period `period_s` on the active `axes`.
 pub fn build_device(
     spec: &PlantSpec,
     period_s: f64,
     axes: [bool; 3],
 ) -> Result<AnyDevice, PlantError> {
+    build(spec, period_s, axes, false)
+}
+
+/// [`build_device`] for an input that varies linearly across each tick: linear
+/// plants discretized by the first-order hold
+/// ([`LinearPlant::new_first_order_hold`]). The nonlinear PHANToM has no such form
+/// and is refused.
+pub fn build_device_first_order_hold(
+    spec: &PlantSpec,
+    period_s: f64,
+    axes: [bool; 3],
+) -> Result<AnyDevice, PlantError> {
+    build(spec, period_s, axes, true)
+}
+
+fn build(
+    spec: &PlantSpec,
+    period_s: f64,
+    axes: [bool; 3],
+    first_order_hold: bool,
+) -> Result<AnyDevice, PlantError> {
     if let PlantSpec::Nonlinear = spec {
+        if first_order_hold {
+            return Err(PlantError::Nonlinear(
+                "the nonlinear PHANToM holds its force per tick: no first-order hold".into(),
+            ));
+        }
         let d = PhantomNonlinear::new(period_s, NONLINEAR_SUBSTEPS, axes)
             .map_err(|e| PlantError::Nonlinear(e.to_string()))?;
         return Ok(AnyDevice::Nonlinear(Box::new(d)));
@@ -52,10 +94,12 @@ pub fn build_device(
     for a in Axis::ALL {
         if axes[a.index()] {
             let tf = spec.velocity_tf_on(a);
-            plants[a.index()] = Some(
+            let p = if first_order_hold {
+                LinearPlant::new_first_order_hold(&tf, period_s)
+            } else {
                 LinearPlant::new(&tf, period_s)
-                    .ok_or_else(|| PlantError::NotStrictlyProper(spec.name()))?,
-            );
+            };
+            plants[a.index()] = Some(p.ok_or_else(|| PlantError::NotStrictlyProper(spec.name()))?);
         }
     }
     Ok(AnyDevice::Linear(LinearDevice::new(plants)))

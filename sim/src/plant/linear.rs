@@ -1,16 +1,21 @@
-//! A linear SISO plant, ZOH-discretized once, stepped per tick without allocation.
+//! A linear SISO plant, discretized once (zero-order hold, or first-order hold for an
+//! input that varies linearly across each tick), stepped per tick without allocation.
 
-use crate::lti::{zoh_ss, Ss, Tf};
+use crate::lti::{foh_ss, zoh_ss, Ss, Tf};
 use crate::plant::Device;
 
-/// A ZOH-discretized strictly proper SISO plant: `x[n+1] = Φ x[n] + Γ u[n]`,
-/// `y[n] = C x[n]`. For a velocity/force transfer function, `u` is a force in N and
-/// `y` a velocity in m/s.
+/// A discretized strictly proper SISO plant: `x[n+1] = Φ x[n] + Γ u[n]`,
+/// `y[n] = C x[n]` (ZOH, [`LinearPlant::new`]), or with the first-order-hold term
+/// `+ Γ1 (u[n+1] − u[n])` as well ([`LinearPlant::new_first_order_hold`],
+/// [`LinearPlant::step_ramped`]). For a velocity/force transfer function, `u` is a
+/// force in N and `y` a velocity in m/s.
 #[derive(Debug, Clone)]
 pub struct LinearPlant {
     n: usize,
     phi: Vec<f64>,
     gamma: Vec<f64>,
+    /// `Γ1` of the first-order hold; empty for a ZOH-only plant.
+    gamma1: Vec<f64>,
     c: Vec<f64>,
     x: Vec<f64>,
     scratch: Vec<f64>,
@@ -36,10 +41,68 @@ impl LinearPlant {
             n,
             phi,
             gamma: z.gamma.iter().copied().collect(),
+            gamma1: Vec::new(),
             c: z.c.iter().copied().collect(),
             x: vec![0.0; n],
             scratch: vec![0.0; n],
         })
+    }
+
+    /// Discretizes `tf` (in `s`, strictly proper) with period `period_s` for an input
+    /// that may vary linearly across each tick: Φ, Γ0 and Γ1 from one augmented
+    /// matrix exponential ([`foh_ss`]). [`step`](Self::step) still holds the input;
+    /// [`step_ramped`](Self::step_ramped) adds the ramp. Φ and Γ0 equal the ZOH ones to
+    /// rounding (about 1e-16 relative), not bit for bit, so the default loop keeps
+    /// [`LinearPlant::new`]. Returns `None` for an improper or not strictly proper `tf`.
+    pub fn new_first_order_hold(tf: &Tf, period_s: f64) -> Option<LinearPlant> {
+        if !tf.is_strictly_proper() {
+            return None;
+        }
+        let ss = Ss::from_tf(tf)?;
+        let f = foh_ss(&ss, period_s);
+        let n = ss.order();
+        let mut phi = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                phi[i * n + j] = f.phi[(i, j)];
+            }
+        }
+        Some(LinearPlant {
+            n,
+            phi,
+            gamma: f.gamma0.iter().copied().collect(),
+            gamma1: f.gamma1.iter().copied().collect(),
+            c: f.c.iter().copied().collect(),
+            x: vec![0.0; n],
+            scratch: vec![0.0; n],
+        })
+    }
+
+    /// True when the plant was built with [`new_first_order_hold`](Self::new_first_order_hold).
+    pub fn has_first_order_hold(&self) -> bool {
+        !self.gamma1.is_empty()
+    }
+
+    /// Advances one tick with an input that goes linearly from `u` (N) at the tick's
+    /// start to `u + du` (N) at its end: `x ← Φx + Γ0·u + Γ1·du`. On a ZOH-only plant
+    /// (no Γ1) the ramp cannot be represented and `du` is ignored: the loop builds
+    /// first-order-hold plants whenever it asks for ramps
+    /// ([`crate::netloop::ForceHold::Linear`]).
+    pub fn step_ramped(&mut self, u: f64, du: f64) {
+        if self.gamma1.is_empty() {
+            self.step(u);
+            return;
+        }
+        let n = self.n;
+        for i in 0..n {
+            let row = &self.phi[i * n..(i + 1) * n];
+            let mut acc = self.gamma[i] * u + self.gamma1[i] * du;
+            for j in 0..n {
+                acc += row[j] * self.x[j];
+            }
+            self.scratch[i] = acc;
+        }
+        std::mem::swap(&mut self.x, &mut self.scratch);
     }
 
     /// State dimension.
@@ -157,6 +220,19 @@ impl LinearDevice {
     }
 }
 
+impl LinearDevice {
+    /// Advances every active axis one tick with a force going linearly from
+    /// `force_n` to `force_n + ramp_n` (N per axis) across the tick
+    /// ([`LinearPlant::step_ramped`]).
+    pub fn step_ramped(&mut self, force_n: [f64; 3], ramp_n: [f64; 3]) {
+        for (a, p) in self.axes.iter_mut().enumerate() {
+            if let Some(p) = p {
+                p.step_ramped(force_n[a], ramp_n[a]);
+            }
+        }
+    }
+}
+
 impl Device for LinearDevice {
     #[inline(always)]
     fn velocity(&self) -> [f64; 3] {
@@ -200,6 +276,31 @@ mod tests {
             let expect = 1.0 - (-0.1 * n as f64).exp();
             assert!((p.output() - expect).abs() < 1e-12, "n={n}");
             p.step(1.0);
+        }
+    }
+
+    /// The first-order-hold plant under a held input follows the ZOH plant to
+    /// rounding, and under a ramp follows `y(t) = t − 1 + e^{−t}` of 1/(s + 1).
+    #[test]
+    fn first_order_hold_plant_follows_the_ramp() {
+        let tf = Tf::s(&[1.0], &[1.0, 1.0]);
+        let t = 0.1;
+        let mut f = LinearPlant::new_first_order_hold(&tf, t).unwrap();
+        let mut z = LinearPlant::new(&tf, t).unwrap();
+        assert!(f.has_first_order_hold() && !z.has_first_order_hold());
+        for _ in 0..50 {
+            f.step_ramped(1.0, 0.0);
+            z.step(1.0);
+            assert!((f.output() - z.output()).abs() < 1e-14);
+        }
+        let mut f = LinearPlant::new_first_order_hold(&tf, t).unwrap();
+        for n in 0..100 {
+            let tn = n as f64 * t;
+            assert!(
+                (f.output() - (tn - 1.0 + (-tn).exp())).abs() < 1e-12,
+                "n={n}"
+            );
+            f.step_ramped(tn, t);
         }
     }
 

@@ -6,7 +6,7 @@ pub mod build;
 pub mod linear;
 pub mod spec;
 
-pub use build::{build_device, AnyDevice};
+pub use build::{build_device, build_device_first_order_hold, AnyDevice};
 pub use linear::{LinearDevice, LinearPlant};
 pub use spec::{PlantError, PlantSpec};
 

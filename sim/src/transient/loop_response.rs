@@ -117,13 +117,40 @@ pub fn horizon_ticks(pred: &Prediction, period_s: f64) -> u64 {
 
 /// Steady-state ramp error of user 1, `lim (R_1 − C_1)` in N, when user 1 pushes with a
 /// ramp of `slope_n_per_s` and user 2 with the opposite ramp (the inputs of (4-58)),
-/// from the loop run for `ticks` ticks. `Ok(None)` if the error has not converged:
+/// from the loop run for `ticks` ticks with `cfg`'s [`ForceHold`](crate::netloop::ForceHold)
+/// (held per tick, or the continuous ramp). `Ok(None)` if the error has not converged:
 /// over the last 10 % of the record it moves by more than 1e-6·(1 + |error|) N.
 pub fn ramp_error_n(
     cfg: &LoopConfig,
     slope_n_per_s: f64,
     ticks: u64,
 ) -> Result<Option<f64>, LoopResponseError> {
+    Ok(ramp_tail(cfg, slope_n_per_s, ticks)?.error_n)
+}
+
+/// What the tail of the opposite-ramps run shows ([`ramp_tail`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RampTail {
+    /// The converged error `R_1 − C_1`, N ([`ramp_error_n`]); None if it still moves.
+    pub error_n: Option<f64>,
+    /// (4-61)'s `DC(∞)`: `C_1`'s slope over `R_1`'s, `(C_1[n] − C_1[n−1])/(T·slope)`
+    /// at the last tick, accepted when it moves by at most 1e-6 over the last 10 % of
+    /// the record (None otherwise). 1 exactly when the error converges; under the
+    /// continuous ramp it is not 1 (the error drifts by `(1 − DC(∞))·slope` N/s).
+    pub dc_slope_ratio: Option<f64>,
+}
+
+/// Runs the opposite ramps of (4-58) (`slope_n_per_s` for user 1, its negative for
+/// user 2, from tick 0) for `ticks` ticks and reads the error and `C_1`'s slope off
+/// the last 10 % of the record.
+pub fn ramp_tail(
+    cfg: &LoopConfig,
+    slope_n_per_s: f64,
+    ticks: u64,
+) -> Result<RampTail, LoopResponseError> {
+    if ticks < 20 {
+        return Err(LoopResponseError::NoTicks);
+    }
     let mut c = cfg.clone();
     c.profiles = [
         ForceProfile::Ramp {
@@ -139,6 +166,9 @@ pub fn ramp_error_n(
     let mut s = LoopState::new(&c)?;
     let check_from = ticks - ticks / 10;
     let (mut lo, mut hi, mut last) = (f64::INFINITY, f64::NEG_INFINITY, f64::NAN);
+    let (mut rlo, mut rhi, mut ratio) = (f64::INFINITY, f64::NEG_INFINITY, f64::NAN);
+    let mut c_prev = 0.0;
+    let per_tick = cfg.period_s * slope_n_per_s;
     for n in 0..ticks {
         let row = s.step().user1;
         let e = row.r[a] - row.c[a];
@@ -146,10 +176,18 @@ pub fn ramp_error_n(
             lo = lo.min(e);
             hi = hi.max(e);
             last = e;
+            ratio = (row.c[a] - c_prev) / per_tick;
+            rlo = rlo.min(ratio);
+            rhi = rhi.max(ratio);
         }
+        c_prev = row.c[a];
     }
     let ok = last.is_finite() && hi - lo <= 1e-6 * (1.0 + last.abs());
-    Ok(ok.then_some(last))
+    let ratio_ok = ratio.is_finite() && rhi - rlo <= 1e-6;
+    Ok(RampTail {
+        error_n: ok.then_some(last),
+        dc_slope_ratio: ratio_ok.then_some(ratio),
+    })
 }
 
 #[cfg(test)]

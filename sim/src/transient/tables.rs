@@ -21,7 +21,7 @@
 //! not agree carries a note.
 
 use super::loop_response::{
-    c1_step_response, horizon_ticks, ramp_error_n, LoopResponseError, MAX_HORIZON_TICKS,
+    c1_step_response, horizon_ticks, ramp_tail, LoopResponseError, MAX_HORIZON_TICKS,
 };
 use super::metrics::{step_metrics, MetricsError, MetricsOptions, NormalisedResponse, StepMetrics};
 use super::steady::{FinalValue, TailOptions};
@@ -29,7 +29,7 @@ use super::thesis_data::{
     PrintedSteadyState, PrintedTransient, TABLE_4_1, TABLE_4_2, TABLE_4_3, TABLE_4_4, TABLE_4_5,
     TABLE_5_1, TABLE_5_2, TABLE_5_3, TABLE_5_4, TABLE_5_5, TEXT_K1,
 };
-use crate::netloop::{ForceProfile, LoopConfig};
+use crate::netloop::{ForceHold, ForceProfile, LoopConfig};
 use crate::plant::{Axis, PlantSpec};
 use crate::predict::{predict, PredictError, Prediction};
 use crate::stability::Verdict;
@@ -655,7 +655,7 @@ pub fn tables_5() -> Result<Vec<TransientTable>, TableError> {
 /// Why k_v is not derivable.
 pub const KV_NOT_DERIVABLE: &str = "(4-61)/(4-62) define k_v only implicitly through e_ss = DC(∞)/k_v, and the printed expressions are the result of no stated computation: rows of the same structure have erratically different coefficients (the Ke coefficient of the denominator is −62.381 at k = 10, −1871.436 at k = 15, −249.53 at k = 20), and (4-63) and (4-64) differ (62.381 vs 62.281) although the loop is symmetric";
 /// Why e_ss is not derivable.
-pub const ESS_NOT_DERIVABLE: &str = "the printed e_ss(∞) is, in most rows, 1/k_v of the printed k_v (DC(∞) = 1 for a unit ramp), so it inherits k_v's problem; several values are negative or hundreds of N for stable loops, whereas the force balance of the loop gives a positive 1/(4 k Ke Ks g) (our ramp error, reported beside it)";
+pub const ESS_NOT_DERIVABLE: &str = "the printed e_ss(∞) is, in most rows, 1/k_v of the printed k_v (DC(∞) = 1 for a unit ramp), so it inherits k_v's problem; several values are negative or hundreds of N for stable loops, whereas the force balance of the loop with the ramp held per tick gives a positive 1/(4 k Ke Ks g) (our ramp error, reported beside it), and under the continuous ramp of (4-58) C1 outruns R1 (DC(∞) ≠ 1), so (4-62)'s limit is infinite";
 
 /// One row of Tables 4-1..4-5 (or the k = 1 result of §4.5).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -689,8 +689,16 @@ pub struct SteadyStateRow {
     /// Our e_ss: not derivable.
     pub e_ss_ours: Ours,
     /// Independent quantity: our loop's steady-state error `R_1 − C_1` under unit
-    /// ramps ±1 N/s (the inputs of (4-58)), N.
+    /// ramps ±1 N/s (the inputs of (4-58)) **held per tick** ([`ForceHold::PerTick`],
+    /// a staircase: what a networked run does), N.
     pub ramp_error_our_loop_n: Ours,
+    /// The same error under the **continuous ramp** of (4-58) ([`ForceHold::Linear`]),
+    /// N: unavailable wherever `C_1` outruns `R_1` (every row: the error drifts, see
+    /// [`SteadyStateRow::ramp_dc_continuous`]).
+    pub ramp_error_continuous_n: Ours,
+    /// (4-61)'s `DC(∞)`, `C_1`'s slope per unit ramp slope, under the continuous ramp
+    /// (None if it did not settle); 1 under the held ramp.
+    pub ramp_dc_continuous: Option<f64>,
     /// Remarks.
     pub notes: Vec<String>,
 }
@@ -718,7 +726,31 @@ pub fn steady_state_row(
     // Twice the step horizon (30 time constants): the ramp error starts at 0 and its
     // slow mode has the size of the error itself, which must be flat to 1e-6.
     let ticks = (2 * horizon_ticks(&pred, cfg.period_s)).min(MAX_HORIZON_TICKS);
-    let ramp = ramp_error_n(&cfg, 1.0, ticks)?;
+    let ramp = ramp_tail(&cfg, 1.0, ticks)?.error_n;
+    let continuous = ramp_tail(
+        &LoopConfig {
+            force_hold: ForceHold::Linear,
+            ..cfg.clone()
+        },
+        1.0,
+        ticks,
+    )?;
+    let ramp_error_continuous_n = match (continuous.error_n, continuous.dc_slope_ratio) {
+        (Some(e), _) => Ours::Value(e),
+        (None, Some(dc)) => Ours::Unavailable {
+            reason: format!(
+                "no finite e_ss under the continuous ramp: C1 rises at DC(∞) = {dc:.7} N/s per N/s, so R1 − C1 drifts by {:.3e} N/s without bound",
+                1.0 - dc
+            ),
+        },
+        (None, None) => Ours::Unavailable {
+            reason: if p.ke == 0.0 {
+                "does not converge: with Ke = 0 (pole at z = 1) neither the error nor C1's slope settles".into()
+            } else {
+                "does not converge within the record".into()
+            },
+        },
+    };
     let ramp_error_our_loop_n = match ramp {
         Some(e) => Ours::Value(e),
         None => Ours::Unavailable {
@@ -759,6 +791,8 @@ pub fn steady_state_row(
             reason: ESS_NOT_DERIVABLE.into(),
         },
         ramp_error_our_loop_n,
+        ramp_error_continuous_n,
+        ramp_dc_continuous: continuous.dc_slope_ratio,
         notes,
     })
 }

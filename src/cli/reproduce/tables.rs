@@ -194,16 +194,28 @@ fn tables_4_md(dir: &Path) -> Result<Section> {
         "The (Ke, be) pairs are the thesis's; the verdict is our Jury test. k_v and \
          e_ss(∞) cannot be derived from the text (`docs/transient.md`); the printed \
          values are shown with the thesis's own consistency (e_ss against 1/k_v of its \
-         printed formula) and our loop's ramp error as an independent quantity."
+         printed formula) and our loop's ramp error under both readings of the ramp, \
+         labelled: **R held per tick** (the staircase every networked run applies; \
+         its e_ss is finite, 1/(4 k Ke Ks g)) and **continuous ramp** (R linear across \
+         each tick, the input (4-58) was computed for: the simulated C1 is (4-58)'s \
+         N1/D1 to 1e-5 once two exponent typos are corrected, \
+         `sim/tests/continuous_ramp.rs`). Under the continuous ramp C1 rises at \
+         DC(∞) = G_p(0)/g = 1.0022185 times R1's slope wherever Ke > 0, so R1 − C1 \
+         drifts and (4-62)'s e_ss is infinite; the DC(∞) column is (4-61)'s quantity."
             .to_string(),
+        format!(
+            "(4-58) as printed, typos corrected, Ke = 1, be = 17: DC(∞) = {:.6} \
+             (its quartic's rounded constants leave a 2.2e-8 residue against 5.6e-5·Ke).",
+            sim::netloop::thesis_printed::eq_4_58_dc(1.0, 17.0)
+        ),
         String::new(),
-        "| table | k | b | Ke | be | verdict (ours / thesis) | ρ | C1ss (N) | printed k_v | printed e_ss | 1/k_v printed | rel. | our ramp error (N) | notes |".into(),
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|".into(),
+        "| table | k | b | Ke | be | verdict (ours / thesis) | ρ | C1ss (N) | printed k_v | printed e_ss | 1/k_v printed | rel. | e_ss, R held per tick (N) | e_ss, continuous ramp (N) | DC(∞), continuous ramp | notes |".into(),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|".into(),
     ];
     for tab in &t {
         for r in &tab.rows {
             body.push(format!(
-                "| {} | {} | {} | {} | {} | {} / {} | {:.6} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} / {} | {:.6} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 r.table,
                 r.config.k_n_per_m,
                 r.config.b_n_s_per_m,
@@ -218,6 +230,9 @@ fn tables_4_md(dir: &Path) -> Result<Section> {
                 num(r.e_ss_from_printed_kv_n),
                 rel(r.e_ss_vs_printed_kv_rel),
                 ours(&r.ramp_error_our_loop_n),
+                cell(&ours(&r.ramp_error_continuous_n)),
+                r.ramp_dc_continuous
+                    .map_or("– (does not settle within the record)".into(), |v| format!("{v:.7}")),
                 cell(&r.notes.join("; "))
             ));
         }
