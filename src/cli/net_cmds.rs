@@ -68,7 +68,15 @@ pub struct ServerArgs {
     /// QUIC: PEM private key of --cert.
     #[arg(long, requires = "cert")]
     pub key: Option<PathBuf>,
+    /// Serve a live view of the server's newest active session on this loopback
+    /// address (default 127.0.0.1:7781): V, C1, the Y used, effective uplink delays,
+    /// server events, the prediction (`docs/live.md`).
+    #[arg(long, num_args = 0..=1, default_missing_value = SERVER_LIVE_ADDR)]
+    pub live: Option<SocketAddr>,
 }
+
+/// Default address of `server --live` without a value (beside `run --live`'s 7780).
+pub const SERVER_LIVE_ADDR: &str = "127.0.0.1:7781";
 
 /// The stability guard ([`sim::check::stability_guard`]): the prediction for every
 /// active axis of the session config at its effective delay; an error unless every
@@ -99,6 +107,23 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
     eprintln!("server config: hosting {}", session.describe());
     eprintln!("server prediction: {stability}");
     let secret = a.secret.resolve()?;
+    let live = match a.live {
+        Some(addr) => {
+            let cfg = session.loop_config()?;
+            let axis = sim::plant::Axis::ALL
+                .into_iter()
+                .find(|ax| cfg.axes[ax.index()])
+                .unwrap_or(sim::plant::Axis::X);
+            let hosted = super::live::server_view::Hosted {
+                period_s: cfg.period_s,
+                predicted_rho: Some(sim::predict::predict(&cfg, axis)?.max_root_modulus),
+                stability: stability.clone(),
+            };
+            Some(super::live::server_view::start(addr, &a.out, hosted)?)
+        }
+        None => None,
+    };
+    let live_line = live.as_ref().map(|l| format!("live: http://{}/", l.addr()));
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()?;
@@ -129,6 +154,9 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
                     .with_context(|| format!("cannot bind {} (port taken?)", a.listen))?;
                 grow_receive_buffer(&sock, RECEIVE_BUFFER_BYTES);
                 println!("listening {}", sock.local_addr()?);
+                if let Some(l) = &live_line {
+                    println!("{l}");
+                }
                 std::io::stdout().flush()?;
                 server::serve(sock, opts, shutdown_signal()).await?
             }
@@ -141,6 +169,9 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
                     .with_context(|| format!("cannot listen on {} (port taken?)", a.listen))?;
                 println!("listening {}", ep.local_addr()?);
                 println!("cert-sha256 {}", cert.sha256_hex());
+                if let Some(l) = &live_line {
+                    println!("{l}");
+                }
                 std::io::stdout().flush()?;
                 server::serve_quic(ep, opts, shutdown_signal()).await?
             }
@@ -151,6 +182,10 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
         );
         Ok::<_, anyhow::Error>(())
     })?;
+    if let Some(l) = live {
+        // The last frame says the server stopped; then the page's stream ends.
+        l.finish(None);
+    }
     Ok(std::process::ExitCode::SUCCESS)
 }
 
