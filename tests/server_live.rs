@@ -164,10 +164,12 @@ fn the_servers_event_stream_over_tcp_carries_the_session_and_its_end() {
 
     // Every recorded VE row is counted, and the points are server.csv's own values.
     let csv = std::fs::read_to_string(sdir.join("session-1").join("server.csv")).unwrap();
-    let rows: Vec<sim::netloop::record::ServerRow> = csv
-        .lines()
-        .skip(1)
-        .map(|l| sim::netloop::record::ServerRow::parse(&l.split(',').collect::<Vec<_>>()).unwrap())
+    use sim::netloop::record::{RecordRow, ServerRow};
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let cols = ServerRow::columns(&header, [true, false, false]).unwrap();
+    let rows: Vec<ServerRow> = lines
+        .map(|l| ServerRow::parse(&cols, &l.split(',').collect::<Vec<_>>()).unwrap())
         .collect();
     assert_eq!(rows.len(), 600);
     let stats = &last["stats"];

@@ -72,6 +72,9 @@ fn session_dirs(out: &Path) -> Vec<PathBuf> {
 struct Current {
     dir: PathBuf,
     tail: Tail,
+    /// The x columns, found by name once the header is read (`Err`: the header
+    /// lacks them, reported once, and the session is not shown).
+    columns: Option<Result<sim::netloop::record::Columns, ()>>,
 }
 
 fn follow(
@@ -100,6 +103,7 @@ fn follow(
                 current = Some(Current {
                     tail: Tail::new(d.join("server.csv")),
                     dir: d,
+                    columns: None,
                 });
             }
         }
@@ -107,10 +111,20 @@ fn follow(
             // session.json is written after the CSV is closed: once it is there, the
             // poll after it reads the session's last rows.
             let ended = read_end(&c.dir);
-            for line in c.tail.poll() {
-                let fields: Vec<&str> = line.split(',').collect();
-                if let Ok(row) = sim::netloop::record::ServerRow::parse(&fields) {
-                    f.push(&row);
+            use sim::netloop::record::{RecordRow, ServerRow};
+            let lines = c.tail.poll();
+            if let (None, Some(h)) = (&c.columns, c.tail.header()) {
+                let h: Vec<&str> = h.split(',').collect();
+                c.columns = Some(ServerRow::columns(&h, [true, false, false]).map_err(|e| {
+                    tracing::warn!("live view: {}/server.csv: {e}; not shown", c.dir.display());
+                }));
+            }
+            if let Some(Ok(cols)) = &c.columns {
+                for line in lines {
+                    let fields: Vec<&str> = line.split(',').collect();
+                    if let Ok(row) = ServerRow::parse(cols, &fields) {
+                        f.push(&row);
+                    }
                 }
             }
             if let Some((reason, text)) = ended {
