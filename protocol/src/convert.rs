@@ -172,6 +172,7 @@ pub fn to_loop_config(
         uplink: [0, 0],
         downlink: [0, 0],
         jitter: jitter_to_sim(&w.jitter)?,
+        scheme: sim::netloop::scheme::Scheme::Raw,
     };
     cfg.validate()?;
     Ok(cfg)

@@ -2,8 +2,11 @@
 //! the characteristic polynomial of the same discrete-time loop the tick code runs.
 
 use crate::lti::{max_modulus, Poly};
+use crate::netloop::charpoly::normalise_thesis;
 use crate::netloop::charpoly::{char_poly, steady_state_c1, CharPolyError};
 use crate::netloop::config::{ConfigError, ForceProfile, LoopConfig};
+use crate::netloop::probed_poly::probed_char_poly;
+use crate::netloop::scheme::Scheme;
 use crate::plant::Axis;
 use crate::stability::decide::rho_bracket;
 use crate::stability::{decide, jury, roots_verdict, Decision, JuryResult, Verdict, MARGINAL_TOL};
@@ -56,6 +59,12 @@ pub struct Prediction {
     /// Steady-state `C_1` in N for step human forces (None if undefined, e.g. Ke = 0,
     /// non-step profiles, or an unstable loop).
     pub c1_steady_state: Option<f64>,
+    /// What the cross-path scheme adds to the verdict (None for the raw loop): for
+    /// wave, that the polynomial is the probed loop's; for TDPA, that the verdict is
+    /// the loop's while the passivity controller is inactive, and that the loop is
+    /// passive by construction while it acts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scheme_note: Option<String>,
 }
 
 /// Why a prediction failed.
@@ -67,6 +76,10 @@ pub enum PredictError {
     /// The polynomial could not be formed.
     #[error(transparent)]
     CharPoly(#[from] CharPolyError),
+    /// The wave loop is predicted from its probed state matrix, which needs linear
+    /// devices and an active axis.
+    #[error("the wave scheme is predicted for linear plants on an active axis only (axis {0:?})")]
+    NotProbed(Axis),
 }
 
 /// Dominant pole of a root set for period `period_s`.
@@ -96,8 +109,33 @@ pub fn dominant_pole(roots: &[nalgebra::Complex<f64>], period_s: f64) -> Dominan
 /// Predicts the loop on `axis` (use the first active axis for the headline).
 pub fn predict(cfg: &LoopConfig, axis: Axis) -> Result<Prediction, PredictError> {
     cfg.validate()?;
-    let p = char_poly(cfg, axis)?;
-    Ok(predict_poly(cfg, axis, &p))
+    match cfg.scheme {
+        Scheme::Wave { b_ns_per_m } => {
+            let (p, s) =
+                probed_char_poly(cfg, axis.index())?.ok_or(PredictError::NotProbed(axis))?;
+            let p = normalise_thesis(&p);
+            let mut pr = predict_poly(cfg, axis, &p);
+            pr.normalisation = format!(
+                "det(zI − A) of the probed per-tick state matrix of the wave loop (b = {b_ns_per_m} N·s/m), {s} structural eigenvalues at z = 1 divided out; descending powers of z; leading coefficient 2; marginal band |ρ − 1| ≤ {MARGINAL_TOL:e}"
+            );
+            pr.scheme_note = Some(format!(
+                "wave (b = {b_ns_per_m} N·s/m): the channel is passive for any constant delay; the verdict is the probed loop's"
+            ));
+            Ok(pr)
+        }
+        Scheme::Tdpa { alpha_max_ns_per_m } => {
+            let p = char_poly(cfg, axis)?;
+            let mut pr = predict_poly(cfg, axis, &p);
+            pr.scheme_note = Some(format!(
+                "tdpa (alpha <= {alpha_max_ns_per_m} N·s/m): the verdict is the raw loop's, valid while the passivity controller is inactive; while it acts the loop is passive by construction (up to its alpha bound and its v ≈ 0 guard)"
+            ));
+            Ok(pr)
+        }
+        Scheme::Raw => {
+            let p = char_poly(cfg, axis)?;
+            Ok(predict_poly(cfg, axis, &p))
+        }
+    }
 }
 
 /// Predicts from an already formed polynomial.
@@ -136,5 +174,6 @@ pub fn predict_poly(cfg: &LoopConfig, axis: Axis, p: &Poly) -> Prediction {
         dominant_pole: dominant_pole(&roots, cfg.period_s),
         jury: j,
         c1_steady_state: css,
+        scheme_note: None,
     }
 }

@@ -134,6 +134,10 @@ pub struct LoopConfig {
     /// n is the server's of tick `n − w_i`. 0 (the default) is today's loop.
     #[serde(default)]
     pub downlink: [usize; 2],
+    /// The scheme on the cross path ([`super::scheme`]); `Raw` (the default) is the
+    /// thesis's loop bit for bit.
+    #[serde(default)]
+    pub scheme: super::scheme::Scheme,
 }
 
 /// Why a configuration was refused.
@@ -164,6 +168,9 @@ pub enum ConfigError {
     /// Uplink/downlink delays together with tick-domain jitter (not modelled).
     #[error("uplink/downlink delays cannot be combined with tick-domain jitter")]
     ForcePathWithJitter,
+    /// The cross-path scheme's parameters do not fit the loop.
+    #[error(transparent)]
+    Scheme(#[from] super::scheme::SchemeError),
     /// A finite parameter outside its supported range (a sanity bound: beyond it the
     /// discretisation and the eigenvalue routines lose every digit or overflow).
     #[error("{name} = {value:e} is outside the supported range {range}")]
@@ -257,6 +264,7 @@ impl LoopConfig {
             jitter: None,
             uplink: [0, 0],
             downlink: [0, 0],
+            scheme: super::scheme::Scheme::Raw,
         }
     }
 
@@ -391,6 +399,10 @@ impl LoopConfig {
         if self.jitter.is_some() && self.has_force_path_delay() {
             return Err(ConfigError::ForcePathWithJitter);
         }
+        self.scheme.validate(
+            self.cross_delays(),
+            self.jitter.is_some() || self.has_force_path_delay(),
+        )?;
         if let Some(j) = &self.jitter {
             for &d in &self.delays {
                 j.validate(d)?;

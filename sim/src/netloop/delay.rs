@@ -34,6 +34,13 @@ impl DelayLine {
         out
     }
 
+    /// The oldest stored sample, `x[n − d]` before this tick's [`push`](Self::push)
+    /// (for `d = 0`, zeros).
+    #[inline(always)]
+    pub fn oldest(&self) -> [f64; 3] {
+        self.buf.get(self.head).copied().unwrap_or([0.0; 3])
+    }
+
     /// The stored samples, oldest first (the loop state, for probing).
     pub fn contents(&self) -> Vec<[f64; 3]> {
         let n = self.buf.len();

@@ -10,6 +10,8 @@
 use super::config::{ConfigError, LoopConfig};
 use super::delay::DelayLine;
 use super::record::{ServerRow, UserRow};
+use super::scheme::wave::{wave_send, WaveChannel};
+use super::scheme::Scheme;
 use super::server_step::{ve_step, VeState};
 use super::user::UserSide;
 use crate::plant::AnyDevice;
@@ -33,6 +35,10 @@ pub struct LoopState {
     /// length, which [`TickJitter::source_tick`](super::jitter::TickJitter::source_tick)
     /// picks from (the server relays from its own history with the same function).
     history: [Vec<[f64; 3]>; 2],
+    /// The wave scheme's channels ([`Scheme::Wave`]): `waves[0]` carries user 2's
+    /// motion to user 1 (forward d21, back d12), `waves[1]` user 1's to user 2.
+    /// None for the other schemes.
+    waves: Option<Box<[WaveChannel; 2]>>,
     tick: u64,
 }
 
@@ -81,14 +87,58 @@ fn jittered(
     (pick(&history[1], s1), pick(&history[0], s2), s1, s2)
 }
 
+/// `a + b` per axis.
+#[inline(always)]
+fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+/// Steps 2-3 of both users through the two wave channels: the senders' waves go out,
+/// the receivers' couplings run on the arrived waves and their return waves go back.
+/// Returns user 1's and user 2's receive results and the force each sender end adds
+/// to its device's VE force (N).
+#[inline(always)]
+fn wave_tick(
+    w: &mut [WaveChannel; 2],
+    users: &mut [UserSide; 2],
+    cfg: &LoopConfig,
+    b: f64,
+    x1: [f64; 3],
+    x2: [f64; 3],
+) -> (
+    super::scheme::wave::WaveReceive,
+    super::scheme::wave::WaveReceive,
+    [[f64; 3]; 2],
+) {
+    // Channel 0 carries X_2 to user 1 (user 2 sends), channel 1 X_1 to user 2.
+    let (u2, f2) = wave_send(b, x2, w[0].arrived_back());
+    let (u1, f1) = wave_send(b, x1, w[1].arrived_back());
+    let ui1 = w[0].push_fwd(u2);
+    let ui2 = w[1].push_fwd(u1);
+    let r1 = users[0].couple_wave(cfg, b, x1, ui1);
+    let r2 = users[1].couple_wave(cfg, b, x2, ui2);
+    w[0].push_back(r1.v);
+    w[1].push_back(r2.v);
+    // Each sender end's channel force acts on the sender's device (docs/schemes.md:
+    // without it the channel's port is open and the wave reflects undamped).
+    (r1, r2, [f1, f2])
+}
+
 impl LoopState {
     /// Fresh loop at tick 0 with all states zero.
     pub fn new(cfg: &LoopConfig) -> Result<LoopState, ConfigError> {
         cfg.validate()?;
+        let cross = cfg.cross_delays();
+        let wave = matches!(cfg.scheme, Scheme::Wave { .. });
         Ok(LoopState {
             users: [UserSide::new(cfg, 0)?, UserSide::new(cfg, 1)?],
             ve: VeState::default(),
-            delays: cfg.cross_delays().map(DelayLine::new),
+            // A wave loop relays waves, not X: its raw lines are empty.
+            delays: if wave {
+                [DelayLine::new(0), DelayLine::new(0)]
+            } else {
+                cross.map(DelayLine::new)
+            },
             uplink: cfg.uplink.map(DelayLine::new),
             downlink: cfg.downlink.map(DelayLine::new),
             cross: cfg.cross_delays(),
@@ -99,6 +149,12 @@ impl LoopState {
                 }
                 None => [Vec::new(), Vec::new()],
             },
+            waves: wave.then(|| {
+                Box::new([
+                    WaveChannel::new(cross[0], cross[1]),
+                    WaveChannel::new(cross[1], cross[0]),
+                ])
+            }),
             tick: 0,
             cfg: cfg.clone(),
         })
@@ -133,24 +189,34 @@ impl LoopState {
         let x1 = self.users[0].velocity();
         let x2 = self.users[1].velocity();
         let lag = |d: usize| n.checked_sub(d as u64);
-        let (xj1, xj2, src1, src2) = match &cfg.jitter {
-            None => (
-                self.delays[0].push(x2),
-                self.delays[1].push(x1),
-                lag(self.cross[0]),
-                lag(self.cross[1]),
-            ),
-            Some(j) => jittered(&mut self.history, j, cfg.delays, n, x1, x2),
+        let (o1, y1, o2, y2, src1, src2, reflected) = if let Some(w) = self.waves.as_deref_mut() {
+            let Scheme::Wave { b_ns_per_m: b } = cfg.scheme else {
+                unreachable!("wave channels exist only for the wave scheme")
+            };
+            let r = wave_tick(w, &mut self.users, cfg, b, x1, x2);
+            let src = (lag(self.cross[0]), lag(self.cross[1]));
+            (r.0.o, r.0.y, r.1.o, r.1.y, src.0, src.1, r.2)
+        } else {
+            let (xj1, xj2, src1, src2) = match &cfg.jitter {
+                None => (
+                    self.delays[0].push(x2),
+                    self.delays[1].push(x1),
+                    lag(self.cross[0]),
+                    lag(self.cross[1]),
+                ),
+                Some(j) => jittered(&mut self.history, j, cfg.delays, n, x1, x2),
+            };
+            let (o1, y1) = self.users[0].couple(cfg, x1, xj1);
+            let (o2, y2) = self.users[1].couple(cfg, x2, xj2);
+            (o1, y1, o2, y2, src1, src2, [[0.0; 3]; 2])
         };
-        let (o1, y1) = self.users[0].couple(cfg, x1, xj1);
-        let (o2, y2) = self.users[1].couple(cfg, x2, xj2);
         let y1s = self.uplink[0].push(y1);
         let y2s = self.uplink[1].push(y2);
         let (c1s, c2s, v) = ve_step(&mut self.ve, &cfg.ve, t, y1s, y2s);
         let c1 = self.downlink[0].push(c1s);
         let c2 = self.downlink[1].push(c2s);
-        let a1 = self.users[0].actuate(cfg, n, c1);
-        let a2 = self.users[1].actuate(cfg, n, c2);
+        let a1 = self.users[0].actuate(cfg, n, add(c1, reflected[0]));
+        let a2 = self.users[1].actuate(cfg, n, add(c2, reflected[1]));
         self.tick += 1;
         let t_s = n as f64 * t;
         let u = &mut out.user1;
@@ -196,8 +262,9 @@ impl LoopState {
     /// Flattens the loop state of axis `axis` (linear plants only) in the order:
     /// plant 1, plant 2, Y₁[n−1], O₁[n−1], Y₂[n−1], O₂[n−1], V[n−1], e[n−1],
     /// delay line 1 (oldest first), delay line 2, uplink 1, uplink 2, downlink 1,
-    /// downlink 2 (the last four empty without force-path delays). Returns None for
-    /// nonlinear devices.
+    /// downlink 2 (the last four empty without force-path delays), then for the wave
+    /// scheme the `u` and `v` lines of wave channel 0 and of wave channel 1 (the
+    /// raw delay lines are then empty). Returns None for nonlinear devices.
     pub fn state_vector(&self, axis: usize) -> Option<Vec<f64>> {
         let mut v = Vec::new();
         for u in &self.users {
@@ -214,6 +281,11 @@ impl LoopState {
         v.push(self.ve.e_prev[axis]);
         for d in self.delays.iter().chain(&self.uplink).chain(&self.downlink) {
             v.extend(d.contents().iter().map(|s| s[axis]));
+        }
+        for w in self.waves.iter().flat_map(|w| w.iter()) {
+            for d in [&w.fwd, &w.back] {
+                v.extend(d.contents().iter().map(|s| s[axis]));
+            }
         }
         Some(v)
     }
@@ -254,6 +326,16 @@ impl LoopState {
                 i += 1;
             }
             d.set_contents(&c);
+        }
+        for w in self.waves.iter_mut().flat_map(|w| w.iter_mut()) {
+            for d in [&mut w.fwd, &mut w.back] {
+                let mut c = d.contents();
+                for s in c.iter_mut() {
+                    s[axis] = *v.get(i)?;
+                    i += 1;
+                }
+                d.set_contents(&c);
+            }
         }
         (i == v.len()).then_some(())
     }

@@ -112,6 +112,10 @@ pub enum ReplayError {
         /// The tick it refers to.
         used: u64,
     },
+    /// The schedule replay runs the raw cross path only; a wave or TDPA loop is
+    /// replayed by [`super::offline`] on its nominal schedule.
+    #[error("the schedule replay does not run the {0} scheme")]
+    Scheme(&'static str),
     /// The user and server schedules have different lengths.
     #[error("schedule lengths differ: user1 {0}, user2 {1}, server {2}")]
     Length(usize, usize, usize),
@@ -153,6 +157,9 @@ pub fn replay_with_watchdog(
     wd: Option<WatchdogConfig>,
 ) -> Result<Trajectory, ReplayError> {
     cfg.validate()?;
+    if cfg.scheme != super::scheme::Scheme::Raw {
+        return Err(ReplayError::Scheme(cfg.scheme.name()));
+    }
     let mut wds = wd.map(|w| [0, 1].map(|_| ForceWatchdog::new(w)));
     let mut fades = [0, 1].map(|_| ForceWatchdog::new(WatchdogConfig::default_for(cfg.period_s)));
     let mut held_force = [[0.0; 3]; 2];

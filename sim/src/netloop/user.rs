@@ -4,6 +4,7 @@
 
 use super::client_step::{coupling_step, plant_force, CouplingState};
 use super::config::{ConfigError, LoopConfig};
+use super::scheme::wave::{wave_receive, WaveReceive};
 use crate::plant::{build_device, AnyDevice, Device};
 
 /// `R_i[n]` on the active axes, N.
@@ -77,6 +78,26 @@ impl UserSide {
             cfg.period_s,
             x_i,
             x_j_delayed,
+        )
+    }
+
+    /// Steps 2-3 behind a wave channel of impedance `b` (N·s/m): the arrived forward
+    /// wave `u_i` replaces `X_j[n−d]` ([`super::scheme::wave::wave_receive`]).
+    #[inline(always)]
+    pub fn couple_wave(
+        &mut self,
+        cfg: &LoopConfig,
+        b: f64,
+        x_i: [f64; 3],
+        u_i: [f64; 3],
+    ) -> WaveReceive {
+        wave_receive(
+            &mut self.coupling,
+            &cfg.couplings[self.user],
+            cfg.period_s,
+            b,
+            x_i,
+            u_i,
         )
     }
 

@@ -1,0 +1,143 @@
+//! The scheme on the cross path (issue #12): the thesis's raw velocity relay, a
+//! wave-variable channel, or the time-domain passivity approach on the raw relay.
+//! The equations, the discretisation and where each end's force goes are in
+//! `docs/schemes.md`; [`wave`] and [`tdpa`] hold the per-tick code, which the offline
+//! loop, the replay and the networked client/server all run.
+
+// pub mod tdpa;
+pub mod wave;
+
+use serde::{Deserialize, Serialize};
+
+/// Default wave impedance b, N·s/m: the designed coupling damper of the real-time
+/// loop (be = 33 N·s/m), so that the receiving end is matched to the coupling's
+/// damper at high frequency (Niemeyer & Slotine 2004, impedance matching).
+pub const DEFAULT_WAVE_B_NS_PER_M: f64 = 33.0;
+
+/// Default upper bound of the TDPA passivity controller's damper α, N·s/m.
+pub const DEFAULT_TDPA_ALPHA_MAX_NS_PER_M: f64 = 100.0;
+
+/// Which scheme runs on the cross path.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub enum Scheme {
+    /// The thesis's loop: `X_j[n−d]` relayed as is (the default, bit for bit today's).
+    #[default]
+    Raw,
+    /// A wave-variable channel of impedance `b_ns_per_m` (N·s/m) in each direction.
+    Wave {
+        /// Wave impedance b, N·s/m (> 0).
+        b_ns_per_m: f64,
+    },
+    /// The raw relay with a time-domain passivity observer and controller at each
+    /// user's device port.
+    Tdpa {
+        /// Upper bound of the controller's damper α, N·s/m (> 0).
+        alpha_max_ns_per_m: f64,
+    },
+}
+
+/// Why a scheme was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SchemeError {
+    /// A parameter that must be finite and positive is not.
+    #[error("{name} must be finite and > 0 (got {value})")]
+    NotPositive {
+        /// The parameter and its unit.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A wave channel needs at least one tick of delay in each direction: at zero
+    /// delay the two ends' wave equations form an algebraic loop across the channel.
+    #[error(
+        "the wave scheme needs a cross-path delay of at least 1 tick in each direction (got {0:?})"
+    )]
+    WaveZeroDelay([usize; 2]),
+    /// The wave scheme with tick-domain jitter or force-path delays: the channel's
+    /// passivity needs a constant delay (use a playout buffer, whose delay is
+    /// constant, in real time); lockstep jitter and uplink/downlink lines are not
+    /// modelled for it.
+    #[error("the {0} scheme cannot be combined with tick-domain jitter or uplink/downlink delays in the model")]
+    NotModelled(&'static str),
+    /// A name not known to [`Scheme::parse`].
+    #[error("unknown scheme {0:?} (raw, wave or tdpa)")]
+    Unknown(String),
+}
+
+impl Scheme {
+    /// The scheme's name: `raw`, `wave` or `tdpa`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Scheme::Raw => "raw",
+            Scheme::Wave { .. } => "wave",
+            Scheme::Tdpa { .. } => "tdpa",
+        }
+    }
+
+    /// `raw`, `wave` or `tdpa` with the given wave impedance (N·s/m) and TDPA bound
+    /// (N·s/m).
+    pub fn parse(name: &str, wave_b: f64, alpha_max: f64) -> Result<Scheme, SchemeError> {
+        let s = match name {
+            "raw" => Scheme::Raw,
+            "wave" => Scheme::Wave { b_ns_per_m: wave_b },
+            "tdpa" => Scheme::Tdpa {
+                alpha_max_ns_per_m: alpha_max,
+            },
+            other => return Err(SchemeError::Unknown(other.to_string())),
+        };
+        Ok(s)
+    }
+
+    /// A one-line description with the parameters and units.
+    pub fn describe(&self) -> String {
+        match self {
+            Scheme::Raw => "raw".into(),
+            Scheme::Wave { b_ns_per_m } => format!("wave (b = {b_ns_per_m} N·s/m)"),
+            Scheme::Tdpa { alpha_max_ns_per_m } => {
+                format!("tdpa (alpha <= {alpha_max_ns_per_m} N·s/m)")
+            }
+        }
+    }
+
+    /// Checks the parameters against the loop's cross delays `[d21, d12]` (ticks) and
+    /// whether the loop has jitter or force-path delays.
+    pub fn validate(
+        &self,
+        cross: [usize; 2],
+        jitter_or_force_path: bool,
+    ) -> Result<(), SchemeError> {
+        let pos = |v: f64, name: &'static str| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(SchemeError::NotPositive { name, value: v })
+            }
+        };
+        match *self {
+            Scheme::Raw => Ok(()),
+            Scheme::Wave { b_ns_per_m } => {
+                pos(b_ns_per_m, "wave impedance b (N·s/m)")?;
+                if b_ns_per_m > crate::netloop::config::GAIN_RANGE.1 {
+                    return Err(SchemeError::NotPositive {
+                        name: "wave impedance b (N·s/m, at most 1e9)",
+                        value: b_ns_per_m,
+                    });
+                }
+                if cross.contains(&0) {
+                    return Err(SchemeError::WaveZeroDelay(cross));
+                }
+                if jitter_or_force_path {
+                    return Err(SchemeError::NotModelled("wave"));
+                }
+                Ok(())
+            }
+            Scheme::Tdpa { alpha_max_ns_per_m } => {
+                pos(alpha_max_ns_per_m, "TDPA alpha bound (N·s/m)")?;
+                if jitter_or_force_path {
+                    return Err(SchemeError::NotModelled("tdpa"));
+                }
+                Ok(())
+            }
+        }
+    }
+}

@@ -1,0 +1,192 @@
+//! The wave-variable channel on the cross path (Anderson & Spong 1989; Niemeyer &
+//! Slotine 1991, 2004), per axis, impedance b (N·s/m):
+//! `u = (b·ẋ + F)/√(2b)`, `v = (b·ẋ − F)/√(2b)`, power into a port `F·ẋ = (u² − v²)/2`.
+//!
+//! Channel j→i (it carries user j's motion to user i's coupling):
+//! - sender end, user j: `ẋ = X_j[n]` (the device velocity), the returned wave
+//!   `v_j[n] = v_i[n − d_back]` arrives, and `u_j[n] = √(2b)·X_j[n] − v_j[n]` leaves;
+//!   the channel's force at this end is `F_j = b·X_j − √(2b)·v_j` (recorded, see
+//!   `docs/schemes.md` for where it goes);
+//! - receiver end, user i: `u_i[n] = u_j[n − d_fwd]` arrives; the coupling (4-39)
+//!   pulls the channel's far end towards device i with `Y_i`, so the channel delivers
+//!   `F_s = −Y_i` at velocity `ẋ_s`: `ẋ_s = (√(2b)·u_i + Y_i)/b`,
+//!   `v_i[n] = u_i[n] + √(2/b)·Y_i[n]` returns.
+//!
+//! The receiver's algebraic loop (`Y_i` needs `ẋ_s`, `ẋ_s` needs `Y_i`) is solved
+//! exactly, since the coupling is affine in its input: with `A = Y_i[n−1] − be·O_i[n−1]`
+//! and `g = be + T·Ke`, `Y_i = (A + g·X_i − g·√(2/b)·u_i)/(1 + g/b)`; `1 + g/b > 0`
+//! for every admissible coupling.
+
+use super::super::client_step::{coupling_step, CouplingState};
+use super::super::config::Coupling;
+use super::super::delay::DelayLine;
+
+/// What the receiving end of a wave channel computed at one tick (per axis).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct WaveReceive {
+    /// `O_i[n] = X_i[n] − ẋ_s[n]`, m/s.
+    pub o: [f64; 3],
+    /// `Y_i[n]`, N.
+    pub y: [f64; 3],
+    /// The velocity of the channel's far end, `ẋ_s[n]`, m/s (the raw loop's `X_j[n−d]`).
+    pub xs: [f64; 3],
+    /// The returned wave `v_i[n]`, √W.
+    pub v: [f64; 3],
+}
+
+/// The sender end at one tick: returns `(u_j[n], F_j[n])` per axis from the device
+/// velocity `x_j` (m/s) and the arrived return wave `v_j` (√W).
+#[inline(always)]
+pub fn wave_send(b: f64, x_j: [f64; 3], v_j: [f64; 3]) -> ([f64; 3], [f64; 3]) {
+    let s = (2.0 * b).sqrt();
+    let mut u = [0.0; 3];
+    let mut f = [0.0; 3];
+    for a in 0..3 {
+        u[a] = s * x_j[a] - v_j[a];
+        f[a] = b * x_j[a] - s * v_j[a];
+    }
+    (u, f)
+}
+
+/// The receiver end at one tick with the coupling's state: solves the algebraic loop
+/// (module docs), runs the coupling step (4-39) on `O_i = X_i − ẋ_s` and returns the
+/// returned wave from the coupling's actual output.
+#[inline(always)]
+pub fn wave_receive(
+    state: &mut CouplingState,
+    coupling: &Coupling,
+    period_s: f64,
+    b: f64,
+    x_i: [f64; 3],
+    u_i: [f64; 3],
+) -> WaveReceive {
+    let g = coupling.be + period_s * coupling.ke;
+    let r = (2.0 / b).sqrt();
+    let s = (2.0 * b).sqrt();
+    let mut xs = [0.0; 3];
+    for a in 0..3 {
+        let base = state.y_prev[a] - coupling.be * state.o_prev[a];
+        let y = (base + g * x_i[a] - g * r * u_i[a]) / (1.0 + g / b);
+        xs[a] = (s * u_i[a] + y) / b;
+    }
+    let (o, y) = coupling_step(state, coupling, period_s, x_i, xs);
+    let mut v = [0.0; 3];
+    for a in 0..3 {
+        v[a] = u_i[a] + r * y[a];
+    }
+    WaveReceive { o, y, xs, v }
+}
+
+/// One wave channel's two delay lines: `fwd` carries `u` from the sender to the
+/// receiver (`d_fwd` ticks), `back` carries `v` from the receiver to the sender
+/// (`d_back` ticks). Both delays are at least 1 (checked by
+/// [`super::Scheme::validate`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WaveChannel {
+    /// `u` in flight, oldest first.
+    pub fwd: DelayLine,
+    /// `v` in flight, oldest first.
+    pub back: DelayLine,
+}
+
+impl WaveChannel {
+    /// A channel at rest (no wave in flight).
+    pub fn new(d_fwd: usize, d_back: usize) -> WaveChannel {
+        WaveChannel {
+            fwd: DelayLine::new(d_fwd),
+            back: DelayLine::new(d_back),
+        }
+    }
+
+    /// The return wave arriving at the sender at this tick, `v_i[n − d_back]`.
+    #[inline(always)]
+    pub fn arrived_back(&self) -> [f64; 3] {
+        self.back.oldest()
+    }
+
+    /// Sends `u_j[n]` and returns the forward wave arriving now, `u_j[n − d_fwd]`.
+    #[inline(always)]
+    pub fn push_fwd(&mut self, u: [f64; 3]) -> [f64; 3] {
+        self.fwd.push(u)
+    }
+
+    /// Sends `v_i[n]` back.
+    #[inline(always)]
+    pub fn push_back(&mut self, v: [f64; 3]) {
+        self.back.push(v);
+    }
+
+    /// The energy in flight on axis `axis`, J: `(T/2)·Σ (u² + v²)` over both lines.
+    pub fn stored_energy_j(&self, period_s: f64, axis: usize) -> f64 {
+        let e: f64 = self
+            .fwd
+            .contents()
+            .iter()
+            .chain(self.back.contents().iter())
+            .map(|w| w[axis] * w[axis])
+            .sum();
+        0.5 * period_s * e
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The two ends' port powers `F·ẋ` equal `(u² − v²)/2` (the √(2b) scaling: with
+    /// 2b in its place this identity fails).
+    #[test]
+    fn port_power_is_half_the_wave_power_difference() {
+        let b = 33.0;
+        let (u, f) = wave_send(b, [0.2, 0.0, 0.0], [0.7, 0.0, 0.0]);
+        let p = f[0] * 0.2;
+        assert!((p - 0.5 * (u[0] * u[0] - 0.49)).abs() < 1e-12, "{p}");
+        let c = Coupling {
+            ke: 1300.0,
+            be: 33.0,
+        };
+        let mut s = CouplingState::default();
+        let r = wave_receive(&mut s, &c, 0.001, b, [0.1, 0.0, 0.0], [0.5, 0.0, 0.0]);
+        // Power out of the channel at the receiver: F_s·ẋ_s with F_s = −Y.
+        let p_out = -r.y[0] * r.xs[0];
+        assert!((p_out - 0.5 * (0.25 - r.v[0] * r.v[0])).abs() < 1e-12);
+        // The algebraic loop is solved: ẋ_s is consistent with the coupling's Y.
+        let xs = ((2.0 * b).sqrt() * 0.5 + r.y[0]) / b;
+        assert!((xs - r.xs[0]).abs() < 1e-12);
+        // A wrong scaling (2b in place of √(2b)) breaks the identity.
+        let wrong_u = (b * 0.2 + f[0]) / (2.0 * b);
+        assert!((p - 0.5 * (wrong_u * wrong_u - 0.49)).abs() > 1e-3);
+    }
+
+    /// The channel stores what enters minus what leaves: over any run from rest the
+    /// energy in flight equals the integral of the port powers, and is never negative.
+    #[test]
+    fn the_channel_is_lossless_and_passive() {
+        let b = 10.0;
+        let t = 0.001;
+        let mut ch = WaveChannel::new(7, 5);
+        let c = Coupling {
+            ke: 500.0,
+            be: 20.0,
+        };
+        let mut s = CouplingState::default();
+        let mut e_in = 0.0;
+        for n in 0..500 {
+            let xj = (n as f64 * 0.05).sin();
+            let xi = (n as f64 * 0.031).cos() * 0.3;
+            let vj = ch.arrived_back();
+            let (u, f) = wave_send(b, [xj, 0.0, 0.0], vj);
+            let ui = ch.push_fwd(u);
+            let r = wave_receive(&mut s, &c, t, b, [xi, 0.0, 0.0], ui);
+            ch.push_back(r.v);
+            e_in += t * (f[0] * xj - (-r.y[0]) * r.xs[0]);
+            let stored = ch.stored_energy_j(t, 0);
+            assert!(stored >= 0.0);
+            assert!(
+                (stored - e_in).abs() < 1e-9 * (1.0 + stored),
+                "{n}: {stored} vs {e_in}"
+            );
+        }
+        assert!(e_in > 1e-3, "the test drove the channel");
+    }
+}

@@ -1,0 +1,137 @@
+//! The wave scheme (issue #12): the Jury prediction of the probed wave loop agrees
+//! with the observed class of the offline run over d = 1..50, beside the raw loop at
+//! the same coupling, and a wave impedance too stiff for the device is predicted
+//! unstable and diverges (the negative answer).
+
+use sim::check::agreement::axis_agrees;
+use sim::check::classify::{classify, input_settled_tick, ClassifyInput, Observed};
+use sim::netloop::scheme::Scheme;
+use sim::netloop::{simulate, LoopConfig};
+use sim::plant::{Axis, PlantSpec};
+use sim::predict::predict;
+use sim::stability::Verdict;
+
+/// `run`'s design for d = 1 (T = 1 ms, k = 10 N/m, Ke = 1300 N/m, be = 33 N·s/m) at
+/// delay `d`, with `scheme`.
+fn cfg(d: usize, scheme: Scheme) -> LoopConfig {
+    let mut c = LoopConfig::symmetric(
+        PlantSpec::Thesis(Axis::X),
+        0.001,
+        d,
+        1300.0,
+        33.0,
+        10.0,
+        0.0,
+        1.0,
+    );
+    c.scheme = scheme;
+    c
+}
+
+/// Predicted verdict, observed class, and whether they agree, for a 20 s offline run.
+fn judge(c: &LoopConfig) -> (Verdict, Observed, Option<bool>, f64) {
+    let p = predict(c, Axis::X).unwrap();
+    let tr = simulate(c, 20_000).unwrap();
+    let c1: Vec<f64> = tr.user1.iter().map(|r| r.c[0]).collect();
+    let clamped: Vec<bool> = tr
+        .user1
+        .iter()
+        .map(|r| r.flags & sim::netloop::record::FLAG_CLAMPED != 0)
+        .collect();
+    let o = classify(ClassifyInput {
+        c1: &c1,
+        clamped: &clamped,
+        period_s: c.period_s,
+        steady_state_n: p.c1_steady_state,
+        dominant_freq_rad_s: p.dominant_pole.freq_rad_s,
+        predicted_time_constant_s: p.dominant_pole.time_constant_s,
+        input_settled_tick: input_settled_tick(&c.profiles),
+    });
+    (
+        p.verdict,
+        o.observed,
+        axis_agrees(p.verdict, o.observed),
+        p.max_root_modulus,
+    )
+}
+
+#[test]
+fn wave_prediction_agrees_with_the_observed_class_over_d_1_to_50() {
+    let wave = Scheme::Wave { b_ns_per_m: 33.0 };
+    let mut raw_unstable = Vec::new();
+    for d in 1..=50 {
+        let (pv, ob, agree, rho) = judge(&cfg(d, wave));
+        assert_eq!(
+            agree,
+            Some(true),
+            "wave d={d}: predicted {pv:?} (ρ = {rho}), observed {ob:?}"
+        );
+        assert_eq!(pv, Verdict::Stable, "wave d={d}: ρ = {rho}");
+        let (rv, rob, ragree, rrho) = judge(&cfg(d, Scheme::Raw));
+        assert_eq!(
+            ragree,
+            Some(true),
+            "raw d={d}: predicted {rv:?} (ρ = {rrho}), observed {rob:?}"
+        );
+        if rv == Verdict::Unstable {
+            raw_unstable.push(d);
+        }
+    }
+    // The raw loop's delay margin at this design is 22 ticks: unstable from 23 on,
+    // where the wave loop converges.
+    assert_eq!(raw_unstable, (23..=50).collect::<Vec<_>>());
+}
+
+#[test]
+fn a_wave_impedance_too_stiff_for_the_device_is_predicted_unstable_and_diverges() {
+    // b = 330 N·s/m acts as a 330 N·s/m damper on the sender's device at T = 1 ms,
+    // beyond what the discrete loop can hold, at any delay.
+    for d in [1, 5, 20, 50] {
+        // With the PHANToM's force clamp, as a networked run has it: the divergence
+        // saturates instead of overflowing.
+        let mut c = cfg(d, Scheme::Wave { b_ns_per_m: 330.0 });
+        c.force_limit_n = Some(sim::netloop::PHANTOM_MAX_FORCE_N);
+        let (pv, ob, agree, rho) = judge(&c);
+        assert_eq!(pv, Verdict::Unstable, "d={d}: ρ = {rho}");
+        assert_eq!(ob, Observed::Diverging, "d={d}");
+        assert_eq!(agree, Some(true));
+    }
+}
+
+#[test]
+fn the_probed_polynomial_has_the_state_matrix_eigenvalues() {
+    // The prediction's roots are the probed matrix's eigenvalues minus the two
+    // structural ones at z = 1.
+    let c = cfg(7, Scheme::Wave { b_ns_per_m: 33.0 });
+    let p = predict(&c, Axis::X).unwrap();
+    let eig = sim::netloop::state_matrix::state_eigenvalues(&c, 0)
+        .unwrap()
+        .unwrap();
+    assert_eq!(p.roots.len() + 2, eig.len());
+    let rho_eig = eig
+        .iter()
+        .filter(|z| (**z - nalgebra::Complex::new(1.0, 0.0)).norm() > 1e-6)
+        .map(|z| z.norm())
+        .fold(0.0, f64::max);
+    assert!(
+        (p.max_root_modulus - rho_eig).abs() < 1e-7,
+        "{} vs {rho_eig}",
+        p.max_root_modulus
+    );
+}
+
+#[test]
+fn the_wave_scheme_refuses_what_it_cannot_model() {
+    let mut c = cfg(1, Scheme::Wave { b_ns_per_m: 33.0 });
+    c.delays = [0, 1];
+    assert!(
+        c.validate().is_err(),
+        "zero delay: algebraic loop across the channel"
+    );
+    for b in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let c = cfg(1, Scheme::Wave { b_ns_per_m: b });
+        assert!(c.validate().is_err(), "b = {b}");
+    }
+    let c = cfg(3, Scheme::Wave { b_ns_per_m: 33.0 });
+    assert!(c.validate().is_ok());
+}
