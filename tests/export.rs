@@ -211,7 +211,7 @@ fn mcap_holds_every_csv_value_the_manifest_and_check_json() {
         assert_eq!(rows.len(), 1500);
         total += n;
     }
-    assert_eq!(total, 1500 * (29 + 29 + 21));
+    assert_eq!(total, 1500 * (31 + 31 + 21));
     // The run has both kinds of tick cell: a missing sample (null) and a real one.
     let u1 = &topics["/user1"];
     assert!(matches!(u1[0].1["xj_tick_x"], Exported::Null));

@@ -275,6 +275,8 @@ pub(super) fn run_loop(
             flags,
             po_energy_j: act.po_energy_j,
             f: act.force_n,
+            alpha_ns_per_m: 0.0,
+            tdpa_w_j: 0.0,
         });
         last_used = (used_xj_tick, inbox.c_source_tick(), c);
         n += 1;
@@ -344,6 +346,8 @@ fn skipped_row(
         flags: FLAG_SKIPPED | FLAG_DEADLINE_MISSED | act.flags,
         po_energy_j: act.po_energy_j,
         f: act.force_n,
+        alpha_ns_per_m: 0.0,
+        tdpa_w_j: 0.0,
     }
 }
 

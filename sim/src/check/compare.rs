@@ -107,6 +107,14 @@ pub fn check_replay_with_watchdog(
             acc.cmp(r.po_energy_j, m.po_energy_j, || {
                 format!("{name} tick {n} po_energy_j")
             });
+            if matches!(cfg.scheme, crate::netloop::scheme::Scheme::Tdpa { .. }) {
+                acc.cmp(r.alpha_ns_per_m, m.alpha_ns_per_m, || {
+                    format!("{name} tick {n} alpha_ns_per_m")
+                });
+                acc.cmp(r.tdpa_w_j, m.tdpa_w_j, || {
+                    format!("{name} tick {n} tdpa_w_j")
+                });
+            }
         }
     }
     for n in 0..ticks {

@@ -10,6 +10,7 @@
 use super::config::{ConfigError, LoopConfig};
 use super::delay::DelayLine;
 use super::record::{ServerRow, UserRow};
+use super::scheme::tdpa::{tdpa_step, TdpaPort, TdpaTick};
 use super::scheme::wave::{wave_send, WaveChannel};
 use super::scheme::Scheme;
 use super::server_step::{ve_step, VeState};
@@ -39,7 +40,23 @@ pub struct LoopState {
     /// motion to user 1 (forward d21, back d12), `waves[1]` user 1's to user 2.
     /// None for the other schemes.
     waves: Option<Box<[WaveChannel; 2]>>,
+    /// The TDPA scheme's ports and the `E_in` each side sends with its velocity
+    /// ([`Scheme::Tdpa`]); None for the other schemes.
+    tdpa: Option<Box<TdpaLoop>>,
     tick: u64,
+}
+
+/// The TDPA scheme's state in the offline loop.
+#[derive(Debug, Clone)]
+struct TdpaLoop {
+    /// Each user's port energies.
+    ports: [TdpaPort; 2],
+    /// `lines[i]` delays the `E_in` user j sends with `X_j` for user i (J in axis 0),
+    /// as `delays[i]` delays `X_j`.
+    lines: [DelayLine; 2],
+    /// With tick-domain jitter: each user's sent `E_in` by tick modulo the length
+    /// (the same indexing as [`LoopState`]'s velocity history).
+    history: [Vec<f64>; 2],
 }
 
 /// What one nominal tick produced.
@@ -124,6 +141,45 @@ fn wave_tick(
     (r1, r2, [f1, f2])
 }
 
+/// Both users' TDPA step at tick `n`: each side sends its `E_in` with its velocity of
+/// this tick (the energy through tick n − 1), and user i's observer takes the `E_in`
+/// that came with the remote velocity it used (source tick `src[i]`, None: 0 J).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn tdpa_tick(
+    tl: &mut TdpaLoop,
+    cfg: &LoopConfig,
+    alpha_max: f64,
+    n: u64,
+    src: [Option<u64>; 2],
+    c: [[f64; 3]; 2],
+    x: [[f64; 3]; 2],
+) -> [TdpaTick; 2] {
+    let sent = [tl.ports[0].e_in_j, tl.ports[1].e_in_j];
+    let arrived = if tl.history[0].is_empty() {
+        [
+            tl.lines[0].push([sent[1], 0.0, 0.0])[0],
+            tl.lines[1].push([sent[0], 0.0, 0.0])[0],
+        ]
+    } else {
+        let len = tl.history[0].len() as u64;
+        tl.history[0][(n % len) as usize] = sent[0];
+        tl.history[1][(n % len) as usize] = sent[1];
+        let pick = |h: &Vec<f64>, s: Option<u64>| s.map_or(0.0, |t| h[(t % len) as usize]);
+        [pick(&tl.history[1], src[0]), pick(&tl.history[0], src[1])]
+    };
+    [0, 1].map(|i| {
+        tdpa_step(
+            &mut tl.ports[i],
+            cfg.period_s,
+            alpha_max,
+            arrived[i],
+            c[i],
+            x[i],
+        )
+    })
+}
+
 impl LoopState {
     /// Fresh loop at tick 0 with all states zero.
     pub fn new(cfg: &LoopConfig) -> Result<LoopState, ConfigError> {
@@ -154,6 +210,17 @@ impl LoopState {
                     WaveChannel::new(cross[0], cross[1]),
                     WaveChannel::new(cross[1], cross[0]),
                 ])
+            }),
+            tdpa: matches!(cfg.scheme, Scheme::Tdpa { .. }).then(|| {
+                let len = cfg
+                    .jitter
+                    .as_ref()
+                    .map_or(0, |j| j.history_ticks(cfg.delays[0].max(cfg.delays[1])));
+                Box::new(TdpaLoop {
+                    ports: [TdpaPort::default(); 2],
+                    lines: cross.map(DelayLine::new),
+                    history: [vec![0.0; len], vec![0.0; len]],
+                })
             }),
             tick: 0,
             cfg: cfg.clone(),
@@ -215,8 +282,30 @@ impl LoopState {
         let (c1s, c2s, v) = ve_step(&mut self.ve, &cfg.ve, t, y1s, y2s);
         let c1 = self.downlink[0].push(c1s);
         let c2 = self.downlink[1].push(c2s);
-        let a1 = self.users[0].actuate(cfg, n, add(c1, reflected[0]));
-        let a2 = self.users[1].actuate(cfg, n, add(c2, reflected[1]));
+        let (f1, f2, td) = match self.tdpa.as_deref_mut() {
+            None => (
+                add(c1, reflected[0]),
+                add(c2, reflected[1]),
+                [TdpaTick::default(); 2],
+            ),
+            Some(tl) => {
+                let Scheme::Tdpa { alpha_max_ns_per_m } = cfg.scheme else {
+                    unreachable!("TDPA state exists only for the TDPA scheme")
+                };
+                let td = tdpa_tick(
+                    tl,
+                    cfg,
+                    alpha_max_ns_per_m,
+                    n,
+                    [src1, src2],
+                    [c1, c2],
+                    [x1, x2],
+                );
+                (td[0].force_n, td[1].force_n, td)
+            }
+        };
+        let a1 = self.users[0].actuate(cfg, n, f1);
+        let a2 = self.users[1].actuate(cfg, n, f2);
         self.tick += 1;
         let t_s = n as f64 * t;
         let u = &mut out.user1;
@@ -233,6 +322,8 @@ impl LoopState {
         u.flags = a1.flags;
         u.po_energy_j = a1.po_energy_j;
         u.f = a1.force_n;
+        u.alpha_ns_per_m = td[0].alpha_ns_per_m;
+        u.tdpa_w_j = td[0].observer_j;
         let u = &mut out.user2;
         u.tick = n;
         u.t_s = t_s;
@@ -247,6 +338,8 @@ impl LoopState {
         u.flags = a2.flags;
         u.po_energy_j = a2.po_energy_j;
         u.f = a2.force_n;
+        u.alpha_ns_per_m = td[1].alpha_ns_per_m;
+        u.tdpa_w_j = td[1].observer_j;
         let sv = &mut out.server;
         sv.tick = n;
         sv.t_s = t_s;

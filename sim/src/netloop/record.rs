@@ -84,6 +84,13 @@ pub struct UserRow {
     /// ramp and the clamp: `Ks·(R − C_limited)` clamped, N (columns `F_x`, `F_y`,
     /// `F_z`, after `po_energy_j`).
     pub f: [f64; 3],
+    /// The TDPA passivity controller's damper α at this tick, N·s/m (0 when it did
+    /// not act, and for the other schemes; column `alpha_ns_per_m`).
+    pub alpha_ns_per_m: f64,
+    /// The TDPA observer after control, `W_i(n) = E_in,j(s − 1) − E_out,i(n)`, J (0
+    /// for the other schemes; column `tdpa_w_j`; see
+    /// [`super::scheme::tdpa`]).
+    pub tdpa_w_j: f64,
 }
 
 /// The server's view of one VE tick.
@@ -129,7 +136,16 @@ fn header(axis_columns: &[&str], tail: &[&str]) -> Vec<String> {
 pub fn user_header() -> Vec<String> {
     header(
         &USER_AXIS_COLUMNS,
-        &["late_us", "flags", "po_energy_j", "F_x", "F_y", "F_z"],
+        &[
+            "late_us",
+            "flags",
+            "po_energy_j",
+            "F_x",
+            "F_y",
+            "F_z",
+            "alpha_ns_per_m",
+            "tdpa_w_j",
+        ],
     )
 }
 
@@ -193,7 +209,7 @@ impl<'a> In<'a> {
     }
 }
 
-const USER_COLUMNS: usize = 2 + 3 * USER_AXIS_COLUMNS.len() + 3 + 3;
+const USER_COLUMNS: usize = 2 + 3 * USER_AXIS_COLUMNS.len() + 3 + 3 + 2;
 const SERVER_COLUMNS: usize = 2 + 3 * SERVER_AXIS_COLUMNS.len() + 1;
 
 impl UserRow {
@@ -215,6 +231,8 @@ impl UserRow {
         for v in self.f {
             o.f(v);
         }
+        o.f(self.alpha_ns_per_m);
+        o.f(self.tdpa_w_j);
         o.0
     }
 
@@ -243,6 +261,8 @@ impl UserRow {
         for a in 0..3 {
             r.f[a] = i.f()?;
         }
+        r.alpha_ns_per_m = i.f()?;
+        r.tdpa_w_j = i.f()?;
         Ok(r)
     }
 }
@@ -307,6 +327,8 @@ mod tests {
             flags: 3,
             po_energy_j: -0.0645,
             f: [0.5, -8.5, 1e-300],
+            alpha_ns_per_m: 12.25,
+            tdpa_w_j: -1e-9,
         };
         let fields = row.fields();
         let refs: Vec<&str> = fields.iter().map(|s| s.as_str()).collect();

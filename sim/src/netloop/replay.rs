@@ -10,6 +10,8 @@ use super::record::{
     ServerRow, UserRow, FLAG_COUPLING_HELD, FLAG_RESYNC, FLAG_SKIPPED, FLAG_STALE, FLAG_Y1_STALE,
     FLAG_Y2_STALE,
 };
+use super::scheme::tdpa::{tdpa_step, TdpaPort, TdpaTick};
+use super::scheme::Scheme;
 use super::server_step::{ve_hold, ve_step, VeState};
 use super::user::UserSide;
 use super::watchdog::{ForceWatchdog, WatchdogConfig};
@@ -112,8 +114,8 @@ pub enum ReplayError {
         /// The tick it refers to.
         used: u64,
     },
-    /// The schedule replay runs the raw cross path only; a wave or TDPA loop is
-    /// replayed by [`super::offline`] on its nominal schedule.
+    /// The schedule replay runs the raw cross path (with or without TDPA); a wave
+    /// loop is replayed by [`super::offline`] on its nominal schedule.
     #[error("the schedule replay does not run the {0} scheme")]
     Scheme(&'static str),
     /// The user and server schedules have different lengths.
@@ -157,9 +159,16 @@ pub fn replay_with_watchdog(
     wd: Option<WatchdogConfig>,
 ) -> Result<Trajectory, ReplayError> {
     cfg.validate()?;
-    if cfg.scheme != super::scheme::Scheme::Raw {
+    if matches!(cfg.scheme, Scheme::Wave { .. }) {
         return Err(ReplayError::Scheme(cfg.scheme.name()));
     }
+    let alpha_max = match cfg.scheme {
+        Scheme::Tdpa { alpha_max_ns_per_m } => Some(alpha_max_ns_per_m),
+        _ => None,
+    };
+    let mut ports = [TdpaPort::default(); 2];
+    // `E_in` each user sent with its velocity of each tick (TDPA), J.
+    let mut he: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
     let mut wds = wd.map(|w| [0, 1].map(|_| ForceWatchdog::new(w)));
     let mut fades = [0, 1].map(|_| ForceWatchdog::new(WatchdogConfig::default_for(cfg.period_s)));
     let mut held_force = [[0.0; 3]; 2];
@@ -183,6 +192,10 @@ pub fn replay_with_watchdog(
         let x = [users[0].velocity(), users[1].velocity()];
         hx[0].push(x[0]);
         hx[1].push(x[1]);
+        if alpha_max.is_some() {
+            he[0].push(ports[0].e_in_j);
+            he[1].push(ports[1].e_in_j);
+        }
         let mut o = [[0.0; 3]; 2];
         let mut y = [[0.0; 3]; 2];
         for i in 0..2 {
@@ -253,6 +266,26 @@ pub fn replay_with_watchdog(
                     None => c,
                 }
             };
+            // TDPA on the ticks the client ran: the observer takes the E_in that came
+            // with the remote velocity used (xj_tick), the controller adds α·X.
+            let td = match alpha_max {
+                Some(am) if us.flags & FLAG_SKIPPED == 0 => {
+                    let e = match us.xj_tick {
+                        None => 0.0,
+                        Some(m) => *he[1 - i].get(m as usize).ok_or(ReplayError::NonCausal {
+                            who: "user",
+                            tick: n,
+                            used: m,
+                        })?,
+                    };
+                    tdpa_step(&mut ports[i], t, am, e, force, x[i])
+                }
+                _ => TdpaTick {
+                    force_n: force,
+                    ..TdpaTick::default()
+                },
+            };
+            let force = td.force_n;
             held_force[i] = force;
             let act = users[i].actuate(cfg, n, force);
             let row = UserRow {
@@ -269,6 +302,8 @@ pub fn replay_with_watchdog(
                 flags: act.flags | us.flags,
                 po_energy_j: act.po_energy_j,
                 f: act.force_n,
+                alpha_ns_per_m: td.alpha_ns_per_m,
+                tdpa_w_j: td.observer_j,
             };
             if i == 0 {
                 tr.user1.push(row);

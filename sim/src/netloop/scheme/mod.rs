@@ -4,7 +4,7 @@
 //! `docs/schemes.md`; [`wave`] and [`tdpa`] hold the per-tick code, which the offline
 //! loop, the replay and the networked client/server all run.
 
-// pub mod tdpa;
+pub mod tdpa;
 pub mod wave;
 
 use serde::{Deserialize, Serialize};
@@ -14,8 +14,11 @@ use serde::{Deserialize, Serialize};
 /// damper at high frequency (Niemeyer & Slotine 2004, impedance matching).
 pub const DEFAULT_WAVE_B_NS_PER_M: f64 = 33.0;
 
-/// Default upper bound of the TDPA passivity controller's damper α, N·s/m.
-pub const DEFAULT_TDPA_ALPHA_MAX_NS_PER_M: f64 = 100.0;
+/// Default upper bound of the TDPA passivity controller's damper α, N·s/m. It acts
+/// for single ticks (α is recomputed every tick); at 1e4 the observer of the
+/// `run` design stays within 2e-5 J of zero up to d = 50 (`docs/schemes.md`), where
+/// 100 N·s/m let it fall to −18 J.
+pub const DEFAULT_TDPA_ALPHA_MAX_NS_PER_M: f64 = 1e4;
 
 /// Which scheme runs on the cross path.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -54,10 +57,9 @@ pub enum SchemeError {
     )]
     WaveZeroDelay([usize; 2]),
     /// The wave scheme with tick-domain jitter or force-path delays: the channel's
-    /// passivity needs a constant delay (use a playout buffer, whose delay is
-    /// constant, in real time); lockstep jitter and uplink/downlink lines are not
-    /// modelled for it.
-    #[error("the {0} scheme cannot be combined with tick-domain jitter or uplink/downlink delays in the model")]
+    /// passivity proof needs a constant delay, and tick-domain jitter and
+    /// uplink/downlink lines are not modelled for it.
+    #[error("the {0} scheme cannot be combined with tick-domain jitter or uplink/downlink delays")]
     NotModelled(&'static str),
     /// A name not known to [`Scheme::parse`].
     #[error("unknown scheme {0:?} (raw, wave or tdpa)")]
@@ -132,11 +134,7 @@ impl Scheme {
                 Ok(())
             }
             Scheme::Tdpa { alpha_max_ns_per_m } => {
-                pos(alpha_max_ns_per_m, "TDPA alpha bound (N·s/m)")?;
-                if jitter_or_force_path {
-                    return Err(SchemeError::NotModelled("tdpa"));
-                }
-                Ok(())
+                pos(alpha_max_ns_per_m, "TDPA alpha bound (N·s/m)")
             }
         }
     }
