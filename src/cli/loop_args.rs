@@ -104,6 +104,9 @@ pub struct LoopArgs {
     /// The coupling.
     #[command(flatten)]
     pub coupling: CouplingArgs,
+    /// The cross-path scheme.
+    #[command(flatten)]
+    pub scheme: super::scheme_args::SchemeArgs,
 }
 
 /// Where the coupling (Ke, be) came from.
@@ -143,6 +146,8 @@ pub struct LoopParams {
     pub axes: String,
     /// Where (Ke, be) came from.
     pub coupling_source: CouplingSource,
+    /// The cross-path scheme (the design is the raw loop's).
+    pub scheme: sim::netloop::scheme::Scheme,
 }
 
 impl PlantLoopArgs {
@@ -191,6 +196,7 @@ impl PlantLoopArgs {
                 .clone()
                 .unwrap_or_else(|| defaults::AXES.to_string()),
             coupling_source: CouplingSource::Given,
+            scheme: sim::netloop::scheme::Scheme::Raw,
         }
     }
 }
@@ -205,6 +211,7 @@ impl LoopArgs {
         if self.coupling.be.is_some() {
             g.push("--be");
         }
+        g.extend(self.scheme.given());
         g
     }
 
@@ -233,6 +240,7 @@ impl LoopArgs {
         if c.ke.is_some() && c.be.is_some() {
             p.coupling_source = CouplingSource::Given;
         }
+        p.scheme = self.scheme.resolve()?;
         Ok(p)
     }
 }
@@ -261,7 +269,8 @@ pub fn design_coupling(p: &LoopParams) -> Result<(f64, f64, String)> {
 impl LoopParams {
     /// The loop config (thesis steps R₁ = +1 N, R₂ = −1 N at tick 0), validated.
     pub fn to_config(&self) -> Result<LoopConfig> {
-        let cfg = self.to_config_unchecked_coupling()?;
+        let mut cfg = self.to_config_unchecked_coupling()?;
+        cfg.scheme = self.scheme;
         cfg.validate().context("invalid loop parameters")?;
         Ok(cfg)
     }
@@ -312,6 +321,7 @@ impl LoopParams {
         if let Some(d2) = self.delay2 {
             f.push(format!("--delay2={d2}"));
         }
+        f.extend(super::scheme_args::scheme_flags(&self.scheme));
         f
     }
 
@@ -324,7 +334,7 @@ impl LoopParams {
             CouplingSource::Designed(_) => "designed",
         };
         format!(
-            "T = {} s, k = {} N/m, b = {} N·s/m, Ke = {} N/m, be = {} N·s/m ({src}), d = {}{} ticks, plant {}, axes {}",
+            "T = {} s, k = {} N/m, b = {} N·s/m, Ke = {} N/m, be = {} N·s/m ({src}), d = {}{} ticks, plant {}, axes {}{}",
             self.period,
             self.k,
             self.b,
@@ -333,7 +343,11 @@ impl LoopParams {
             self.delay,
             self.delay2.map(|d| format!("/{d}")).unwrap_or_default(),
             self.plant,
-            self.axes
+            self.axes,
+            match self.scheme {
+                sim::netloop::scheme::Scheme::Raw => String::new(),
+                s => format!(", scheme {}", s.describe()),
+            }
         )
     }
 }
@@ -410,5 +424,54 @@ mod tests {
         let args: Vec<&str> = flags.iter().map(String::as_str).collect();
         let q = parse(&args).resolve().unwrap();
         assert_eq!(p, q);
+    }
+
+    #[test]
+    fn the_scheme_flags() {
+        use sim::netloop::scheme::Scheme;
+        let p = parse(&["--ke", "1300", "--be", "33"]).resolve().unwrap();
+        assert_eq!(p.scheme, Scheme::Raw);
+        assert!(p.to_flags().iter().all(|f| !f.starts_with("--scheme")));
+        let p = parse(&[
+            "--ke", "1300", "--be", "33", "--scheme", "wave", "--wave-b", "20",
+        ])
+        .resolve()
+        .unwrap();
+        assert_eq!(p.scheme, Scheme::Wave { b_ns_per_m: 20.0 });
+        assert_eq!(p.to_config().unwrap().scheme, p.scheme);
+        let flags = p.to_flags();
+        let args: Vec<&str> = flags.iter().map(String::as_str).collect();
+        assert_eq!(parse(&args).resolve().unwrap(), p);
+        let p = parse(&["--ke", "1", "--be", "1", "--scheme", "tdpa"])
+            .resolve()
+            .unwrap();
+        assert!(matches!(p.scheme, Scheme::Tdpa { .. }));
+        // Refused: an unknown scheme, a parameter of another scheme, a bad value.
+        let err = |a: &[&str]| parse(a).resolve().and_then(|p| p.to_config()).is_err();
+        assert!(err(&["--ke", "1", "--be", "1", "--scheme", "waves"]));
+        assert!(err(&["--ke", "1", "--be", "1", "--wave-b", "20"]));
+        assert!(err(&[
+            "--ke",
+            "1",
+            "--be",
+            "1",
+            "--scheme",
+            "wave",
+            "--tdpa-alpha-max",
+            "5"
+        ]));
+        assert!(err(&[
+            "--ke", "1", "--be", "1", "--scheme", "wave", "--wave-b", "-1"
+        ]));
+        assert!(err(&[
+            "--ke",
+            "1",
+            "--be",
+            "1",
+            "--scheme",
+            "tdpa",
+            "--tdpa-alpha-max",
+            "0"
+        ]));
     }
 }

@@ -48,6 +48,11 @@ pub fn run(a: &MarginArgs) -> Result<std::process::ExitCode> {
         "margin searches the delay: give --from/--to, not --delay/--delay2"
     );
     let p = a.loop_args.resolve()?;
+    anyhow::ensure!(
+        p.scheme == sim::netloop::scheme::Scheme::Raw,
+        "margin searches the raw loop's delay margin; for --scheme {} use `predict --delay D`",
+        p.scheme.name()
+    );
     if let super::loop_args::CouplingSource::Designed(note) = &p.coupling_source {
         if !a.json {
             println!("{note}");

@@ -24,6 +24,7 @@ pub mod run;
 pub mod run_exit;
 pub mod run_files;
 pub mod run_plot;
+pub mod scheme_args;
 pub mod secret;
 pub mod session_args;
 pub mod simulate;

@@ -68,6 +68,8 @@ struct PredictJson<'a> {
     dominant_pole: &'a sim::predict::DominantPole,
     c1_steady_state: Option<f64>,
     jury_reason: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    scheme_note: Option<&'a str>,
 }
 
 /// Runs `predict`.
@@ -120,6 +122,7 @@ fn json_of(p: &Prediction, axis: sim::plant::Axis) -> Result<serde_json::Value> 
             dominant_pole: &p.dominant_pole,
             c1_steady_state: p.c1_steady_state,
             jury_reason: p.jury.reason.as_deref(),
+            scheme_note: p.scheme_note.as_deref(),
         };
         Ok(serde_json::to_value(&j)?)
     }
@@ -131,6 +134,9 @@ pub fn print_summary(l: &LoopParams, p: &Prediction) {
         "plant {} (axis {})  T = {} s  d = {}  Ks = {}  k = {} N/m  b = {} N·s/m  Ke = {} N/m  be = {} N·s/m",
         l.plant, p.axis.suffix(), l.period, l.delay, l.ks, l.k, l.b, l.ke, l.be
     );
+    if let Some(note) = &p.scheme_note {
+        println!("scheme: {note}");
+    }
     let poly: Vec<String> = p.char_poly.iter().map(|c| format!("{c:+.10e}")).collect();
     println!(
         "D(z) coefficients (descending, leading 2): [{}]",

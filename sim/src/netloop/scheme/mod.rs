@@ -16,8 +16,8 @@ pub const DEFAULT_WAVE_B_NS_PER_M: f64 = 33.0;
 
 /// Default upper bound of the TDPA passivity controller's damper α, N·s/m. It acts
 /// for single ticks (α is recomputed every tick); at 1e4 the observer of the
-/// `run` design stays within 2e-5 J of zero up to d = 50 (`docs/schemes.md`), where
-/// 100 N·s/m let it fall to −18 J.
+/// `run` design stays within 2e-5 J of zero at d = 33 and d = 50
+/// (`docs/schemes.md`), where 100 N·s/m let it fall to −18 J at d = 50.
 pub const DEFAULT_TDPA_ALPHA_MAX_NS_PER_M: f64 = 1e4;
 
 /// Which scheme runs on the cross path.
