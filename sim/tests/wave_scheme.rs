@@ -135,3 +135,24 @@ fn the_wave_scheme_refuses_what_it_cannot_model() {
     let c = cfg(3, Scheme::Wave { b_ns_per_m: 33.0 });
     assert!(c.validate().is_ok());
 }
+
+#[test]
+fn the_schedule_replay_reproduces_a_wave_run_bit_for_bit() {
+    use sim::netloop::replay::{replay, Schedule};
+    for d in [1, 30] {
+        let mut c = cfg(d, Scheme::Wave { b_ns_per_m: 33.0 });
+        c.force_limit_n = Some(sim::netloop::PHANTOM_MAX_FORCE_N);
+        let tr = simulate(&c, 4000).unwrap();
+        let sched = Schedule::from_rows(&tr.user1, &tr.user2, &tr.server);
+        let rp = replay(&c, &sched).unwrap();
+        assert_eq!(rp, tr, "d={d}");
+        let rep = sim::check::check_replay(&c, &tr.user1, &tr.user2, &tr.server, 0.0).unwrap();
+        assert!(rep.holds && rep.values_differing == 0, "d={d}");
+        // The same recording replayed as a raw loop does not hold: the replay runs
+        // the scheme, it does not echo the rows.
+        let mut raw = c.clone();
+        raw.scheme = Scheme::Raw;
+        let rep = sim::check::check_replay(&raw, &tr.user1, &tr.user2, &tr.server, 0.0).unwrap();
+        assert!(!rep.holds, "d={d}");
+    }
+}

@@ -11,6 +11,7 @@ use super::record::{
     FLAG_Y2_STALE,
 };
 use super::scheme::tdpa::{tdpa_step, TdpaPort, TdpaTick};
+use super::scheme::wave::{wave_return, wave_send};
 use super::scheme::Scheme;
 use super::server_step::{ve_hold, ve_step, VeState};
 use super::user::UserSide;
@@ -114,10 +115,6 @@ pub enum ReplayError {
         /// The tick it refers to.
         used: u64,
     },
-    /// The schedule replay runs the raw cross path (with or without TDPA); a wave
-    /// loop is replayed by [`super::offline`] on its nominal schedule.
-    #[error("the schedule replay does not run the {0} scheme")]
-    Scheme(&'static str),
     /// The user and server schedules have different lengths.
     #[error("schedule lengths differ: user1 {0}, user2 {1}, server {2}")]
     Length(usize, usize, usize),
@@ -159,9 +156,15 @@ pub fn replay_with_watchdog(
     wd: Option<WatchdogConfig>,
 ) -> Result<Trajectory, ReplayError> {
     cfg.validate()?;
-    if matches!(cfg.scheme, Scheme::Wave { .. }) {
-        return Err(ReplayError::Scheme(cfg.scheme.name()));
-    }
+    let wave_b = match cfg.scheme {
+        Scheme::Wave { b_ns_per_m } => Some(b_ns_per_m),
+        _ => None,
+    };
+    // Wave: the forward wave `u` and the return wave `v` each user sent with its
+    // velocity of each tick; the partner's arrive with the sample of `xj_tick`.
+    let mut hu: [Vec<[f64; 3]>; 2] = [Vec::new(), Vec::new()];
+    let mut hv: [Vec<[f64; 3]>; 2] = [Vec::new(), Vec::new()];
+    let mut reflected = [[0.0; 3]; 2];
     let alpha_max = match cfg.scheme {
         Scheme::Tdpa { alpha_max_ns_per_m } => Some(alpha_max_ns_per_m),
         _ => None,
@@ -200,6 +203,29 @@ pub fn replay_with_watchdog(
         let mut y = [[0.0; 3]; 2];
         for i in 0..2 {
             let j = 1 - i;
+            if let Some(b) = wave_b {
+                // The partner's waves of the sample used (pushed below for every
+                // tick, so the fetch is by tick like the velocity's).
+                let src = sched.users[i][idx].xj_tick;
+                let (u_arr, v_arr) = (
+                    fetch(&hu[j], src, "user", n)?,
+                    fetch(&hv[j], src, "user", n)?,
+                );
+                let (u_i, f_i) = wave_send(b, x[i], v_arr);
+                reflected[i] = f_i;
+                let v_i = if sched.users[i][idx].flags & (FLAG_SKIPPED | FLAG_COUPLING_HELD) != 0 {
+                    (o[i], y[i]) = users[i].hold_coupling();
+                    wave_return(b, u_arr, y[i])
+                } else {
+                    let r = users[i].couple_wave(cfg, b, x[i], u_arr);
+                    (o[i], y[i]) = (r.o, r.y);
+                    r.v
+                };
+                hu[i].push(u_i);
+                hv[i].push(v_i);
+                hy[i].push(y[i]);
+                continue;
+            }
             if sched.users[i][idx].flags & (FLAG_SKIPPED | FLAG_COUPLING_HELD) != 0 {
                 (o[i], y[i]) = users[i].hold_coupling();
                 hy[i].push(y[i]);
@@ -286,6 +312,13 @@ pub fn replay_with_watchdog(
                 },
             };
             let force = td.force_n;
+            // Wave: the channel's sender-end force acts on the device too.
+            let force = if wave_b.is_some() && us.flags & FLAG_SKIPPED == 0 {
+                let f = reflected[i];
+                [force[0] + f[0], force[1] + f[1], force[2] + f[2]]
+            } else {
+                force
+            };
             held_force[i] = force;
             let act = users[i].actuate(cfg, n, force);
             let row = UserRow {

@@ -70,11 +70,20 @@ pub fn wave_receive(
         xs[a] = (s * u_i[a] + y) / b;
     }
     let (o, y) = coupling_step(state, coupling, period_s, x_i, xs);
-    let mut v = [0.0; 3];
-    for a in 0..3 {
-        v[a] = u_i[a] + r * y[a];
+    WaveReceive {
+        o,
+        y,
+        xs,
+        v: wave_return(b, u_i, y),
     }
-    WaveReceive { o, y, xs, v }
+}
+
+/// The return wave `v_i = u_i + √(2/b)·Y_i` of a receiving end whose coupling force is
+/// `y` (N): [`wave_receive`]'s, and that of a tick on which the coupling is held.
+#[inline(always)]
+pub fn wave_return(b: f64, u_i: [f64; 3], y: [f64; 3]) -> [f64; 3] {
+    let r = (2.0 / b).sqrt();
+    [u_i[0] + r * y[0], u_i[1] + r * y[1], u_i[2] + r * y[2]]
 }
 
 /// One wave channel's two delay lines: `fwd` carries `u` from the sender to the
