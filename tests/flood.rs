@@ -204,6 +204,7 @@ fn hostile_flood_does_not_disturb_a_lockstep_session() {
             // 2: a valid-looking uplink with a random tag.
             2 => {
                 let up = Uplink {
+                    scheme: Default::default(),
                     x: [0.01, 0.0, 0.0],
                     y: [1.0, 0.0, 0.0],
                     flags: 0,

@@ -14,6 +14,7 @@ use std::net::SocketAddr;
 
 fn config(realtime: bool) -> SessionConfig {
     SessionConfig {
+        scheme: Default::default(),
         plant: "thesis-x".into(),
         period_s: 0.001,
         delay_ticks: 1,
@@ -77,6 +78,7 @@ pub fn run(data: &[u8]) {
                 let tick = u64::from(u16::from_le_bytes([b, c]));
                 let v = f64::from(c as i8) * 0.01;
                 let up = Uplink {
+                    scheme: Default::default(),
                     x: [v, 0.0, 0.0],
                     y: [-v, 0.0, 0.0],
                     flags: 0,

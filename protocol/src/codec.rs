@@ -110,7 +110,18 @@ pub(crate) fn check_config(c: &SessionConfig) -> Result<(), Invalid> {
     if c.jitter.kind > 2 {
         return Err(Invalid::Jitter(c.jitter.kind));
     }
+    finite(c.scheme.param, "config.scheme.param")?;
+    if c.scheme.kind > 2 {
+        return Err(Invalid::Scheme(c.scheme.kind));
+    }
     Ok(())
+}
+
+/// The scheme data's values are finite.
+fn scheme_data(d: &crate::message::SchemeData, field: &'static str) -> Result<(), Invalid> {
+    finite3(&d.wave_u, field)?;
+    finite3(&d.wave_v, field)?;
+    finite(d.e_in_j, field)
 }
 
 /// Every check the encoder and the decoder both apply.
@@ -133,11 +144,13 @@ fn check_packet(p: &Packet) -> Result<(), Invalid> {
         Message::Reject(r) => capped(r.text.len(), "reject.text"),
         Message::Uplink(u) => {
             finite3(&u.x, "uplink.x")?;
-            finite3(&u.y, "uplink.y")
+            finite3(&u.y, "uplink.y")?;
+            scheme_data(&u.scheme, "uplink.scheme")
         }
         Message::Downlink(d) => {
             finite3(&d.c, "downlink.c")?;
-            finite3(&d.xj, "downlink.xj")
+            finite3(&d.xj, "downlink.xj")?;
+            scheme_data(&d.schemej, "downlink.schemej")
         }
         Message::Start(_) | Message::Heartbeat | Message::Retry(_) => Ok(()),
     }
@@ -315,6 +328,7 @@ mod tests {
         Packet::new(
             header(),
             Message::Uplink(Uplink {
+                scheme: Default::default(),
                 x: [0.5, 0.0, 0.0],
                 y: [-1.25, 0.0, 0.0],
                 flags: 0,
@@ -324,6 +338,7 @@ mod tests {
 
     fn config() -> SessionConfig {
         SessionConfig {
+            scheme: Default::default(),
             plant: "thesis-x".into(),
             period_s: 0.001,
             delay_ticks: 1,
@@ -412,6 +427,7 @@ mod tests {
                 text: "slot 1 taken".into(),
             }),
             Message::Downlink(Downlink {
+                schemej: Default::default(),
                 c: [1.0, 2.0, 3.0],
                 xj: [0.0; 3],
                 xj_tick: NO_TICK,

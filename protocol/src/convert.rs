@@ -2,8 +2,9 @@
 //! [`sim::netloop::LoopConfig`]. Both the server and the clients build their loop
 //! from the same wire config with this one function, so they cannot disagree.
 
-use crate::message::{Axes, HumanForceProfile, ProfileKind, SessionConfig, TimingMode};
+use crate::message::{Axes, HumanForceProfile, ProfileKind, SchemeSpec, SessionConfig, TimingMode};
 use sim::netloop::jitter::{JitterDist, JitterPolicy, TickJitter};
+use sim::netloop::scheme::Scheme;
 use sim::netloop::{Coupling, ForceProfile, LoopConfig, Ve, PHANTOM_MAX_FORCE_N};
 use sim::plant::PlantSpec;
 
@@ -22,6 +23,9 @@ pub enum ConvertError {
     /// The jitter kind is not 0, 1 or 2.
     #[error("unknown jitter kind {0}")]
     JitterKind(u8),
+    /// The scheme kind is not 0, 1 or 2, or raw carries a parameter.
+    #[error("unknown scheme kind {0} (param {1}): 0 raw (param 0), 1 wave, 2 tdpa")]
+    Scheme(u8, f64),
     /// Samples were given but the session's profile is not a CSV one.
     #[error("user {0}: force samples given, but the session's profile is {1:?}, not csv")]
     CsvUnused(usize, ProfileKind),
@@ -172,7 +176,7 @@ pub fn to_loop_config(
         uplink: [0, 0],
         downlink: [0, 0],
         jitter: jitter_to_sim(&w.jitter)?,
-        scheme: sim::netloop::scheme::Scheme::Raw,
+        scheme: scheme_to_sim(&w.scheme)?,
     };
     cfg.validate()?;
     Ok(cfg)
@@ -241,6 +245,37 @@ pub fn from_loop_config(c: &LoopConfig, timing: TimingMode, duration_ticks: u64)
         duration_ticks,
         profiles: [prof(&c.profiles[0]), prof(&c.profiles[1])],
         jitter: jitter_to_wire(c.jitter.as_ref()),
+        scheme: scheme_to_wire(&c.scheme),
+    }
+}
+
+/// The simulator's scheme as the wire's.
+pub fn scheme_to_wire(s: &Scheme) -> SchemeSpec {
+    match *s {
+        Scheme::Raw => SchemeSpec::RAW,
+        Scheme::Wave { b_ns_per_m } => SchemeSpec {
+            kind: 1,
+            param: b_ns_per_m,
+        },
+        Scheme::Tdpa { alpha_max_ns_per_m } => SchemeSpec {
+            kind: 2,
+            param: alpha_max_ns_per_m,
+        },
+    }
+}
+
+/// The wire's scheme as the simulator's (its parameter is checked by
+/// `LoopConfig::validate`); raw must carry 0.
+pub fn scheme_to_sim(s: &SchemeSpec) -> Result<Scheme, ConvertError> {
+    match s.kind {
+        0 if s.param == 0.0 => Ok(Scheme::Raw),
+        1 => Ok(Scheme::Wave {
+            b_ns_per_m: s.param,
+        }),
+        2 => Ok(Scheme::Tdpa {
+            alpha_max_ns_per_m: s.param,
+        }),
+        k => Err(ConvertError::Scheme(k, s.param)),
     }
 }
 

@@ -156,6 +156,7 @@ pub(crate) enum Invalid {
     },
     Axes(u8),
     Jitter(u8),
+    Scheme(u8),
     ConfigHash {
         header: u64,
         body: u64,
@@ -169,6 +170,7 @@ impl From<Invalid> for EncodeError {
             Invalid::Oversize { field, len, max } => EncodeError::Oversize { field, len, max },
             Invalid::Axes(bits) => EncodeError::InvalidAxes(bits),
             Invalid::Jitter(_) => EncodeError::Codec("unknown jitter kind"),
+            Invalid::Scheme(_) => EncodeError::Codec("unknown scheme kind"),
             Invalid::ConfigHash { header, body } => {
                 EncodeError::ConfigHashMismatch { header, body }
             }
@@ -186,6 +188,7 @@ impl From<Invalid> for DecodeError {
             },
             Invalid::Axes(bits) => DecodeError::InvalidAxes(bits),
             Invalid::Jitter(_) => DecodeError::Malformed("unknown jitter kind"),
+            Invalid::Scheme(_) => DecodeError::Malformed("unknown scheme kind"),
             Invalid::ConfigHash { header, body } => {
                 DecodeError::ConfigHashMismatch { header, body }
             }

@@ -28,7 +28,7 @@
 //!
 //! let packet = Packet::new(
 //!     Header { sender: Sender::User1, session_id: 1, tick: 42, seq: 42, config_hash: 0x5eed },
-//!     Message::Uplink(Uplink { x: [0.01, 0.0, 0.0], y: [0.5, 0.0, 0.0], flags: 0 }),
+//!     Message::Uplink(Uplink { x: [0.01, 0.0, 0.0], y: [0.5, 0.0, 0.0], scheme: Default::default(), flags: 0 }),
 //! );
 //! let mut buf = [0u8; UPLINK_LEN];
 //! let n = encode_into(&packet, &mut buf)?;
@@ -58,8 +58,8 @@ pub use error::{DecodeError, EncodeError};
 pub use hash::{config_hash, fnv1a64, FNV_OFFSET_BASIS, FNV_PRIME};
 pub use message::{
     Axes, Downlink, Header, HumanForceProfile, JitterSpec, Join, Leave, LeaveReason, Message,
-    MessageKind, Packet, ProfileKind, Reject, RejectReason, Retry, Sender, SessionConfig, Slot,
-    SlotRequest, SoftwareVersion, Start, TimingMode, Uplink, Welcome,
+    MessageKind, Packet, ProfileKind, Reject, RejectReason, Retry, SchemeData, SchemeSpec, Sender,
+    SessionConfig, Slot, SlotRequest, SoftwareVersion, Start, TimingMode, Uplink, Welcome,
 };
 pub use outbox::Outbox;
 pub use validate::{sender_allowed, validate, Expect, Refusal};
@@ -69,7 +69,7 @@ pub const MAGIC: [u8; 4] = *b"HNET";
 
 /// The protocol version this crate speaks (header bytes 4–5). Bytes 0–5 (magic and
 /// version) keep their meaning in every version, so a peer can always tell.
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// Cap on every length-prefixed field (strings and the join token), bytes.
 pub const MAX_FIELD_BYTES: usize = 256;
@@ -93,8 +93,15 @@ pub const PROFILE_LEN: usize = 4 + 7 * 8;
 
 /// Encoded [`SessionConfig`] without the plant name's bytes: plant length prefix 8 +
 /// period 8 + delay 4 + ke, be, k, b, ks 5 × 8 + axes 1 + timing 1 + duration 8 + two
-/// profiles + jitter spec (u8 + f64 + u32 + u64 + u32).
-pub const CONFIG_FIXED_LEN: usize = 8 + 8 + 4 + 5 * 8 + 1 + 1 + 8 + 2 * PROFILE_LEN + JITTER_LEN;
+/// profiles + jitter spec (u8 + f64 + u32 + u64 + u32) + scheme spec (u8 + f64).
+pub const CONFIG_FIXED_LEN: usize =
+    8 + 8 + 4 + 5 * 8 + 1 + 1 + 8 + 2 * PROFILE_LEN + JITTER_LEN + SCHEME_LEN;
+
+/// Encoded [`SchemeSpec`]: kind u8, param f64.
+pub const SCHEME_LEN: usize = 1 + 8;
+
+/// Encoded [`SchemeData`]: 2 × 3 × f64 waves + f64 `E_in`.
+pub const SCHEME_DATA_LEN: usize = 24 + 24 + 8;
 
 /// Encoded [`JitterSpec`]: kind u8, σ f64, max u32, seed u64, playout u32.
 pub const JITTER_LEN: usize = 1 + 8 + 4 + 8 + 4;
@@ -102,12 +109,13 @@ pub const JITTER_LEN: usize = 1 + 8 + 4 + 8 + 4;
 /// Largest encoded [`SessionConfig`] (plant name of [`MAX_FIELD_BYTES`]).
 pub const MAX_CONFIG_LEN: usize = CONFIG_FIXED_LEN + MAX_FIELD_BYTES;
 
-/// Every [`Uplink`] packet: header + 3 × f64 `x` + 3 × f64 `y` + u32 flags.
-pub const UPLINK_LEN: usize = HEADER_LEN + 24 + 24 + 4;
-
-/// Every [`Downlink`] packet: header + 3 × f64 `c` + 3 × f64 `xj` + u64 `xj_tick` + u32
+/// Every [`Uplink`] packet: header + 3 × f64 `x` + 3 × f64 `y` + scheme data + u32
 /// flags.
-pub const DOWNLINK_LEN: usize = HEADER_LEN + 24 + 24 + 8 + 4;
+pub const UPLINK_LEN: usize = HEADER_LEN + 24 + 24 + SCHEME_DATA_LEN + 4;
+
+/// Every [`Downlink`] packet: header + 3 × f64 `c` + 3 × f64 `xj` + u64 `xj_tick` +
+/// scheme data + u32 flags.
+pub const DOWNLINK_LEN: usize = HEADER_LEN + 24 + 24 + 8 + SCHEME_DATA_LEN + 4;
 
 /// Every Heartbeat packet: the header alone.
 pub const HEARTBEAT_LEN: usize = HEADER_LEN;

@@ -322,6 +322,40 @@ pub struct SessionConfig {
     pub profiles: [HumanForceProfile; 2],
     /// Tick-domain jitter the server applies to relayed velocities.
     pub jitter: JitterSpec,
+    /// The scheme on the cross path (`sim::netloop::scheme`, `docs/schemes.md`).
+    pub scheme: SchemeSpec,
+}
+
+/// The cross-path scheme, 9 bytes: `kind` 0 raw (then `param` must be 0), 1 wave
+/// (`param` = wave impedance b, N·s/m), 2 TDPA (`param` = the controller's α bound,
+/// N·s/m).
+#[derive(Debug, Clone, Copy, PartialEq, Default, SchemaWrite, SchemaRead)]
+pub struct SchemeSpec {
+    /// 0 raw, 1 wave, 2 tdpa.
+    pub kind: u8,
+    /// Wave impedance b or TDPA α bound, N·s/m; 0 for raw.
+    pub param: f64,
+}
+
+impl SchemeSpec {
+    /// The raw scheme (the thesis's loop).
+    pub const RAW: SchemeSpec = SchemeSpec {
+        kind: 0,
+        param: 0.0,
+    };
+}
+
+/// What the cross-path scheme sends with a velocity sample (all 0 for raw), 56 bytes:
+/// the Uplink carries the sender's, the Downlink relays the other user's of the same
+/// tick as `xj`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, SchemaWrite, SchemaRead)]
+pub struct SchemeData {
+    /// Wave: the forward wave `u` of the channel this user sends on, √W per axis.
+    pub wave_u: [f64; 3],
+    /// Wave: the return wave `v` of the channel this user receives on, √W per axis.
+    pub wave_v: [f64; 3],
+    /// TDPA: the sender's `E_in` through its previous tick, J.
+    pub e_in_j: f64,
 }
 
 /// Tick-domain jitter of the relayed velocity (`sim::netloop::jitter`), 25 bytes.
@@ -484,6 +518,8 @@ pub struct Uplink {
     pub x: [f64; 3],
     /// Coupling force `Y_i[n]`, N, axes x, y, z (inactive axes 0).
     pub y: [f64; 3],
+    /// What the scheme sends with `X_i[n]` (all 0 for raw).
+    pub scheme: SchemeData,
     /// Application flag bits.
     pub flags: u32,
 }
@@ -498,6 +534,8 @@ pub struct Downlink {
     /// The other user's tick that `xj` belongs to, or [`NO_TICK`](crate::NO_TICK) when
     /// the server has no sample from them yet (then `xj` is 0).
     pub xj_tick: u64,
+    /// What the scheme sent with that sample (all 0 for raw, or with no sample).
+    pub schemej: SchemeData,
     /// Application flag bits; bits 16..=31 are the force's age
     /// ([`Downlink::c_age_ticks`]).
     pub flags: u32,

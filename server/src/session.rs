@@ -68,6 +68,8 @@ struct Slotted {
     tick: u64,
     x: [f64; 3],
     y: [f64; 3],
+    /// What the cross-path scheme sent with `x` (relayed with it).
+    scheme: protocol::SchemeData,
     valid: bool,
 }
 
@@ -86,11 +88,12 @@ impl History {
         }
     }
 
-    fn put(&mut self, tick: u64, x: [f64; 3], y: [f64; 3]) {
+    fn put(&mut self, tick: u64, x: [f64; 3], y: [f64; 3], scheme: protocol::SchemeData) {
         self.ring[(tick % RING as u64) as usize] = Slotted {
             tick,
             x,
             y,
+            scheme,
             valid: true,
         };
         self.latest = Some(self.latest.map_or(tick, |l| l.max(tick)));
@@ -490,7 +493,7 @@ impl Session {
             self.ticks_refused += 1;
             return;
         }
-        self.hist[i].put(tick, up.x, up.y);
+        self.hist[i].put(tick, up.x, up.y, up.scheme);
         let clock = if realtime {
             self.clock_limit(now_ms)
         } else {
@@ -610,6 +613,8 @@ impl Session {
             };
             let xj = want.and_then(|t| self.hist[j].at_or_before(t));
             let dl = Downlink {
+                // The scheme's data of the same sample (waves, E_in), relayed as is.
+                schemej: xj.map(|s| s.scheme).unwrap_or_default(),
                 c: c_sent[i],
                 xj: xj.map(|s| s.x).unwrap_or([0.0; 3]),
                 xj_tick: xj.map(|s| s.tick).unwrap_or(NO_TICK),

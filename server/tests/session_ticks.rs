@@ -12,6 +12,7 @@ use std::net::SocketAddr;
 
 fn session(timing: TimingMode) -> Session {
     let wire = SessionConfig {
+        scheme: Default::default(),
         plant: "thesis-x".into(),
         period_s: 0.001,
         delay_ticks: 1,

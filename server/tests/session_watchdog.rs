@@ -9,6 +9,7 @@ use std::net::SocketAddr;
 
 fn session(timing: TimingMode) -> Session {
     let wire = SessionConfig {
+        scheme: Default::default(),
         plant: "thesis-x".into(),
         period_s: 0.001,
         delay_ticks: 1,
@@ -102,6 +103,7 @@ fn a_silent_users_y_is_held_then_faded_at_the_step_bound_and_flagged() {
     s.on_join(a(2), SlotRequest::Two, 0, 0, &mut out).unwrap();
     out.clear();
     let up2 = Uplink {
+        scheme: Default::default(),
         y: [3.0, 0.0, 0.0],
         ..Uplink::default()
     };

@@ -257,6 +257,7 @@ fn send_loop(
         }
         for (i, u) in users.iter_mut().enumerate() {
             let up = Message::Uplink(Uplink {
+                scheme: Default::default(),
                 x: [1e-3, 0.0, 0.0],
                 y: [0.5, 0.0, 0.0],
                 flags: 0,

@@ -120,12 +120,6 @@ impl SessionParams {
             "--delay2: the networked loop has one cross delay for both users; \
              asymmetric delays are an offline experiment (`simulate`, `predict`)"
         );
-        anyhow::ensure!(
-            self.lp.scheme == sim::netloop::scheme::Scheme::Raw,
-            "--scheme {}: the networked session runs the raw scheme only so far; \
-             `simulate` and `predict` run the others offline",
-            self.lp.scheme.name()
-        );
         let mut c = self.lp.to_config()?;
         c.profiles = [
             parse_profile(&self.profile1).context("--profile1")?,

@@ -190,6 +190,7 @@ mod tests {
 
     fn config() -> SessionConfig {
         SessionConfig {
+            scheme: Default::default(),
             plant: "thesis-x".into(),
             period_s: 0.001,
             delay_ticks: 1,

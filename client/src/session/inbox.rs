@@ -1,6 +1,7 @@
 //! What the tick loop holds from the server.
 
 use super::*;
+use protocol::SchemeData;
 
 /// Received remote velocities kept for the playout buffer, ticks (the largest
 /// playout delay a real-time client honours is one less).
@@ -17,10 +18,13 @@ const FUTURE_SLOTS: usize = 64;
 pub(super) struct Inbox {
     pub(super) xj: [f64; 3],
     pub(super) xj_tick: Option<u64>,
-    /// Every received remote velocity by tick modulo [`XJ_RING`] (playout buffer).
-    pub(super) ring: [Option<(u64, [f64; 3])>; XJ_RING],
+    /// What the cross-path scheme sent with `xj` (waves, `E_in`).
+    pub(super) schemej: SchemeData,
+    /// Every received remote velocity (with its scheme data) by tick modulo
+    /// [`XJ_RING`] (playout buffer).
+    pub(super) ring: [Option<(u64, [f64; 3], SchemeData)>; XJ_RING],
     /// The sample the playout buffer used last (held when nothing fits).
-    pub(super) played: Option<(u64, [f64; 3])>,
+    pub(super) played: Option<(u64, [f64; 3], SchemeData)>,
     pub(super) c: [f64; 3],
     pub(super) c_tick: Option<u64>,
     /// The age of `c`, VE ticks (a lockstep server's downlink delay line, issue #14):
@@ -34,6 +38,7 @@ impl Inbox {
         Inbox {
             xj: [0.0; 3],
             xj_tick: None,
+            schemej: SchemeData::default(),
             ring: [None; XJ_RING],
             played: None,
             c: [0.0; 3],
@@ -52,9 +57,10 @@ impl Inbox {
         if d.xj_tick != NO_TICK && self.xj_tick.is_none_or(|old| d.xj_tick > old) {
             self.xj = d.xj;
             self.xj_tick = Some(d.xj_tick);
+            self.schemej = d.schemej;
         }
         if d.xj_tick != NO_TICK {
-            self.ring[(d.xj_tick % XJ_RING as u64) as usize] = Some((d.xj_tick, d.xj));
+            self.ring[(d.xj_tick % XJ_RING as u64) as usize] = Some((d.xj_tick, d.xj, d.schemej));
         }
     }
 
@@ -67,19 +73,23 @@ impl Inbox {
         self.c_tick.and_then(|t| t.checked_sub(self.c_age))
     }
 
-    pub(super) fn playout(&mut self, n: u64, delay: u64) -> ([f64; 3], Option<u64>, bool) {
+    pub(super) fn playout(
+        &mut self,
+        n: u64,
+        delay: u64,
+    ) -> ([f64; 3], SchemeData, Option<u64>, bool) {
         let Some(want) = n.checked_sub(delay) else {
-            return ([0.0; 3], None, false);
+            return ([0.0; 3], SchemeData::default(), None, false);
         };
-        let exact = self.ring[(want % XJ_RING as u64) as usize].filter(|(t, _)| *t == want);
+        let exact = self.ring[(want % XJ_RING as u64) as usize].filter(|(t, _, _)| *t == want);
         let (pick, late) = match exact {
             Some(s) => (Some(s), false),
             None => (
                 self.ring
                     .iter()
                     .flatten()
-                    .filter(|(t, _)| *t < want)
-                    .max_by_key(|(t, _)| *t)
+                    .filter(|(t, _, _)| *t < want)
+                    .max_by_key(|(t, _, _)| *t)
                     .copied(),
                 true,
             ),
@@ -91,8 +101,8 @@ impl Inbox {
         };
         self.played = pick;
         match pick {
-            Some((t, x)) => (x, Some(t), late),
-            None => ([0.0; 3], None, late),
+            Some((t, x, s)) => (x, s, Some(t), late),
+            None => ([0.0; 3], SchemeData::default(), None, late),
         }
     }
 

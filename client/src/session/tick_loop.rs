@@ -2,6 +2,10 @@
 //! safety stops and the recording.
 
 use super::*;
+use protocol::SchemeData;
+use sim::netloop::scheme::tdpa::{tdpa_step, TdpaPort, TdpaTick};
+use sim::netloop::scheme::wave::{wave_return, wave_send};
+use sim::netloop::scheme::Scheme;
 
 /// What the network task hands the tick loop.
 pub(super) struct LoopParams {
@@ -71,6 +75,13 @@ pub(super) fn run_loop(
     );
     // What the last run tick used, for the rows of skipped ticks.
     let mut last_used = (None, None, [0.0; 3]);
+    // TDPA's port energies and α bound (None for the other schemes).
+    let mut tdpa = match cfg.scheme {
+        Scheme::Tdpa { alpha_max_ns_per_m } => Some((TdpaPort::default(), alpha_max_ns_per_m)),
+        _ => None,
+    };
+    // The force last applied (a skipped tick holds it; for raw it is the watchdog's).
+    let mut last_force = [0.0; 3];
     let mut guard = crate::core::safety::SafetyMonitor::new(
         SAFETY_CLAMP_TICKS,
         p.velocity_limit_m_s,
@@ -115,7 +126,11 @@ pub(super) fn run_loop(
                     for k in n..to {
                         let dl = p.origin + Duration::from_nanos(period_ns.saturating_mul(k));
                         let late = Instant::now().saturating_duration_since(dl);
-                        sink.push(skipped_row(&mut me, cfg, k, &watchdog, last_used, late));
+                        let held = match cfg.scheme {
+                            Scheme::Raw => watchdog.output(),
+                            _ => last_force,
+                        };
+                        sink.push(skipped_row(&mut me, cfg, k, held, last_used, late));
                     }
                     tracing::warn!(
                         "user {}: stalled for ticks {n}..{to}: resynchronised to tick {to} (owed ticks skipped, force held, then returned at the step bound)",
@@ -161,28 +176,63 @@ pub(super) fn run_loop(
         let x = me.velocity();
         // Real time with a playout policy: the client's buffer picks X_j[n − D]. In
         // lockstep the server's relay already models arrival and buffer.
-        let (xj, used_xj_tick) = match playout {
+        let (xj, sj, used_xj_tick) = match playout {
             Some(dp) => {
-                let (xj, t, late) = inbox.playout(n, dp);
+                let (xj, sj, t, late) = inbox.playout(n, dp);
                 if late {
                     flags |= FLAG_PLAYOUT_LATE;
                 }
-                (xj, t)
+                (xj, sj, t)
             }
-            None => (inbox.xj, inbox.xj_tick),
+            None => (inbox.xj, inbox.schemej, inbox.xj_tick),
         };
         if used_xj_tick != n.checked_sub(nominal as u64) {
             flags |= FLAG_XJ_HELD;
         }
         // After a stale tick the coupling holds instead of integrating against the
         // stopped partner (the core's decision, recorded for the replay).
-        let (o, y) = if core.hold_coupling() {
+        let held = core.hold_coupling();
+        if held {
             flags |= FLAG_COUPLING_HELD;
-            me.hold_coupling()
-        } else {
-            me.couple(cfg, x, xj)
+        }
+        // Steps 2-3 through the scheme (`sim::netloop::scheme`, the same functions the
+        // offline loop and the replay run): the waves and E_in go up with X.
+        let (o, y, up_scheme, reflected) = match cfg.scheme {
+            Scheme::Wave { b_ns_per_m: b } => {
+                let (u, f) = wave_send(b, x, sj.wave_v);
+                let (o, y, v) = if held {
+                    let (o, y) = me.hold_coupling();
+                    (o, y, wave_return(b, sj.wave_u, y))
+                } else {
+                    let r = me.couple_wave(cfg, b, x, sj.wave_u);
+                    (r.o, r.y, r.v)
+                };
+                let s = SchemeData {
+                    wave_u: u,
+                    wave_v: v,
+                    e_in_j: 0.0,
+                };
+                (o, y, s, Some(f))
+            }
+            _ => {
+                let (o, y) = if held {
+                    me.hold_coupling()
+                } else {
+                    me.couple(cfg, x, xj)
+                };
+                let s = SchemeData {
+                    e_in_j: tdpa.as_ref().map_or(0.0, |(p, _)| p.e_in_j),
+                    ..SchemeData::default()
+                };
+                (o, y, s, None)
+            }
         };
-        let up = Uplink { x, y, flags: 0 };
+        let up = Uplink {
+            x,
+            y,
+            scheme: up_scheme,
+            flags: 0,
+        };
         let _ = tx.try_send((n, Message::Uplink(up)));
         // Wait for this tick's VE force. In lockstep a lost datagram would stall the
         // run: the uplink is sent again every RETRANSMIT until the force arrives
@@ -255,7 +305,25 @@ pub(super) fn run_loop(
         if let Some(tr) = lim.transition {
             log_transition(i + 1, n, tr);
         }
-        let act = me.actuate(cfg, n, lim.force);
+        // TDPA at the device port on the force after the watchdog; wave: the channel's
+        // sender-end force on the device.
+        let mut td = TdpaTick {
+            force_n: lim.force,
+            ..TdpaTick::default()
+        };
+        if let Some((port, am)) = tdpa.as_mut() {
+            td = tdpa_step(port, t, *am, sj.e_in_j, lim.force, x);
+        }
+        let force = match reflected {
+            Some(f) => [
+                td.force_n[0] + f[0],
+                td.force_n[1] + f[1],
+                td.force_n[2] + f[2],
+            ],
+            None => td.force_n,
+        };
+        last_force = force;
+        let act = me.actuate(cfg, n, force);
         flags |= act.flags;
         let safety = guard.clamped(act.flags & FLAG_CLAMPED != 0);
         if safety {
@@ -275,8 +343,8 @@ pub(super) fn run_loop(
             flags,
             po_energy_j: act.po_energy_j,
             f: act.force_n,
-            alpha_ns_per_m: 0.0,
-            tdpa_w_j: 0.0,
+            alpha_ns_per_m: td.alpha_ns_per_m,
+            tdpa_w_j: td.observer_j,
         });
         last_used = (used_xj_tick, inbox.c_source_tick(), c);
         n += 1;
@@ -325,12 +393,12 @@ fn skipped_row(
     me: &mut UserSide,
     cfg: &LoopConfig,
     k: u64,
-    watchdog: &ForceWatchdog,
+    held_force: [f64; 3],
     last: (Option<u64>, Option<u64>, [f64; 3]),
     late: Duration,
 ) -> UserRow {
     let x = me.velocity();
-    let act = me.actuate(cfg, k, watchdog.output());
+    let act = me.actuate(cfg, k, held_force);
     let cs = *me.coupling_state();
     UserRow {
         tick: k,

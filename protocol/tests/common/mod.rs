@@ -14,6 +14,7 @@ use serde::Serialize;
 /// The session config of the samples.
 pub fn sample_config() -> SessionConfig {
     SessionConfig {
+        scheme: Default::default(),
         plant: "thesis-x".into(),
         period_s: 0.001,
         delay_ticks: 1,
@@ -104,6 +105,7 @@ pub fn sample(kind: MessageKind) -> Packet {
         MessageKind::Uplink => Packet::new(
             h(Sender::User1, 1, 1234, 1236, hash),
             Message::Uplink(Uplink {
+                scheme: Default::default(),
                 x: [0.0125, 0.0, 0.0],
                 y: [-0.75, 0.0, 0.0],
                 flags: 0,
@@ -112,6 +114,7 @@ pub fn sample(kind: MessageKind) -> Packet {
         MessageKind::Downlink => Packet::new(
             h(Sender::Server, 1, 1234, 1240, hash),
             Message::Downlink(Downlink {
+                schemej: Default::default(),
                 c: [1.5, 0.0, 0.0],
                 xj: [-0.01, 0.0, 0.0],
                 xj_tick: 1233,
@@ -219,6 +222,30 @@ pub struct MConfig {
     duration_ticks: u64,
     profiles: [MProfile; 2],
     jitter: MJitter,
+    scheme: MScheme,
+}
+
+/// Mirror of `SchemeSpec`.
+#[derive(Serialize)]
+pub struct MScheme {
+    kind: u8,
+    param: f64,
+}
+
+/// Mirror of `SchemeData`.
+#[derive(Serialize)]
+pub struct MSchemeData {
+    wave_u: [f64; 3],
+    wave_v: [f64; 3],
+    e_in_j: f64,
+}
+
+fn m_scheme_data(d: &SchemeData) -> MSchemeData {
+    MSchemeData {
+        wave_u: d.wave_u,
+        wave_v: d.wave_v,
+        e_in_j: d.e_in_j,
+    }
 }
 
 /// Mirror of `JitterSpec`.
@@ -288,6 +315,7 @@ pub struct MReject {
 pub struct MUplink {
     x: [f64; 3],
     y: [f64; 3],
+    scheme: MSchemeData,
     flags: u32,
 }
 
@@ -297,6 +325,7 @@ pub struct MDownlink {
     c: [f64; 3],
     xj: [f64; 3],
     xj_tick: u64,
+    schemej: MSchemeData,
     flags: u32,
 }
 
@@ -331,7 +360,7 @@ pub fn kind_code(kind: MessageKind) -> u8 {
 fn m_header(p: &Packet) -> MHeader {
     MHeader {
         magic: *b"HNET",
-        version: 1,
+        version: PROTOCOL_VERSION,
         kind: kind_code(p.kind()),
         sender: match p.header.sender {
             Sender::Server => 0,
@@ -391,6 +420,10 @@ pub fn m_config(c: &SessionConfig) -> MConfig {
             max_ticks: c.jitter.max_ticks,
             seed: c.jitter.seed,
             playout_ticks: c.jitter.playout_ticks,
+        },
+        scheme: MScheme {
+            kind: c.scheme.kind,
+            param: c.scheme.param,
         },
     }
 }
@@ -487,6 +520,7 @@ pub fn bincode_bytes(p: &Packet) -> Vec<u8> {
             body: MUplink {
                 x: u.x,
                 y: u.y,
+                scheme: m_scheme_data(&u.scheme),
                 flags: u.flags,
             },
         }),
@@ -496,6 +530,7 @@ pub fn bincode_bytes(p: &Packet) -> Vec<u8> {
                 c: d.c,
                 xj: d.xj,
                 xj_tick: d.xj_tick,
+                schemej: m_scheme_data(&d.schemej),
                 flags: d.flags,
             },
         }),
@@ -606,6 +641,7 @@ pub fn config() -> impl Strategy<Value = SessionConfig> {
                 (kind, sigma_ticks, max_ticks, seed, playout_ticks),
             )| {
                 SessionConfig {
+                    scheme: Default::default(),
                     plant,
                     period_s,
                     delay_ticks,
@@ -711,14 +747,32 @@ pub fn packet_of(kind: MessageKind) -> BoxedStrategy<Packet> {
         MessageKind::Retry => (header(), any::<[u8; 12]>())
             .prop_map(|(h, cookie)| Packet::new(h, Message::Retry(Retry { cookie })))
             .boxed(),
-        MessageKind::Uplink => (header(), vec3(), vec3(), any::<u32>())
-            .prop_map(|(h, x, y, flags)| Packet::new(h, Message::Uplink(Uplink { x, y, flags })))
+        MessageKind::Uplink => (header(), vec3(), vec3(), scheme_data(), any::<u32>())
+            .prop_map(|(h, x, y, scheme, flags)| {
+                Packet::new(
+                    h,
+                    Message::Uplink(Uplink {
+                        x,
+                        y,
+                        scheme,
+                        flags,
+                    }),
+                )
+            })
             .boxed(),
-        MessageKind::Downlink => (header(), vec3(), vec3(), any::<u64>(), any::<u32>())
-            .prop_map(|(h, c, xj, xj_tick, flags)| {
+        MessageKind::Downlink => (
+            header(),
+            vec3(),
+            vec3(),
+            any::<u64>(),
+            scheme_data(),
+            any::<u32>(),
+        )
+            .prop_map(|(h, c, xj, xj_tick, schemej, flags)| {
                 Packet::new(
                     h,
                     Message::Downlink(Downlink {
+                        schemej,
                         c,
                         xj,
                         xj_tick,
@@ -728,6 +782,15 @@ pub fn packet_of(kind: MessageKind) -> BoxedStrategy<Packet> {
             })
             .boxed(),
     }
+}
+
+/// Any finite scheme data.
+fn scheme_data() -> impl Strategy<Value = SchemeData> {
+    (vec3(), vec3(), finite()).prop_map(|(wave_u, wave_v, e_in_j)| SchemeData {
+        wave_u,
+        wave_v,
+        e_in_j,
+    })
 }
 
 /// Any valid packet of any kind.

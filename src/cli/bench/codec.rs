@@ -10,6 +10,7 @@ use std::time::Instant;
 
 fn sample_config() -> SessionConfig {
     SessionConfig {
+        scheme: Default::default(),
         plant: "thesis-x".into(),
         period_s: 0.001,
         delay_ticks: 1,
@@ -48,6 +49,7 @@ pub fn samples() -> Vec<(&'static str, Packet)> {
             Packet::new(
                 h(Sender::User1, 1, 1234, 1236, hash),
                 Message::Uplink(Uplink {
+                    scheme: Default::default(),
                     x: [0.0125, 0.0, 0.0],
                     y: [-0.75, 0.0, 0.0],
                     flags: 0,
@@ -59,6 +61,7 @@ pub fn samples() -> Vec<(&'static str, Packet)> {
             Packet::new(
                 h(Sender::Server, 1, 1234, 1240, hash),
                 Message::Downlink(Downlink {
+                    schemej: Default::default(),
                     c: [1.5, 0.0, 0.0],
                     xj: [-0.01, 0.0, 0.0],
                     xj_tick: 1233,

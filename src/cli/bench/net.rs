@@ -189,6 +189,7 @@ impl QuicUser {
         self.send(
             tick,
             Message::Uplink(Uplink {
+                scheme: Default::default(),
                 x: [1e-3, 0.0, 0.0],
                 y: [0.5, 0.0, 0.0],
                 flags: 0,
@@ -307,6 +308,7 @@ impl User {
         self.send(
             tick,
             Message::Uplink(Uplink {
+                scheme: Default::default(),
                 x: [1e-3, 0.0, 0.0],
                 y: [0.5, 0.0, 0.0],
                 flags: 0,

@@ -1,0 +1,131 @@
+//! Issue #12: a lockstep networked run with `--scheme wave` or `--scheme tdpa` equals
+//! `simulate` with the same flags bit for bit (the waves and E_in travel in the
+//! Uplink/Downlink, protocol version 2), its recording replays, and the scheme is
+//! really in the loop (the raw offline run differs).
+
+mod common;
+use common::{bin, run_ok, tmp};
+use std::path::Path;
+use std::process::Command;
+
+/// `run`'s design for d = 1 (T = 1 ms, k = 10 N/m, Ke = 1300 N/m, be = 33 N·s/m).
+const LOOP: [&str; 8] = [
+    "--period", "0.001", "--k", "10", "--ke", "1300", "--be", "33",
+];
+
+/// Every cell of a CSV by column name, without the network run's own `late_us` and
+/// `flags`.
+fn cells(path: &Path) -> Vec<Vec<(String, String)>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            h.iter()
+                .zip(rec.iter())
+                .filter(|(c, _)| *c != "late_us" && *c != "flags")
+                .map(|(c, v)| (c.clone(), v.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+fn assert_bit_identical(net: &Path, off: &Path, file: &str, ticks: usize) {
+    let a = cells(&net.join(file));
+    let b = cells(&off.join(file));
+    assert_eq!(a.len(), ticks, "{file}");
+    assert_eq!(b.len(), ticks, "{file}");
+    for (n, (ra, rb)) in a.iter().zip(&b).enumerate() {
+        assert_eq!(ra.len(), rb.len(), "{file} tick {n}: columns");
+        for ((ca, va), (cb, vb)) in ra.iter().zip(rb) {
+            assert_eq!(ca, cb);
+            let same = match (va.parse::<f64>(), vb.parse::<f64>()) {
+                (Ok(x), Ok(y)) => x.to_bits() == y.to_bits(),
+                _ => va == vb,
+            };
+            assert!(
+                same,
+                "{file} tick {n} column {ca}: network {va} vs offline {vb}"
+            );
+        }
+    }
+}
+
+/// A lockstep `run` of 1.5 s with `scheme` at delay `d`: its stdout and the check.
+fn lockstep(
+    name: &str,
+    d: &str,
+    scheme: &[&str],
+) -> (std::path::PathBuf, String, serde_json::Value) {
+    let dir = tmp(name);
+    let mut args = vec![
+        "run",
+        "--mode",
+        "lockstep",
+        "--delay",
+        d,
+        "--duration",
+        "1.5",
+    ];
+    args.extend(LOOP);
+    args.extend(scheme);
+    let out = Command::new(bin())
+        .args(&args)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    let j = std::fs::read_to_string(dir.join("check.json")).unwrap_or_else(|e| {
+        panic!(
+            "{args:?}: no check.json ({e}): {text}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    (dir, text, serde_json::from_str(&j).unwrap())
+}
+
+fn offline(dir: &Path, name: &str, d: &str, scheme: &[&str]) -> std::path::PathBuf {
+    let off = dir.join(name);
+    let mut sim = vec!["simulate", "--delay", d, "--ticks", "1500"];
+    sim.extend(LOOP);
+    sim.extend(scheme);
+    run_ok(&sim, &off);
+    off
+}
+
+#[test]
+fn a_lockstep_wave_run_equals_simulate_bit_for_bit() {
+    // d = 30: the raw loop at this coupling is unstable, the wave loop stable.
+    let wave = ["--scheme", "wave", "--wave-b", "33"];
+    let (dir, text, j) = lockstep("scheme-wave", "30", &wave);
+    assert_eq!(j["replay"]["holds"], true, "{text}");
+    assert_eq!(j["predicted"], "stable", "{text}");
+    let off = offline(&dir, "offline", "30", &wave);
+    for f in ["user1.csv", "user2.csv", "server.csv"] {
+        assert_bit_identical(&dir, &off, f, 1500);
+    }
+    let raw = offline(&dir, "raw", "30", &[]);
+    let c = |d: &Path| common::column(&d.join("user1.csv"), "C_x");
+    assert_ne!(c(&dir), c(&raw), "the wave channel is in the loop");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_lockstep_tdpa_run_equals_simulate_bit_for_bit() {
+    // d = 1: the designed coupling converges, and its loop is active at the device
+    // port, so the controller acts (docs/schemes.md).
+    let tdpa = ["--scheme", "tdpa"];
+    let (dir, text, j) = lockstep("scheme-tdpa", "1", &tdpa);
+    assert_eq!(j["replay"]["holds"], true, "{text}");
+    let off = offline(&dir, "offline", "1", &tdpa);
+    for f in ["user1.csv", "user2.csv", "server.csv"] {
+        assert_bit_identical(&dir, &off, f, 1500);
+    }
+    let alpha = common::column(&dir.join("user1.csv"), "alpha_ns_per_m");
+    assert!(alpha.iter().any(|&a| a > 0.0), "the controller acted");
+    let raw = offline(&dir, "raw", "1", &[]);
+    let f = |d: &Path| common::column(&d.join("user1.csv"), "F_x");
+    assert_ne!(f(&dir), f(&raw), "the controller is in the loop");
+    let _ = std::fs::remove_dir_all(&dir);
+}
