@@ -1,6 +1,6 @@
 //! The bare relay floor of `loadgen`: the least a server can do per datagram on this
 //! machine. One thread on one UDP socket receives the users' uplinks with `recvmmsg`
-//! and answers each with a 100-byte datagram carrying the uplink's header turned into
+//! and answers each with a Downlink-sized datagram carrying the uplink's header turned into
 //! a Downlink (kind byte patched, no decoding, no VE, no recording) with `sendmmsg`,
 //! to the sender. The same users, sender threads and receiver as the server
 //! measurement drive it, so "server ns per datagram" and "floor ns per datagram"
@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// Datagrams per `recvmmsg` / `sendmmsg` call.
 const BATCH: usize = 64;
 /// Length of a Downlink, bytes (the reply the floor sends).
-const REPLY_LEN: usize = 100;
+const REPLY_LEN: usize = protocol::DOWNLINK_LEN;
 /// Header byte holding the message kind, and the Downlink's code.
 const KIND_BYTE: usize = 6;
 const DOWNLINK: u8 = 0x11;
@@ -150,7 +150,7 @@ mod tests {
     }
 
     /// The floor answers an uplink header with a Downlink of the same tick, from
-    /// the server, 100 bytes long.
+    /// the server, as long as a Downlink.
     #[test]
     fn the_floor_answers_each_datagram_with_a_downlink() {
         let f = Floor::bind().unwrap();
@@ -158,9 +158,9 @@ mod tests {
         let c = UdpSocket::bind("127.0.0.1:0").unwrap();
         c.set_read_timeout(Some(std::time::Duration::from_secs(10)))
             .unwrap();
-        let mut up = [0u8; 92];
+        let mut up = [0u8; protocol::UPLINK_LEN];
         up[..4].copy_from_slice(b"HNET");
-        up[4] = 1;
+        up[4] = protocol::PROTOCOL_VERSION as u8;
         up[KIND_BYTE] = 0x10;
         up[SENDER_BYTE] = 1;
         up[16] = 42; // tick 42
