@@ -197,6 +197,10 @@ pub struct LoopConfig {
     /// per tick).
     #[serde(default, skip_serializing_if = "ForceHold::is_per_tick")]
     pub force_hold: ForceHold,
+    /// The scheme on the cross path ([`super::scheme`]); `Raw` (the default) is the
+    /// thesis's loop bit for bit.
+    #[serde(default)]
+    pub scheme: super::scheme::Scheme,
 }
 
 /// Why a configuration was refused.
@@ -230,6 +234,9 @@ pub enum ConfigError {
     /// Uplink/downlink delays together with tick-domain jitter (not modelled).
     #[error("uplink/downlink delays cannot be combined with tick-domain jitter")]
     ForcePathWithJitter,
+    /// The cross-path scheme's parameters do not fit the loop.
+    #[error(transparent)]
+    Scheme(#[from] super::scheme::SchemeError),
     /// A finite parameter outside its supported range (a sanity bound: beyond it the
     /// discretisation and the eigenvalue routines lose every digit or overflow).
     #[error("{name} = {value:e} is outside the supported range {range}")]
@@ -324,6 +331,7 @@ impl LoopConfig {
             uplink: [0, 0],
             downlink: [0, 0],
             force_hold: ForceHold::PerTick,
+            scheme: super::scheme::Scheme::Raw,
         }
     }
 
@@ -472,6 +480,10 @@ impl LoopConfig {
         if self.jitter.is_some() && self.has_force_path_delay() {
             return Err(ConfigError::ForcePathWithJitter);
         }
+        self.scheme.validate(
+            self.cross_delays(),
+            self.jitter.is_some() || self.has_force_path_delay(),
+        )?;
         if let Some(j) = &self.jitter {
             for &d in &self.delays {
                 j.validate(d)?;

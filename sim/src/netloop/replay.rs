@@ -10,6 +10,9 @@ use super::record::{
     ServerRow, UserRow, FLAG_COUPLING_HELD, FLAG_RESYNC, FLAG_SKIPPED, FLAG_STALE, FLAG_Y1_STALE,
     FLAG_Y2_STALE,
 };
+use super::scheme::tdpa::{tdpa_step, TdpaPort, TdpaTick};
+use super::scheme::wave::{wave_return, wave_send};
+use super::scheme::Scheme;
 use super::server_step::{ve_hold, ve_step, VeState};
 use super::user::UserSide;
 use super::watchdog::{ForceWatchdog, WatchdogConfig};
@@ -153,6 +156,22 @@ pub fn replay_with_watchdog(
     wd: Option<WatchdogConfig>,
 ) -> Result<Trajectory, ReplayError> {
     cfg.validate()?;
+    let wave_b = match cfg.scheme {
+        Scheme::Wave { b_ns_per_m } => Some(b_ns_per_m),
+        _ => None,
+    };
+    // Wave: the forward wave `u` and the return wave `v` each user sent with its
+    // velocity of each tick; the partner's arrive with the sample of `xj_tick`.
+    let mut hu: [Vec<[f64; 3]>; 2] = [Vec::new(), Vec::new()];
+    let mut hv: [Vec<[f64; 3]>; 2] = [Vec::new(), Vec::new()];
+    let mut reflected = [[0.0; 3]; 2];
+    let alpha_max = match cfg.scheme {
+        Scheme::Tdpa { alpha_max_ns_per_m } => Some(alpha_max_ns_per_m),
+        _ => None,
+    };
+    let mut ports = [TdpaPort::default(); 2];
+    // `E_in` each user sent with its velocity of each tick (TDPA), J.
+    let mut he: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
     let mut wds = wd.map(|w| [0, 1].map(|_| ForceWatchdog::new(w)));
     let mut fades = [0, 1].map(|_| ForceWatchdog::new(WatchdogConfig::default_for(cfg.period_s)));
     let mut held_force = [[0.0; 3]; 2];
@@ -176,10 +195,37 @@ pub fn replay_with_watchdog(
         let x = [users[0].velocity(), users[1].velocity()];
         hx[0].push(x[0]);
         hx[1].push(x[1]);
+        if alpha_max.is_some() {
+            he[0].push(ports[0].e_in_j);
+            he[1].push(ports[1].e_in_j);
+        }
         let mut o = [[0.0; 3]; 2];
         let mut y = [[0.0; 3]; 2];
         for i in 0..2 {
             let j = 1 - i;
+            if let Some(b) = wave_b {
+                // The partner's waves of the sample used (pushed below for every
+                // tick, so the fetch is by tick like the velocity's).
+                let src = sched.users[i][idx].xj_tick;
+                let (u_arr, v_arr) = (
+                    fetch(&hu[j], src, "user", n)?,
+                    fetch(&hv[j], src, "user", n)?,
+                );
+                let (u_i, f_i) = wave_send(b, x[i], v_arr);
+                reflected[i] = f_i;
+                let v_i = if sched.users[i][idx].flags & (FLAG_SKIPPED | FLAG_COUPLING_HELD) != 0 {
+                    (o[i], y[i]) = users[i].hold_coupling();
+                    wave_return(b, u_arr, y[i])
+                } else {
+                    let r = users[i].couple_wave(cfg, b, x[i], u_arr);
+                    (o[i], y[i]) = (r.o, r.y);
+                    r.v
+                };
+                hu[i].push(u_i);
+                hv[i].push(v_i);
+                hy[i].push(y[i]);
+                continue;
+            }
             if sched.users[i][idx].flags & (FLAG_SKIPPED | FLAG_COUPLING_HELD) != 0 {
                 (o[i], y[i]) = users[i].hold_coupling();
                 hy[i].push(y[i]);
@@ -246,6 +292,33 @@ pub fn replay_with_watchdog(
                     None => c,
                 }
             };
+            // TDPA on the ticks the client ran: the observer takes the E_in that came
+            // with the remote velocity used (xj_tick), the controller adds α·X.
+            let td = match alpha_max {
+                Some(am) if us.flags & FLAG_SKIPPED == 0 => {
+                    let e = match us.xj_tick {
+                        None => 0.0,
+                        Some(m) => *he[1 - i].get(m as usize).ok_or(ReplayError::NonCausal {
+                            who: "user",
+                            tick: n,
+                            used: m,
+                        })?,
+                    };
+                    tdpa_step(&mut ports[i], t, am, e, force, x[i])
+                }
+                _ => TdpaTick {
+                    force_n: force,
+                    ..TdpaTick::default()
+                },
+            };
+            let force = td.force_n;
+            // Wave: the channel's sender-end force acts on the device too.
+            let force = if wave_b.is_some() && us.flags & FLAG_SKIPPED == 0 {
+                let f = reflected[i];
+                [force[0] + f[0], force[1] + f[1], force[2] + f[2]]
+            } else {
+                force
+            };
             held_force[i] = force;
             let act = users[i].actuate(cfg, n, force);
             let row = UserRow {
@@ -262,6 +335,8 @@ pub fn replay_with_watchdog(
                 flags: act.flags | us.flags,
                 po_energy_j: act.po_energy_j,
                 f: act.force_n,
+                alpha_ns_per_m: td.alpha_ns_per_m,
+                tdpa_w_j: td.observer_j,
             };
             if i == 0 {
                 tr.user1.push(row);

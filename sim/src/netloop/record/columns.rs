@@ -28,7 +28,7 @@ pub enum ColumnError {
 ///
 /// A header is `head`, then one group of `group` stems per active axis
 /// (`R_x, X_x, ..., R_y, X_y, ...`), then `tail`, then each `tail_axis` stem for
-/// every active axis (`F_x, F_y, F_z`).
+/// every active axis (`F_x, F_y, F_z`), then `extra`.
 #[derive(Debug, Clone, Copy)]
 pub struct Layout {
     /// Scalar columns before the per-axis groups.
@@ -39,6 +39,10 @@ pub struct Layout {
     pub tail: &'static [&'static str],
     /// Per-axis stems after the tail.
     pub tail_axis: &'static [&'static str],
+    /// Scalar columns at the end that are always written but optional on read: a
+    /// file from before they existed reads them as 0 (the TDPA columns, 0 for the
+    /// other schemes).
+    pub extra: &'static [&'static str],
 }
 
 /// A column's position in a [`Layout`], independent of which axes a file holds.
@@ -52,6 +56,8 @@ pub enum Slot {
     Tail(usize),
     /// `tail_axis[i]` of an axis.
     TailAxis(usize, usize),
+    /// `extra[i]` (optional on read).
+    Extra(usize),
 }
 
 fn column_name(stem: &str, axis: usize) -> String {
@@ -84,6 +90,12 @@ impl Layout {
                 s.push((Slot::TailAxis(a, i), column_name(stem, a)));
             }
         }
+        s.extend(
+            self.extra
+                .iter()
+                .enumerate()
+                .map(|(i, n)| (Slot::Extra(i), n.to_string())),
+        );
         s
     }
 
@@ -95,7 +107,11 @@ impl Layout {
     /// The number of columns written for `axes`.
     pub fn width(&self, axes: AxisSet) -> usize {
         let n = axes.iter().filter(|a| **a).count();
-        self.head.len() + n * self.group.len() + self.tail.len() + n * self.tail_axis.len()
+        self.head.len()
+            + n * self.group.len()
+            + self.tail.len()
+            + n * self.tail_axis.len()
+            + self.extra.len()
     }
 
     /// The axes whose columns `header` holds: an axis counts when every one of its
@@ -115,8 +131,9 @@ impl Layout {
 
     /// Where the columns for the axes in `need` are in `header`. Every scalar
     /// column and every per-axis column of a needed axis must be present (the error
-    /// names the first one missing); columns of other axes and unknown columns are
-    /// ignored, so an all-axes file reads for a one-axis run.
+    /// names the first one missing), except the optional `extra` ones; columns of
+    /// other axes and unknown columns are ignored, so an all-axes file reads for a
+    /// one-axis run.
     pub fn find(&self, header: &[&str], need: AxisSet) -> Result<Columns, ColumnError> {
         if !need.iter().any(|a| *a) {
             return Err(ColumnError::NoAxis);
@@ -128,10 +145,12 @@ impl Layout {
             axes: need,
         };
         for (slot, name) in self.slots(need) {
-            let i = header
-                .iter()
-                .position(|h| *h == name)
-                .ok_or(ColumnError::Missing(name))?;
+            let found = header.iter().position(|h| *h == name);
+            let i = match (found, slot) {
+                (Some(i), _) => i,
+                (None, Slot::Extra(_)) => continue,
+                (None, _) => return Err(ColumnError::Missing(name)),
+            };
             let k = cols.key(slot);
             cols.index[k] = Some(i);
         }
@@ -160,6 +179,7 @@ impl Columns {
             Slot::Group(a, i) => h + a * g + i,
             Slot::Tail(i) => h + 3 * g + i,
             Slot::TailAxis(a, i) => h + 3 * g + t + i * 3 + a,
+            Slot::Extra(i) => h + 3 * g + t + 3 * l.tail_axis.len() + i,
         }
     }
 
@@ -200,7 +220,8 @@ impl<'a> Record<'a> {
         self.cols.first_axis()
     }
 
-    /// The field of `slot`, or `None` when its axis is not read.
+    /// The field of `slot`, or `None` when its axis is not read (or an optional
+    /// `extra` column is not in the file).
     pub fn get(&self, slot: Slot) -> Option<&'a str> {
         self.cols.index[self.cols.key(slot)].map(|i| self.fields[i])
     }
@@ -212,6 +233,7 @@ impl<'a> Record<'a> {
             Slot::Group(a, i) => column_name(l.group[i], a),
             Slot::Tail(i) => l.tail[i].to_string(),
             Slot::TailAxis(a, i) => column_name(l.tail_axis[i], a),
+            Slot::Extra(i) => l.extra[i].to_string(),
         }
     }
 
@@ -252,18 +274,41 @@ mod tests {
         group: &["A", "B"],
         tail: &["flags"],
         tail_axis: &["F"],
+        extra: &["opt"],
     };
 
     #[test]
     fn the_header_holds_only_the_active_axes() {
         assert_eq!(
             L.header([true, false, false]),
-            ["tick", "A_x", "B_x", "flags", "F_x"]
+            ["tick", "A_x", "B_x", "flags", "F_x", "opt"]
         );
         assert_eq!(L.header(ALL_AXES).len(), L.width(ALL_AXES));
         assert_eq!(
             L.header([false, true, true]),
-            ["tick", "A_y", "B_y", "A_z", "B_z", "flags", "F_y", "F_z"]
+            ["tick", "A_y", "B_y", "A_z", "B_z", "flags", "F_y", "F_z", "opt"]
+        );
+    }
+
+    #[test]
+    fn an_optional_extra_column_reads_as_zero_when_absent_and_as_written_when_present() {
+        // A file from before the column existed: no `opt`, still readable.
+        let old = ["tick", "A_x", "B_x", "flags", "F_x"];
+        let c = L.find(&old, [true, false, false]).unwrap();
+        let r = c.record(&["1", "2", "3", "0", "4"]).unwrap();
+        assert_eq!(r.f(Slot::Extra(0)).unwrap(), 0.0);
+        assert_eq!(r.f(Slot::TailAxis(0, 0)).unwrap(), 4.0);
+        // A file with it: its value, and a bad value is an error naming it.
+        let new = ["tick", "A_x", "B_x", "flags", "F_x", "opt"];
+        let c = L.find(&new, [true, false, false]).unwrap();
+        let r = c.record(&["1", "2", "3", "0", "4", "2.5"]).unwrap();
+        assert_eq!(r.f(Slot::Extra(0)).unwrap(), 2.5);
+        let r = c.record(&["1", "2", "3", "0", "4", "z"]).unwrap();
+        assert!(r.f(Slot::Extra(0)).unwrap_err().contains("opt"));
+        // A required column is still required.
+        assert_eq!(
+            L.find(&new[..4], [true, false, false]).unwrap_err(),
+            ColumnError::Missing("F_x".into())
         );
     }
 
@@ -301,13 +346,13 @@ mod tests {
         let h = L.header(ALL_AXES);
         let h: Vec<&str> = h.iter().map(String::as_str).collect();
         let c = L.find(&h, [true, false, false]).unwrap();
-        let f = ["1", "2", "3", "4", "5", "6", "7", "0", "8", "9", "10"];
+        let f = ["1", "2", "3", "4", "5", "6", "7", "0", "8", "9", "10", "0"];
         let r = c.record(&f).unwrap();
         assert_eq!(r.f(Slot::Group(0, 1)).unwrap(), 3.0);
         assert_eq!(r.f(Slot::Group(1, 1)).unwrap(), 0.0, "y is not read");
         assert_eq!(r.f(Slot::TailAxis(0, 0)).unwrap(), 8.0);
-        assert!(c.record(&f[1..]).unwrap_err().contains("expected 11"));
-        let bad = ["1", "x", "3", "4", "5", "6", "7", "0", "8", "9", "10"];
+        assert!(c.record(&f[1..]).unwrap_err().contains("expected 12"));
+        let bad = ["1", "x", "3", "4", "5", "6", "7", "0", "8", "9", "10", "0"];
         let e = c.record(&bad).unwrap().f(Slot::Group(0, 0)).unwrap_err();
         assert!(e.contains("A_x"), "{e}");
     }

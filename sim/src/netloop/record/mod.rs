@@ -82,6 +82,12 @@ pub struct UserRow {
     /// ramp and the clamp: `Ks·(R − C_limited)` clamped, N (columns `F_x`, `F_y`,
     /// `F_z`, after `po_energy_j`).
     pub f: [f64; 3],
+    /// The TDPA passivity controller's damper α at this tick, N·s/m (0 when it did
+    /// not act, and for the other schemes; column `alpha_ns_per_m`).
+    pub alpha_ns_per_m: f64,
+    /// The TDPA observer after control, `W_i(n) = E_in,j(s − 1) − E_out,i(n)`, J (0
+    /// for the other schemes; column `tdpa_w_j`; see [`super::scheme::tdpa`]).
+    pub tdpa_w_j: f64,
 }
 
 /// The server's view of one VE tick.
@@ -112,12 +118,14 @@ pub use columns::{AxisSet, ColumnError, Columns, Layout, Record, Slot, ALL_AXES}
 
 /// Columns of `user1.csv` / `user2.csv`: `tick, t_s`, per active axis `R, X, O, Y,
 /// C, xj_tick, c_tick` (suffixed `_x`, `_y`, `_z`), `late_us, flags, po_energy_j`,
-/// then `F` per active axis.
+/// `F` per active axis, then `alpha_ns_per_m, tdpa_w_j` (TDPA; read as 0 from a file
+/// that has no such columns).
 pub const USER_LAYOUT: Layout = Layout {
     head: &["tick", "t_s"],
     group: &["R", "X", "O", "Y", "C", "xj_tick", "c_tick"],
     tail: &["late_us", "flags", "po_energy_j"],
     tail_axis: &["F"],
+    extra: &["alpha_ns_per_m", "tdpa_w_j"],
 };
 
 /// Columns of `server.csv`: `tick, t_s`, per active axis `Y1, Y2, V, C1, y1_tick,
@@ -127,6 +135,7 @@ pub const SERVER_LAYOUT: Layout = Layout {
     group: &["Y1", "Y2", "V", "C1", "y1_tick", "y2_tick"],
     tail: &["flags"],
     tail_axis: &[],
+    extra: &[],
 };
 
 /// Column names of `user1.csv` / `user2.csv` for a run with active `axes`.
@@ -212,6 +221,8 @@ impl RecordRow for UserRow {
         for a in active(axes) {
             o.f(self.f[a]);
         }
+        o.f(self.alpha_ns_per_m);
+        o.f(self.tdpa_w_j);
         o.0
     }
 
@@ -227,6 +238,8 @@ impl RecordRow for UserRow {
             late_us: r.f(Slot::Tail(0))?,
             flags: flags(r, Slot::Tail(1))?,
             po_energy_j: r.f(Slot::Tail(2))?,
+            alpha_ns_per_m: r.f(Slot::Extra(0))?,
+            tdpa_w_j: r.f(Slot::Extra(1))?,
             ..Default::default()
         };
         for a in 0..3 {
@@ -316,6 +329,8 @@ mod tests {
             flags: 3,
             po_energy_j: -0.0645,
             f: [0.5, -8.5, 1e-300],
+            alpha_ns_per_m: 12.25,
+            tdpa_w_j: -1e-9,
         }
     }
 
@@ -334,8 +349,8 @@ mod tests {
                 "{h:?}"
             );
         }
-        assert_eq!(user_header(X_ONLY).len(), 2 + 7 + 3 + 1);
-        assert_eq!(user_header(ALL_AXES).len(), 2 + 21 + 3 + 3);
+        assert_eq!(user_header(X_ONLY).len(), 2 + 7 + 3 + 1 + 2);
+        assert_eq!(user_header(ALL_AXES).len(), 2 + 21 + 3 + 3 + 2);
         assert_eq!(server_header(X_ONLY).len(), 2 + 6 + 1);
         assert!(user_header(ALL_AXES).contains(&"F_z".to_string()));
     }
