@@ -23,6 +23,7 @@
 
 pub mod check;
 pub mod design;
+pub mod device;
 pub mod lti;
 pub mod netloop;
 pub mod passivity;

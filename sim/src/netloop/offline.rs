@@ -232,6 +232,7 @@ impl LoopState {
                 }
                 AnyDevice::Nonlinear(_) => return None,
             }
+            u.resample();
         }
         for u in &mut self.users {
             let c = u.coupling_state_mut();

@@ -4,7 +4,8 @@
 
 use super::client_step::{coupling_step, plant_force, CouplingState};
 use super::config::{ConfigError, LoopConfig};
-use crate::plant::{build_device, AnyDevice, Device};
+use crate::device::{HapticDevice, SimulatedDevice};
+use crate::plant::AnyDevice;
 
 /// `R_i[n]` on the active axes, N.
 #[inline(always)]
@@ -23,7 +24,9 @@ pub fn human_force(cfg: &LoopConfig, user: usize, n: u64) -> [f64; 3] {
 #[derive(Debug, Clone)]
 pub struct UserSide {
     user: usize,
-    device: AnyDevice,
+    device: SimulatedDevice,
+    /// `X_i[n]`, m/s: the velocity of the device's last sample.
+    x: [f64; 3],
     coupling: CouplingState,
     /// Passivity-observer energy, J (see [`Actuation::po_energy_j`]).
     po_energy_j: f64,
@@ -49,9 +52,12 @@ pub struct Actuation {
 impl UserSide {
     /// User `user` (0 or 1) of `cfg`, at rest.
     pub fn new(cfg: &LoopConfig, user: usize) -> Result<UserSide, ConfigError> {
+        let mut device = SimulatedDevice::new(&cfg.plants[user], cfg.period_s, cfg.axes)?;
+        let x = open_device(&mut device);
         Ok(UserSide {
             user,
-            device: build_device(&cfg.plants[user], cfg.period_s, cfg.axes)?,
+            device,
+            x,
             coupling: CouplingState::default(),
             po_energy_j: 0.0,
         })
@@ -60,7 +66,7 @@ impl UserSide {
     /// Step 1: the velocity sample `X_i[n]`, m/s.
     #[inline(always)]
     pub fn velocity(&self) -> [f64; 3] {
-        self.device.velocity()
+        self.x
     }
 
     /// Steps 2-3 with the remote sample `X_j[n−d]`: returns `(O_i[n], Y_i[n])`.
@@ -96,7 +102,7 @@ impl UserSide {
         let p = c[0] * x[0] + c[1] * x[1] + c[2] * x[2];
         self.po_energy_j += cfg.period_s * p;
         let (force_n, flags) = plant_force(cfg.ks, r, c, cfg.axes, cfg.force_limit_n);
-        self.device.step(force_n);
+        self.x = exchange(&mut self.device, n, force_n);
         Actuation {
             r,
             force_n,
@@ -105,14 +111,21 @@ impl UserSide {
         }
     }
 
-    /// The device (for probing its state).
+    /// The device's plant model (for probing its state).
     pub fn device(&self) -> &AnyDevice {
-        &self.device
+        self.device.plant()
     }
 
-    /// Mutable device access (for probing its state).
+    /// Mutable access to the plant model (for probing its state); call
+    /// [`UserSide::resample`] after changing it.
     pub fn device_mut(&mut self) -> &mut AnyDevice {
-        &mut self.device
+        self.device.plant_mut()
+    }
+
+    /// Takes the velocity sample again from the model (after [`UserSide::device_mut`]
+    /// set its state).
+    pub fn resample(&mut self) {
+        self.x = self.device.sample_now().velocity_m_s.unwrap_or([0.0; 3]);
     }
 
     /// The coupling state.
@@ -123,5 +136,22 @@ impl UserSide {
     /// Mutable coupling state (for probing).
     pub fn coupling_state_mut(&mut self) -> &mut CouplingState {
         &mut self.coupling
+    }
+}
+
+/// Opens a simulated device with its forces on and returns its first velocity.
+fn open_device(d: &mut SimulatedDevice) -> [f64; 3] {
+    // A simulated device cannot fail to open or enable once built.
+    let s = d.open().ok();
+    let _ = d.enable_forces(true);
+    s.and_then(|s| s.velocity_m_s).unwrap_or([0.0; 3])
+}
+
+/// One exchange with a simulated device (which cannot fail while open).
+#[inline(always)]
+fn exchange(d: &mut SimulatedDevice, n: u64, force_n: [f64; 3]) -> [f64; 3] {
+    match d.exchange(n, force_n) {
+        Ok(s) => s.velocity_m_s.unwrap_or([0.0; 3]),
+        Err(_) => [0.0; 3],
     }
 }

@@ -44,7 +44,9 @@ impl Axis {
     }
 }
 
-/// A haptic device seen from the loop: velocity out (m/s), held force in (N).
+/// A plant model's per-tick step: velocity out (m/s), held force in (N). This is
+/// the model inside a [`crate::device::SimulatedDevice`]; the loop drives devices
+/// through [`crate::device::HapticDevice`].
 ///
 /// Implementations must not allocate in `velocity` or `step`: they run inside the
 /// 1 kHz loop.
