@@ -107,7 +107,7 @@ mod tests {
     /// `B < (1 + a)/(1 − a)`.
     #[test]
     fn a_first_order_plant_gives_its_closed_form_limits() {
-        let t = 0.01;
+        let t: f64 = 0.01;
         let a = (-t).exp();
         let k_max = 2.0 * (1.0 + a) / (t * (1.0 - a));
         let b_max = (1.0 + a) / (1.0 - a);
