@@ -1,7 +1,11 @@
 //! The client's safety-stop decisions, sans-IO: 100 consecutive clamped ticks, a
-//! device speed above the velocity limit, and the passivity observer's energy below
-//! minus its threshold (thesis (1-8)). The tick loop feeds each tick's values in and
-//! acts on the verdict (`session::tick_loop`).
+//! device fault (the device's safety wrapper latched zero force after a speed above
+//! its velocity limit, or a failed exchange: `sim::device::safety`), and the passivity
+//! observer's energy below minus its threshold (thesis (1-8)). The wrapper acts on the
+//! force; this monitor decides that the session stops. The tick loop feeds each
+//! tick's values in and acts on the verdict (`session::tick_loop`).
+
+use sim::device::DeviceFault;
 
 /// Why a run is stopped for safety.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -10,6 +14,8 @@ pub enum SafetyStop {
     Clamped(u64),
     /// A device speed above the limit, m/s.
     Velocity(f64),
+    /// The device's exchange failed.
+    DeviceFailed,
     /// The passivity observer's energy (J) fell below minus the threshold (J).
     Passivity {
         /// The observer's energy, J.
@@ -29,6 +35,9 @@ impl SafetyStop {
             SafetyStop::Velocity(limit) => {
                 format!("safety stop at tick {tick}: device velocity above the {limit} m/s limit")
             }
+            SafetyStop::DeviceFailed => {
+                format!("safety stop at tick {tick}: the device's exchange failed")
+            }
             SafetyStop::Passivity {
                 energy_j,
                 threshold_j,
@@ -43,19 +52,16 @@ impl SafetyStop {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SafetyMonitor {
     clamp_ticks: u64,
-    velocity_limit_m_s: f64,
     po_threshold_j: Option<f64>,
     clamped_run: u64,
 }
 
 impl SafetyMonitor {
-    /// Stops after `clamp_ticks` clamped ticks in a row, above `velocity_limit_m_s`
-    /// on any axis, and (when set) with the observer's energy below
-    /// `-po_threshold_j`.
-    pub fn new(clamp_ticks: u64, velocity_limit_m_s: f64, po_threshold_j: Option<f64>) -> Self {
+    /// Stops after `clamp_ticks` clamped ticks in a row, on a device fault, and (when
+    /// set) with the observer's energy below `-po_threshold_j`.
+    pub fn new(clamp_ticks: u64, po_threshold_j: Option<f64>) -> Self {
         SafetyMonitor {
             clamp_ticks,
-            velocity_limit_m_s,
             po_threshold_j,
             clamped_run: 0,
         }
@@ -68,13 +74,22 @@ impl SafetyMonitor {
         self.clamped_run >= self.clamp_ticks
     }
 
-    /// The verdict after a tick with device velocity `x` and observer energy
-    /// `po_energy_j`; `clamp_stop` is what [`SafetyMonitor::clamped`] said. The
-    /// velocity limit comes first, then the observer, then the clamp.
-    pub fn verdict(&self, x: &[f64; 3], po_energy_j: f64, clamp_stop: bool) -> Option<SafetyStop> {
+    /// The verdict after a tick with the device's latched `fault` and observer
+    /// energy `po_energy_j`; `clamp_stop` is what [`SafetyMonitor::clamped`] said.
+    /// The device fault comes first, then the observer, then the clamp.
+    pub fn verdict(
+        &self,
+        fault: Option<DeviceFault>,
+        po_energy_j: f64,
+        clamp_stop: bool,
+    ) -> Option<SafetyStop> {
         if !clamp_stop {
-            if x.iter().any(|v| v.abs() > self.velocity_limit_m_s) {
-                return Some(SafetyStop::Velocity(self.velocity_limit_m_s));
+            match fault {
+                Some(DeviceFault::Velocity { limit_m_s, .. }) => {
+                    return Some(SafetyStop::Velocity(limit_m_s))
+                }
+                Some(DeviceFault::Exchange) => return Some(SafetyStop::DeviceFailed),
+                None => {}
             }
             if let Some(th) = self.po_threshold_j.filter(|&th| po_energy_j < -th) {
                 return Some(SafetyStop::Passivity {
@@ -94,15 +109,22 @@ mod tests {
 
     #[test]
     fn each_stop_fires_at_its_limit_and_not_below() {
-        let mut m = SafetyMonitor::new(3, 2.0, Some(1.0));
-        let calm = [0.5, -1.9, 2.0];
-        assert_eq!(m.verdict(&calm, -0.99, false), None, "all within limits");
+        let mut m = SafetyMonitor::new(3, Some(1.0));
+        assert_eq!(m.verdict(None, -0.99, false), None, "all within limits");
+        let fast = DeviceFault::Velocity {
+            limit_m_s: 2.0,
+            speed_m_s: 2.01,
+        };
         assert_eq!(
-            m.verdict(&[0.0, 2.01, 0.0], 0.0, false),
+            m.verdict(Some(fast), 0.0, false),
             Some(SafetyStop::Velocity(2.0))
         );
         assert_eq!(
-            m.verdict(&calm, -1.01, false),
+            m.verdict(Some(DeviceFault::Exchange), 0.0, false),
+            Some(SafetyStop::DeviceFailed)
+        );
+        assert_eq!(
+            m.verdict(None, -1.01, false),
             Some(SafetyStop::Passivity {
                 energy_j: -1.01,
                 threshold_j: 1.0
@@ -115,10 +137,10 @@ mod tests {
         assert!(!m.clamped(true));
         assert!(!m.clamped(true));
         assert!(m.clamped(true));
-        assert_eq!(m.verdict(&calm, 0.0, true), Some(SafetyStop::Clamped(3)));
+        assert_eq!(m.verdict(None, 0.0, true), Some(SafetyStop::Clamped(3)));
         // Without a threshold the observer only records.
-        let m = SafetyMonitor::new(3, 2.0, None);
-        assert_eq!(m.verdict(&calm, -1e9, false), None);
+        let m = SafetyMonitor::new(3, None);
+        assert_eq!(m.verdict(None, -1e9, false), None);
         assert!(SafetyStop::Clamped(100).text(7).contains("tick 7"));
         assert!(SafetyStop::Velocity(2.0).text(7).contains("2 m/s"));
     }

@@ -27,6 +27,7 @@ use protocol::{
     SlotRequest, SoftwareVersion, TimingMode, Uplink, NO_TICK,
 };
 use recorder::Recorder;
+use sim::device::SafetyLimits;
 use sim::netloop::jitter::JitterPolicy;
 use sim::netloop::record::{
     UserRow, FLAG_CLAMPED, FLAG_COUPLING_HELD, FLAG_C_HELD, FLAG_DEADLINE_MISSED,

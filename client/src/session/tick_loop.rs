@@ -17,7 +17,8 @@ pub(super) struct LoopParams {
     pub(super) origin: Instant,
     /// Force watchdog settings, ticks.
     pub(super) watchdog: WatchdogConfig,
-    /// Safety stop above this device speed on any axis, m/s.
+    /// The device's velocity limit on any axis, m/s (its safety wrapper latches zero
+    /// force above it and the session stops).
     pub(super) velocity_limit_m_s: f64,
     /// Safety stop when the passivity observer falls below minus this, J.
     pub(super) po_threshold_j: Option<f64>,
@@ -41,7 +42,14 @@ pub(super) fn run_loop(
     let i = p.user_index;
     let t = cfg.period_s;
     let period = Duration::from_secs_f64(t);
-    let mut me = UserSide::new(cfg, i).map_err(|e| ClientError::Config(e.to_string()))?;
+    // The device's velocity limit is its safety wrapper's: above it the force is
+    // latched at zero and the monitor below stops the session.
+    let limits = SafetyLimits {
+        max_velocity_m_s: Some(p.velocity_limit_m_s),
+        ..SafetyLimits::for_loop(cfg.period_s, cfg.force_limit_n)
+    };
+    let mut me =
+        UserSide::with_limits(cfg, i, limits).map_err(|e| ClientError::Config(e.to_string()))?;
     let mut stats = LatenessStats::for_period(period);
     let mut pacer = p.paced.then(|| {
         Pacer::new(PacerConfig {
@@ -71,11 +79,7 @@ pub(super) fn run_loop(
     );
     // What the last run tick used, for the rows of skipped ticks.
     let mut last_used = (None, None, [0.0; 3]);
-    let mut guard = crate::core::safety::SafetyMonitor::new(
-        SAFETY_CLAMP_TICKS,
-        p.velocity_limit_m_s,
-        p.po_threshold_j,
-    );
+    let mut guard = crate::core::safety::SafetyMonitor::new(SAFETY_CLAMP_TICKS, p.po_threshold_j);
     // The delay this user runs at (the playout delay behind a buffer): a sample of
     // another age is flagged as held.
     let nominal = cfg.effective_delays()[i];
@@ -278,9 +282,10 @@ pub(super) fn run_loop(
         });
         last_used = (used_xj_tick, inbox.c_source_tick(), c);
         n += 1;
-        // Further safety layers: a velocity limit and the passivity observer
-        // (decided in `core::safety`).
-        if let Some(why) = guard.verdict(&x, act.po_energy_j, safety) {
+        // Further safety layers: a device fault (the wrapper's velocity limit latched
+        // zero force from the next tick, which is therefore not run) and the
+        // passivity observer (decided in `core::safety`).
+        if let Some(why) = guard.verdict(act.fault, act.po_energy_j, safety) {
             end = why.text(n - 1);
             let _ = tx.try_send((n, leave(LeaveReason::SafetyStop, end.clone())));
             kind = EndKind::SafetyStop;

@@ -7,15 +7,22 @@
 //! opened, calibrated, has its forces enabled and is closed, and once per tick
 //! exchanges one force command for one sample ([`HapticDevice::exchange`]).
 //!
+//! Every device the loop drives goes through one [`safety::SafeDevice`], which
+//! holds the device-side protections (force clamp, impulse limit per tick, velocity
+//! limit, stale-command fade, the ramp on enable, zero force on drop); see
+//! `docs/devices.md` for which protections are the device's and which the network's.
+//!
 //! Implementations here: [`simulated::SimulatedDevice`] (the thesis's linear plants
 //! and the nonlinear PHANToM). They are sans-IO: `exchange` takes the tick number and reads no clock; a real
 //! driver lives outside `sim` (`docs/devices.md`, "A real driver").
 
 pub mod info;
+pub mod safety;
 pub mod simulated;
 pub mod stable_limits;
 
 pub use info::{Clocking, DeviceInfo};
+pub use safety::{Applied, DeviceFault, SafeDevice, SafetyLimits};
 pub use simulated::SimulatedDevice;
 
 /// What a device reports at one tick.
@@ -74,7 +81,7 @@ pub trait HapticDevice: Send {
     /// Calibrates the encoders (a no-op for a device that needs none).
     fn calibrate(&mut self) -> Result<(), DeviceError>;
     /// Enables (true) or disables (false) the motors. While disabled every commanded
-    /// force is replaced by zero.
+    /// force is replaced by zero. The ramp on enable is the [`SafeDevice`]'s.
     fn enable_forces(&mut self, on: bool) -> Result<(), DeviceError>;
     /// One tick: holds `force_n` (N per axis) over tick `tick` and returns the
     /// sample at the start of the next tick.

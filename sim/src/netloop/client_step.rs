@@ -39,37 +39,19 @@ pub fn coupling_step(
     (o, y)
 }
 
-/// Step 6's input: the force held on the plant over the tick, `Ks·(R_i[n] − C_i[n])`
-/// per axis, clamped at `limit_n` if given. Returns the force (N) and flags
-/// ([`FLAG_CLAMPED`] if any axis was clamped). Inactive axes get 0.
+/// Step 6's input: the force commanded on the plant over the tick,
+/// `Ks·(R_i[n] − C_i[n])` per axis, inactive axes 0. The clamp at the device's
+/// limit is the device's safety wrapper's ([`crate::device::SafeDevice`]).
 #[inline(always)]
-pub fn plant_force(
-    ks: f64,
-    r: [f64; 3],
-    c: [f64; 3],
-    axes: [bool; 3],
-    limit_n: Option<f64>,
-) -> ([f64; 3], u32) {
-    let mut flags = 0;
+pub fn plant_force(ks: f64, r: [f64; 3], c: [f64; 3], axes: [bool; 3]) -> [f64; 3] {
     // One axis at a time with constant indices, so the array stays in registers.
-    let mut axis = |a: usize| -> f64 {
+    let axis = |a: usize| -> f64 {
         if !axes[a] {
             return 0.0;
         }
-        let mut v = ks * (r[a] - c[a]);
-        if let Some(l) = limit_n {
-            if v > l {
-                v = l;
-                flags |= FLAG_CLAMPED;
-            } else if v < -l {
-                v = -l;
-                flags |= FLAG_CLAMPED;
-            }
-        }
-        v
+        ks * (r[a] - c[a])
     };
-    let f = [axis(0), axis(1), axis(2)];
-    (f, flags)
+    [axis(0), axis(1), axis(2)]
 }
 
 #[cfg(test)]
@@ -91,24 +73,8 @@ mod tests {
     }
 
     #[test]
-    fn clamp_sets_flag() {
-        let (f, fl) = plant_force(
-            1.0,
-            [20.0, 0.0, 0.0],
-            [0.0; 3],
-            [true, false, false],
-            Some(8.5),
-        );
-        assert_eq!(f[0], 8.5);
-        assert_eq!(fl, FLAG_CLAMPED);
-        let (f, fl) = plant_force(
-            1.0,
-            [1.0, 0.0, 0.0],
-            [0.5, 0.0, 0.0],
-            [true, false, false],
-            Some(8.5),
-        );
-        assert_eq!(f[0], 0.5);
-        assert_eq!(fl, 0);
+    fn the_command_is_ks_times_r_minus_c_on_active_axes_only() {
+        let f = plant_force(2.0, [20.0, 1.0, 1.0], [0.5, 0.0, 0.0], [true, false, true]);
+        assert_eq!(f, [39.0, 0.0, 2.0], "no clamp here: the wrapper clamps");
     }
 }

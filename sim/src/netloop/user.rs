@@ -2,9 +2,9 @@
 //! The offline simulator, the schedule replay and the networked client all drive a
 //! [`UserSide`], so the client-side orchestration exists exactly once.
 
-use super::client_step::{coupling_step, plant_force, CouplingState};
+use super::client_step::{coupling_step, plant_force, CouplingState, FLAG_CLAMPED};
 use super::config::{ConfigError, LoopConfig};
-use crate::device::{HapticDevice, SimulatedDevice};
+use crate::device::{DeviceFault, SafeDevice, SafetyLimits, SimulatedDevice};
 use crate::plant::AnyDevice;
 
 /// `R_i[n]` on the active axes, N.
@@ -24,7 +24,7 @@ pub fn human_force(cfg: &LoopConfig, user: usize, n: u64) -> [f64; 3] {
 #[derive(Debug, Clone)]
 pub struct UserSide {
     user: usize,
-    device: SimulatedDevice,
+    device: SafeDevice<SimulatedDevice>,
     /// `X_i[n]`, m/s: the velocity of the device's last sample.
     x: [f64; 3],
     coupling: CouplingState,
@@ -37,10 +37,13 @@ pub struct UserSide {
 pub struct Actuation {
     /// Human force `R_i[n]`, N.
     pub r: [f64; 3],
-    /// Force held on the device over the tick, N (after clamping).
+    /// Force held on the device over the tick, N (after the safety wrapper).
     pub force_n: [f64; 3],
     /// Flag bits ([`super::record::FLAG_CLAMPED`]).
     pub flags: u32,
+    /// The device fault the safety wrapper latched (the force is zero from the next
+    /// tick on; the client stops the session on it).
+    pub fault: Option<DeviceFault>,
     /// Passivity observer after this tick (Hannaford–Ryu, thesis (1-8)):
     /// `E[n] = E[n−1] + T·Σ_axes C[n]·X[n]`, J, the energy the device delivered into
     /// the rest of the loop (coupling, network, shared VE and the other user). The
@@ -52,7 +55,22 @@ pub struct Actuation {
 impl UserSide {
     /// User `user` (0 or 1) of `cfg`, at rest.
     pub fn new(cfg: &LoopConfig, user: usize) -> Result<UserSide, ConfigError> {
-        let mut device = SimulatedDevice::new(&cfg.plants[user], cfg.period_s, cfg.axes)?;
+        UserSide::with_limits(
+            cfg,
+            user,
+            SafetyLimits::for_loop(cfg.period_s, cfg.force_limit_n),
+        )
+    }
+
+    /// [`UserSide::new`] with the device's safety `limits` (the client adds its
+    /// velocity limit to [`SafetyLimits::for_loop`]).
+    pub fn with_limits(
+        cfg: &LoopConfig,
+        user: usize,
+        limits: SafetyLimits,
+    ) -> Result<UserSide, ConfigError> {
+        let sim = SimulatedDevice::new(&cfg.plants[user], cfg.period_s, cfg.axes)?;
+        let mut device = SafeDevice::new(sim, limits);
         let x = open_device(&mut device);
         Ok(UserSide {
             user,
@@ -93,39 +111,48 @@ impl UserSide {
         (self.coupling.o_prev, self.coupling.y_prev)
     }
 
-    /// Step 6 at tick `n` with the VE force `c` (N): `Ks·(R − C)`, clamped, held on the
-    /// device for one tick.
+    /// Step 6 at tick `n` with the VE force `c` (N): `Ks·(R − C)` through the
+    /// device's safety wrapper (the clamp at `cfg.force_limit_n`), held on the device
+    /// for one tick.
     #[inline(always)]
     pub fn actuate(&mut self, cfg: &LoopConfig, n: u64, c: [f64; 3]) -> Actuation {
         let r = human_force(cfg, self.user, n);
         let x = self.velocity();
         let p = c[0] * x[0] + c[1] * x[1] + c[2] * x[2];
         self.po_energy_j += cfg.period_s * p;
-        let (force_n, flags) = plant_force(cfg.ks, r, c, cfg.axes, cfg.force_limit_n);
-        self.x = exchange(&mut self.device, n, force_n);
+        let applied = self.device.exchange(n, plant_force(cfg.ks, r, c, cfg.axes));
+        self.x = applied.sample.velocity_m_s.unwrap_or([0.0; 3]);
         Actuation {
             r,
-            force_n,
-            flags,
+            force_n: applied.force_n,
+            flags: if applied.clamped { FLAG_CLAMPED } else { 0 },
+            fault: applied.fault,
             po_energy_j: self.po_energy_j,
         }
     }
 
     /// The device's plant model (for probing its state).
     pub fn device(&self) -> &AnyDevice {
-        self.device.plant()
+        self.device.inner().plant()
     }
 
     /// Mutable access to the plant model (for probing its state); call
     /// [`UserSide::resample`] after changing it.
     pub fn device_mut(&mut self) -> &mut AnyDevice {
-        self.device.plant_mut()
+        self.device.inner_mut().plant_mut()
     }
 
     /// Takes the velocity sample again from the model (after [`UserSide::device_mut`]
     /// set its state).
     pub fn resample(&mut self) {
-        self.x = self.device.sample_now().velocity_m_s.unwrap_or([0.0; 3]);
+        let s = self.device.inner().sample_now();
+        self.device.set_sample(s);
+        self.x = s.velocity_m_s.unwrap_or([0.0; 3]);
+    }
+
+    /// The fault the device's safety wrapper latched, if any.
+    pub fn device_fault(&self) -> Option<DeviceFault> {
+        self.device.fault()
     }
 
     /// The coupling state.
@@ -140,18 +167,9 @@ impl UserSide {
 }
 
 /// Opens a simulated device with its forces on and returns its first velocity.
-fn open_device(d: &mut SimulatedDevice) -> [f64; 3] {
+fn open_device(d: &mut SafeDevice<SimulatedDevice>) -> [f64; 3] {
     // A simulated device cannot fail to open or enable once built.
     let s = d.open().ok();
     let _ = d.enable_forces(true);
     s.and_then(|s| s.velocity_m_s).unwrap_or([0.0; 3])
-}
-
-/// One exchange with a simulated device (which cannot fail while open).
-#[inline(always)]
-fn exchange(d: &mut SimulatedDevice, n: u64, force_n: [f64; 3]) -> [f64; 3] {
-    match d.exchange(n, force_n) {
-        Ok(s) => s.velocity_m_s.unwrap_or([0.0; 3]),
-        Err(_) => [0.0; 3],
-    }
 }
