@@ -314,8 +314,9 @@ impl<D: HapticDevice> SafeDevice<D> {
     fn check_velocity(&mut self, s: &DeviceSample) {
         if let (Some(limit), Some(v)) = (self.limits.max_velocity_m_s, s.velocity_m_s) {
             let speed = v[0].abs().max(v[1].abs()).max(v[2].abs());
-            // `!(speed <= limit)`: a NaN velocity is a fault too.
-            if !(speed <= limit) && self.fault.is_none() {
+            // A NaN velocity is a fault too (`max` would skip it).
+            let bad = v.iter().any(|x| x.is_nan()) || speed > limit;
+            if bad && self.fault.is_none() {
                 self.fault = Some(DeviceFault::Velocity {
                     limit_m_s: limit,
                     speed_m_s: speed,
