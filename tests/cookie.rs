@@ -62,6 +62,7 @@ fn join(sid: u64, token: Vec<u8>, major: u16) -> Packet {
                 major,
                 ..SoftwareVersion::CURRENT
             },
+            device: protocol::DeviceCaps::phantom(),
         }),
     )
 }

@@ -250,6 +250,7 @@ fn hostile_flood_does_not_disturb_a_lockstep_session() {
                     requested_slot: SlotRequest::Any,
                     token,
                     client_version: SoftwareVersion::CURRENT,
+                    device: protocol::DeviceCaps::phantom(),
                 };
                 let p = Packet::new(header(Sender::User1, 0), Message::Join(j));
                 (packet_bytes(&p, Some(&wrong)), false)

@@ -26,6 +26,7 @@ fn join_bytes(sid: u64, slot: SlotRequest, cookie: &protocol::cookie::Cookie) ->
             requested_slot: slot,
             token: cookie.to_vec(),
             client_version: SoftwareVersion::CURRENT,
+            device: protocol::DeviceCaps::phantom(),
         }),
     );
     let mut b = vec![0u8; protocol::MAX_PACKET_LEN];
@@ -254,6 +255,7 @@ fn rejects_to_unverified_addresses_are_rate_limited() {
                 major: 99,
                 ..SoftwareVersion::CURRENT
             },
+            device: protocol::DeviceCaps::phantom(),
         }),
     );
     let mut b = vec![0u8; protocol::MAX_PACKET_LEN];

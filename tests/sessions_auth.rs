@@ -39,6 +39,7 @@ fn sealed_join(
             requested_slot: slot,
             token: l.token(Some(cookie)),
             client_version: SoftwareVersion::CURRENT,
+            device: protocol::DeviceCaps::phantom(),
         }),
     );
     let mut b = vec![0u8; protocol::MAX_PACKET_LEN + 64];

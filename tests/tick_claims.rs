@@ -98,6 +98,7 @@ fn one_uplink_claiming_the_last_tick_is_refused_not_run() {
                 requested_slot: slot,
                 token: cookie.to_vec(),
                 client_version: SoftwareVersion::CURRENT,
+                device: protocol::DeviceCaps::phantom(),
             }),
         );
         send(s, addr, &join);

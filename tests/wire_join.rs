@@ -27,6 +27,7 @@ fn join(sender: Sender, sid: u64, slot: SlotRequest, config_hash: u64) -> Vec<u8
             requested_slot: slot,
             token: vec![],
             client_version: SoftwareVersion::CURRENT,
+            device: protocol::DeviceCaps::phantom(),
         }),
     );
     let mut b = vec![0u8; protocol::MAX_PACKET_LEN];

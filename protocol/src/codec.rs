@@ -49,8 +49,8 @@ pub(crate) const fn config_len(config: &SessionConfig) -> usize {
 /// Exact encoded length of `packet`.
 pub(crate) fn encoded_len(packet: &Packet) -> usize {
     let body = match &packet.message {
-        // slot u8 + token (u64 len + bytes) + version 3×u16
-        Message::Join(j) => 1 + 8 + j.token.len() + 6,
+        // slot u8 + token (u64 len + bytes) + version 3×u16 + device caps 4×f64
+        Message::Join(j) => 1 + 8 + j.token.len() + 6 + 32,
         Message::Welcome(w) => 1 + config_len(&w.config),
         Message::Start(_) => START_LEN - HEADER_LEN,
         // reason u32 + text (u64 len + bytes)
@@ -116,7 +116,22 @@ pub(crate) fn check_config(c: &SessionConfig) -> Result<(), Invalid> {
 /// Every check the encoder and the decoder both apply.
 fn check_packet(p: &Packet) -> Result<(), Invalid> {
     match &p.message {
-        Message::Join(j) => capped(j.token.len(), "join.token"),
+        Message::Join(j) => {
+            capped(j.token.len(), "join.token")?;
+            let d = &j.device;
+            for (v, field) in [
+                (d.max_force_n, "join.device.max_force_n"),
+                (d.max_stiffness_n_per_m, "join.device.max_stiffness_n_per_m"),
+                (d.max_damping_n_s_per_m, "join.device.max_damping_n_s_per_m"),
+                (d.nominal_rate_hz, "join.device.nominal_rate_hz"),
+            ] {
+                finite(v, field)?;
+                if v < 0.0 {
+                    return Err(Invalid::Negative(field));
+                }
+            }
+            Ok(())
+        }
         Message::Welcome(w) => {
             check_config(&w.config)?;
             let body = config_hash(&w.config);
@@ -396,6 +411,12 @@ mod tests {
                 requested_slot: SlotRequest::Any,
                 token: vec![1, 2, 3],
                 client_version: SoftwareVersion::new(0, 1, 0),
+                device: DeviceCaps {
+                    max_force_n: 8.5,
+                    max_stiffness_n_per_m: 141096.0,
+                    max_damping_n_s_per_m: 70.5,
+                    nominal_rate_hz: 1000.0,
+                },
             }),
             Message::Start(Start {
                 start_tick: 5,
@@ -583,6 +604,12 @@ mod tests {
                 requested_slot: SlotRequest::Two,
                 token: vec![0; MAX_FIELD_BYTES + 1],
                 client_version: SoftwareVersion::default(),
+                device: DeviceCaps {
+                    max_force_n: 8.5,
+                    max_stiffness_n_per_m: 141096.0,
+                    max_damping_n_s_per_m: 70.5,
+                    nominal_rate_hz: 1000.0,
+                },
             }),
         );
         assert_eq!(

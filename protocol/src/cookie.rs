@@ -6,7 +6,7 @@
 //! address proves that the sender receives at that address, and only such a Join gets
 //! a Welcome or a Reject. So until an address is verified the server's only answer is
 //! a Retry of [`RETRY_LEN`](crate::RETRY_LEN) = 52 bytes, smaller than the smallest
-//! Join (55 bytes): a spoofed Join cannot make the server reflect more bytes at a
+//! Join (87 bytes): a spoofed Join cannot make the server reflect more bytes at a
 //! victim than the attacker sent (before the cookie, a Welcome was 4.8x its Join).
 //!
 //! ```text

@@ -156,6 +156,8 @@ pub(crate) enum Invalid {
     },
     Axes(u8),
     Jitter(u8),
+    /// A device capability below zero.
+    Negative(&'static str),
     ConfigHash {
         header: u64,
         body: u64,
@@ -169,6 +171,7 @@ impl From<Invalid> for EncodeError {
             Invalid::Oversize { field, len, max } => EncodeError::Oversize { field, len, max },
             Invalid::Axes(bits) => EncodeError::InvalidAxes(bits),
             Invalid::Jitter(_) => EncodeError::Codec("unknown jitter kind"),
+            Invalid::Negative(_) => EncodeError::Codec("negative device capability"),
             Invalid::ConfigHash { header, body } => {
                 EncodeError::ConfigHashMismatch { header, body }
             }
@@ -186,6 +189,7 @@ impl From<Invalid> for DecodeError {
             },
             Invalid::Axes(bits) => DecodeError::InvalidAxes(bits),
             Invalid::Jitter(_) => DecodeError::Malformed("unknown jitter kind"),
+            Invalid::Negative(_) => DecodeError::Malformed("negative device capability"),
             Invalid::ConfigHash { header, body } => {
                 DecodeError::ConfigHashMismatch { header, body }
             }

@@ -57,9 +57,9 @@ pub use codec::{decode, decode_header, encode, encode_into, encode_into_vec};
 pub use error::{DecodeError, EncodeError};
 pub use hash::{config_hash, fnv1a64, FNV_OFFSET_BASIS, FNV_PRIME};
 pub use message::{
-    Axes, Downlink, Header, HumanForceProfile, JitterSpec, Join, Leave, LeaveReason, Message,
-    MessageKind, Packet, ProfileKind, Reject, RejectReason, Retry, Sender, SessionConfig, Slot,
-    SlotRequest, SoftwareVersion, Start, TimingMode, Uplink, Welcome,
+    Axes, DeviceCaps, Downlink, Header, HumanForceProfile, JitterSpec, Join, Leave, LeaveReason,
+    Message, MessageKind, Packet, ProfileKind, Reject, RejectReason, Retry, Sender, SessionConfig,
+    Slot, SlotRequest, SoftwareVersion, Start, TimingMode, Uplink, Welcome,
 };
 pub use outbox::Outbox;
 pub use validate::{sender_allowed, validate, Expect, Refusal};
@@ -69,7 +69,7 @@ pub const MAGIC: [u8; 4] = *b"HNET";
 
 /// The protocol version this crate speaks (header bytes 4–5). Bytes 0–5 (magic and
 /// version) keep their meaning in every version, so a peer can always tell.
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// Cap on every length-prefixed field (strings and the join token), bytes.
 pub const MAX_FIELD_BYTES: usize = 256;
@@ -124,13 +124,15 @@ pub const COOKIE_LEN: usize = 12;
 /// request.
 pub const RETRY_LEN: usize = HEADER_LEN + COOKIE_LEN;
 
-/// Smallest [`Join`] packet: header + slot 1 + empty token (8) + version 6.
-pub const MIN_JOIN_LEN: usize = HEADER_LEN + 1 + 8 + 6;
+/// Smallest [`Join`] packet: header + slot 1 + empty token (8) + version 6 + device
+/// capabilities 32.
+pub const MIN_JOIN_LEN: usize = HEADER_LEN + 1 + 8 + 6 + 32;
 
 const _: () = assert!(RETRY_LEN <= MIN_JOIN_LEN);
 
-/// Largest [`Join`] packet: header + slot 1 + token (8 + cap) + version 6.
-pub const MAX_JOIN_LEN: usize = HEADER_LEN + 1 + 8 + MAX_FIELD_BYTES + 6;
+/// Largest [`Join`] packet: header + slot 1 + token (8 + cap) + version 6 + device
+/// capabilities 32.
+pub const MAX_JOIN_LEN: usize = HEADER_LEN + 1 + 8 + MAX_FIELD_BYTES + 6 + 32;
 
 /// Largest [`Welcome`] packet: header + slot 1 + largest config.
 pub const MAX_WELCOME_LEN: usize = HEADER_LEN + 1 + MAX_CONFIG_LEN;

@@ -383,6 +383,49 @@ pub struct Join {
     pub token: Vec<u8>,
     /// The client's software version (informational).
     pub client_version: SoftwareVersion,
+    /// What the client's device can do; the server refuses a session coupling
+    /// stiffer than `max_stiffness_n_per_m` (`docs/devices.md`).
+    pub device: DeviceCaps,
+}
+
+/// A device's capabilities as a [`Join`] announces them (wire: four `f64`), the
+/// nominal values of `sim::device::DeviceInfo`.
+#[derive(Debug, Clone, Copy, PartialEq, SchemaWrite, SchemaRead)]
+pub struct DeviceCaps {
+    /// Largest force per axis, N.
+    pub max_force_n: f64,
+    /// Largest stable wall stiffness at the nominal rate, N/m.
+    pub max_stiffness_n_per_m: f64,
+    /// Largest stable wall damping at the nominal rate, N·s/m.
+    pub max_damping_n_s_per_m: f64,
+    /// Nominal update rate, Hz.
+    pub nominal_rate_hz: f64,
+}
+
+impl Eq for DeviceCaps {}
+
+impl DeviceCaps {
+    /// The capabilities in `info`.
+    pub fn of(info: &sim::device::DeviceInfo) -> DeviceCaps {
+        DeviceCaps {
+            max_force_n: info.max_force_n,
+            max_stiffness_n_per_m: info.max_stiffness_n_per_m,
+            max_damping_n_s_per_m: info.max_damping_n_s_per_m,
+            nominal_rate_hz: info.nominal_rate_hz,
+        }
+    }
+
+    /// The simulated PHANToM Premium 1.5 at OpenHaptics' 1 kHz, computed once
+    /// (`sim::device::simulated::phantom_info`): what `hapticnet client` announces
+    /// by default.
+    pub fn phantom() -> DeviceCaps {
+        static CAPS: std::sync::OnceLock<DeviceCaps> = std::sync::OnceLock::new();
+        *CAPS.get_or_init(|| {
+            DeviceCaps::of(&sim::device::simulated::phantom_info(
+                sim::device::info::PHANTOM_NOMINAL_RATE_HZ,
+            ))
+        })
+    }
 }
 
 /// Server → client: the join succeeded. The assigned session id is the header's
@@ -453,6 +496,9 @@ pub enum RejectReason {
     UnknownSession,
     /// The packet could not be decoded or was not expected from this sender (code 6).
     Malformed,
+    /// The session's coupling is stiffer than the joining device renders stably
+    /// (code 7).
+    DeviceLimit,
 }
 
 /// Server → client: the client's request is refused.

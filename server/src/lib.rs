@@ -7,6 +7,7 @@
 //! datagrams and time; [`quic`] carries the same datagrams over QUIC (TLS 1.3).
 
 pub mod auth_gate;
+pub mod device_check;
 pub mod force_path;
 pub mod net;
 pub mod quic;

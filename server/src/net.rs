@@ -38,6 +38,9 @@ pub struct ServerOptions {
     /// The stability guard's note on the config (prediction, and whether it was
     /// hosted with `--allow-unstable`), recorded in every `session.json`.
     pub stability: String,
+    /// Host a coupling stiffer than a joining device's stable maximum
+    /// (`--allow-unstable`; [`crate::device_check`]).
+    pub allow_unstable: bool,
     /// Lockstep force-path delay lines (issue #14): uplink `u_i` and downlink `w_i`
     /// per user, ticks (`[[0, 0], [0, 0]]`: none). Recorded in every `session.json`.
     pub force_path_ticks: [[usize; 2]; 2],
@@ -686,6 +689,17 @@ impl Server {
             self.refuse_bound(from, sid, RejectReason::BadVersion, text, nonce_c);
             return;
         }
+        let caps = crate::device_check::device_refusal(
+            &self.cfg,
+            j.requested_slot,
+            &j.device,
+            self.opts.allow_unstable,
+        );
+        if let Some(text) = caps {
+            tracing::warn!("join refused: {text}");
+            self.refuse_bound(from, sid, RejectReason::DeviceLimit, text, nonce_c);
+            return;
+        }
         if !self.sessions.contains_key(&sid) {
             if self.sessions.len() >= self.opts.max_sessions {
                 let text = "server at its session limit".to_string();
@@ -777,6 +791,7 @@ fn reject_name(r: RejectReason) -> &'static str {
         RejectReason::Unauthorized => "reject: unauthorized",
         RejectReason::UnknownSession => "reject: unknown session",
         RejectReason::Malformed => "reject: malformed",
+        RejectReason::DeviceLimit => "reject: device limit",
     }
 }
 

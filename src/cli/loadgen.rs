@@ -143,6 +143,7 @@ fn join_all(server: SocketAddr, first_id: u64, n: usize) -> Result<Vec<User>> {
                     requested_slot: slot,
                     token,
                     client_version: SoftwareVersion::CURRENT,
+                    device: protocol::DeviceCaps::phantom(),
                 })
             };
             u.send(0, join(Vec::new()), &mut tx)?;

@@ -116,6 +116,7 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
             secret,
             watchdog_ms: a.watchdog_ms,
             stability,
+            allow_unstable: a.allow_unstable,
             force_path_ticks: {
                 let c = session.loop_config()?;
                 [c.uplink, c.downlink]
@@ -198,6 +199,11 @@ pub struct ClientArgs {
     /// Force profile samples (one number per line or CSV first column, N per tick).
     #[arg(long)]
     pub profile_csv: Option<PathBuf>,
+    /// The device this client announces in its Join: `phantom` (the simulated
+    /// PHANToM Premium 1.5 at 1 kHz) or `phantom@HZ` (the same model servoed at HZ);
+    /// the server refuses a coupling stiffer than its stable maximum.
+    #[arg(long, default_value = "phantom")]
+    pub device: String,
     /// Give up joining after this many seconds (at most 3600).
     #[arg(long, default_value_t = 5.0)]
     pub join_timeout: f64,
@@ -277,6 +283,24 @@ fn transport(a: &ClientArgs) -> Result<client::Transport> {
     }
 }
 
+/// The capabilities of a `--device` name: `phantom` or `phantom@HZ`.
+pub fn parse_device(name: &str) -> Result<protocol::DeviceCaps> {
+    if name == "phantom" {
+        return Ok(protocol::DeviceCaps::phantom());
+    }
+    let hz = name
+        .strip_prefix("phantom@")
+        .with_context(|| format!("--device {name}: expected phantom or phantom@HZ"))?;
+    let hz: f64 = hz
+        .parse()
+        .ok()
+        .filter(|h: &f64| h.is_finite() && (1.0..=100_000.0).contains(h))
+        .with_context(|| format!("--device {name}: HZ must be a number in 1..=100000"))?;
+    Ok(protocol::DeviceCaps::of(
+        &sim::device::simulated::phantom_info(hz),
+    ))
+}
+
 /// Reads a force-profile CSV: first column, one sample per tick, N.
 pub fn read_profile_csv(p: &PathBuf) -> Result<Vec<f64>> {
     let text = std::fs::read_to_string(p).with_context(|| format!("read {}", p.display()))?;
@@ -344,6 +368,7 @@ pub fn client(a: &ClientArgs) -> Result<std::process::ExitCode> {
         session_id: a.session,
         out: a.out.clone(),
         csv_profile: a.profile_csv.as_ref().map(read_profile_csv).transpose()?,
+        device: parse_device(&a.device)?,
         join_timeout: Duration::from_secs_f64(a.join_timeout),
         data_timeout: Duration::from_secs(2),
         rt_priority: a.rt_priority,

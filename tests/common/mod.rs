@@ -144,6 +144,7 @@ pub fn cookie_for(
             requested_slot: SlotRequest::Any,
             token: vec![],
             client_version: SoftwareVersion::CURRENT,
+            device: protocol::DeviceCaps::phantom(),
         }),
     );
     let was = s.read_timeout().unwrap();

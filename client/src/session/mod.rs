@@ -55,6 +55,9 @@ pub struct ClientOptions {
     pub out: PathBuf,
     /// Samples of a CSV force profile, if the session uses one.
     pub csv_profile: Option<Vec<f64>>,
+    /// The capabilities of the device this client stands for, announced in its
+    /// Join (`docs/devices.md`).
+    pub device: protocol::DeviceCaps,
     /// Give up joining after this long.
     pub join_timeout: Duration,
     /// In lockstep, give up waiting for the server's data of a tick after this long.

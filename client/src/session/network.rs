@@ -220,6 +220,7 @@ fn encode_join(
                 None => protocol::cookie::join_token(None, cookie),
             },
             client_version: SoftwareVersion::CURRENT,
+            device: opts.device,
         }),
     );
     let n = encode_into(&join, tx).map_err(|e| ClientError::Config(e.to_string()))?;

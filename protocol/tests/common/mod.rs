@@ -59,6 +59,12 @@ pub fn sample(kind: MessageKind) -> Packet {
                 requested_slot: SlotRequest::Any,
                 token: b"secret".to_vec(),
                 client_version: SoftwareVersion::new(0, 1, 0),
+                device: DeviceCaps {
+                    max_force_n: 8.5,
+                    max_stiffness_n_per_m: 141096.0,
+                    max_damping_n_s_per_m: 70.5,
+                    nominal_rate_hz: 1000.0,
+                },
             }),
         ),
         MessageKind::Welcome => Packet::new(
@@ -179,6 +185,7 @@ pub struct MJoin {
     requested_slot: u8,
     token: Vec<u8>,
     client_version: MVersion,
+    device: [f64; 4],
 }
 
 /// Mirror of `ProfileKind` (u32 variant index).
@@ -274,6 +281,7 @@ pub enum MRejectReason {
     Unauthorized,
     UnknownSession,
     Malformed,
+    DeviceLimit,
 }
 
 /// Mirror of `Reject`.
@@ -331,7 +339,7 @@ pub fn kind_code(kind: MessageKind) -> u8 {
 fn m_header(p: &Packet) -> MHeader {
     MHeader {
         magic: *b"HNET",
-        version: 1,
+        version: PROTOCOL_VERSION,
         kind: kind_code(p.kind()),
         sender: match p.header.sender {
             Sender::Server => 0,
@@ -428,6 +436,12 @@ pub fn bincode_bytes(p: &Packet) -> Vec<u8> {
                     minor: j.client_version.minor,
                     patch: j.client_version.patch,
                 },
+                device: [
+                    j.device.max_force_n,
+                    j.device.max_stiffness_n_per_m,
+                    j.device.max_damping_n_s_per_m,
+                    j.device.nominal_rate_hz,
+                ],
             },
         }),
         Message::Welcome(w) => both(&MPacket {
@@ -474,6 +488,7 @@ pub fn bincode_bytes(p: &Packet) -> Vec<u8> {
                     RejectReason::Unauthorized => MRejectReason::Unauthorized,
                     RejectReason::UnknownSession => MRejectReason::UnknownSession,
                     RejectReason::Malformed => MRejectReason::Malformed,
+                    RejectReason::DeviceLimit => MRejectReason::DeviceLimit,
                 },
                 text: r.text.clone(),
             },
@@ -650,6 +665,7 @@ fn reject_reason() -> impl Strategy<Value = RejectReason> {
         Just(RejectReason::Unauthorized),
         Just(RejectReason::UnknownSession),
         Just(RejectReason::Malformed),
+        Just(RejectReason::DeviceLimit),
     ]
 }
 
@@ -665,14 +681,21 @@ pub fn packet_of(kind: MessageKind) -> BoxedStrategy<Packet> {
             ],
             proptest::collection::vec(any::<u8>(), 0..=MAX_FIELD_BYTES),
             (any::<u16>(), any::<u16>(), any::<u16>()),
+            (0.0..1e3f64, 0.0..1e9f64, 0.0..1e6f64, 1.0..1e5f64),
         )
-            .prop_map(|(h, requested_slot, token, (a, b, c))| {
+            .prop_map(|(h, requested_slot, token, (a, b, c), (f, k, d, r))| {
                 Packet::new(
                     h,
                     Message::Join(Join {
                         requested_slot,
                         token,
                         client_version: SoftwareVersion::new(a, b, c),
+                        device: DeviceCaps {
+                            max_force_n: f,
+                            max_stiffness_n_per_m: k,
+                            max_damping_n_s_per_m: d,
+                            nominal_rate_hz: r,
+                        },
                     }),
                 )
             })

@@ -78,6 +78,7 @@ pub fn samples() -> Vec<(&'static str, Packet)> {
                     requested_slot: SlotRequest::Any,
                     token: b"secret".to_vec(),
                     client_version: SoftwareVersion::CURRENT,
+                    device: protocol::DeviceCaps::phantom(),
                 }),
             ),
         ),

@@ -237,6 +237,7 @@ fn quic_rtt(n: usize) -> Result<Vec<f64>> {
                     requested_slot: slot,
                     token,
                     client_version: SoftwareVersion::CURRENT,
+                    device: protocol::DeviceCaps::phantom(),
                 })
             };
             u.send(0, join(Vec::new()))?;
@@ -348,6 +349,7 @@ pub fn join_pair(server: SocketAddr, session: u64) -> Result<[User; 2]> {
                 requested_slot: slot,
                 token,
                 client_version: SoftwareVersion::CURRENT,
+                device: protocol::DeviceCaps::phantom(),
             })
         };
         u.send(0, join(Vec::new()))?;

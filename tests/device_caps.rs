@@ -1,0 +1,118 @@
+//! Issue #12: the device's capabilities travel in the Join, and the server refuses a
+//! session coupling stiffer than a joining device's stable maximum (Reject
+//! DeviceLimit), unless it hosts with `--allow-unstable`. Real server and clients on
+//! 127.0.0.1:0; waits are hang guards, the assertions are on exit codes and output.
+mod common;
+use common::{bin, spawn_server, stop_server, tmp, wait_exit, Proc};
+
+use std::process::{Command, Stdio};
+
+/// Spawns `hapticnet client --server ADDR --out OUT ARGS…`.
+fn client(addr: &std::net::SocketAddr, out: &std::path::Path, args: &[&str]) -> Proc {
+    Proc(
+        Command::new(bin())
+            .args(["client", "--server", &addr.to_string(), "--out"])
+            .arg(out)
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    )
+}
+
+/// Waits (hang guard 60 s) and returns the exit code and stderr.
+fn finish(c: &mut Proc) -> (Option<i32>, String) {
+    let st = wait_exit(&mut c.0, 60).expect("client hung");
+    let mut err = String::new();
+    std::io::Read::read_to_string(c.0.stderr.as_mut().unwrap(), &mut err).unwrap();
+    (st.code(), err)
+}
+
+/// The server hosts `run`'s designed coupling (Ke = 1300 N/m at T = 1 ms). The
+/// PHANToM model servoed at 25 Hz renders at most a few hundred N/m stably, so a
+/// client announcing it is refused; the default device (1 kHz, ~1.4e5 N/m) is not.
+#[test]
+fn a_device_weaker_than_the_coupling_is_refused_and_the_default_device_is_not() {
+    let out = tmp("device-caps-refused");
+    let (mut server, addr) = spawn_server(
+        &out.join("server"),
+        &["--mode", "lockstep", "--duration", "0.2"],
+    );
+    let mut weak = client(
+        &addr,
+        &out.join("weak"),
+        &[
+            "--user",
+            "1",
+            "--device",
+            "phantom@25",
+            "--join-timeout",
+            "3",
+        ],
+    );
+    let (code, err) = finish(&mut weak);
+    assert_eq!(code, Some(client::exit::REFUSED.into()), "{err}");
+    assert!(err.contains("DeviceLimit"), "{err}");
+    assert!(
+        err.contains("stiffer than the device's stable maximum"),
+        "{err}"
+    );
+    // The same server takes two clients with the default device, and the run ends.
+    let mut c1 = client(&addr, &out.join("u1"), &["--user", "1"]);
+    let mut c2 = client(&addr, &out.join("u2"), &["--user", "2"]);
+    let (code1, err1) = finish(&mut c1);
+    let (code2, err2) = finish(&mut c2);
+    let log = stop_server(&mut server);
+    assert_eq!(code1, Some(0), "{err1}");
+    assert_eq!(code2, Some(0), "{err2}");
+    assert!(log.contains("reject: device limit"), "{log}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn allow_unstable_hosts_the_coupling_for_the_weak_device() {
+    let out = tmp("device-caps-allowed");
+    let (mut server, addr) = spawn_server(
+        &out.join("server"),
+        &[
+            "--mode",
+            "lockstep",
+            "--duration",
+            "0.2",
+            "--allow-unstable",
+        ],
+    );
+    let mut c1 = client(
+        &addr,
+        &out.join("u1"),
+        &["--user", "1", "--device", "phantom@25"],
+    );
+    let mut c2 = client(&addr, &out.join("u2"), &["--user", "2"]);
+    let (code1, err1) = finish(&mut c1);
+    let (code2, err2) = finish(&mut c2);
+    stop_server(&mut server);
+    assert_eq!(code1, Some(0), "{err1}");
+    assert_eq!(code2, Some(0), "{err2}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn a_bad_device_name_is_a_clear_error() {
+    let out = tmp("device-caps-bad");
+    let st = Command::new(bin())
+        .args([
+            "client",
+            "--server",
+            "127.0.0.1:9",
+            "--device",
+            "phantom@0",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(st.status.code(), Some(2), "{st:?}");
+    assert!(String::from_utf8_lossy(&st.stderr).contains("HZ must be a number"));
+    let _ = std::fs::remove_dir_all(&out);
+}
