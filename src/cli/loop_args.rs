@@ -11,7 +11,6 @@
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use sim::netloop::LoopConfig;
-use sim::plant::PlantSpec;
 
 pub use super::jitter_args::JitterArgs;
 pub use super::profile_args::parse_profile;
@@ -268,7 +267,7 @@ impl LoopParams {
 
     /// The loop config, validated except for the coupling (a design template).
     fn to_config_unchecked_coupling(&self) -> Result<LoopConfig> {
-        let plant = PlantSpec::parse(&self.plant).context("--plant")?;
+        let plant = super::replay_plant::plant_spec(&self.plant)?;
         let mut cfg = LoopConfig::symmetric(
             plant,
             self.period,

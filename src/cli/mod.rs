@@ -18,6 +18,7 @@ pub mod netem;
 pub mod netem_delay;
 pub mod predict;
 pub mod profile_args;
+pub mod replay_plant;
 pub mod report;
 pub mod reproduce;
 pub mod run;

@@ -410,6 +410,20 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
         }
     }
     write_netem_specs(a, &dir)?;
+    // A replayed hand (`--plant replay:DIR:U`): its client gets the recorded force
+    // samples, which the session's CSV profile is hashed from.
+    let mut replay_flags: [Vec<String>; 2] = [Vec::new(), Vec::new()];
+    if let Some(r) = own
+        .as_ref()
+        .and_then(|s| super::replay_plant::parse(&s.lp.plant))
+    {
+        for h in super::replay_plant::load(&r)? {
+            let p = dir.join(format!("replay-r{}.txt", h.user));
+            let text: String = h.r_n.iter().map(|x| format!("{x}\n")).collect();
+            std::fs::write(&p, text).with_context(|| format!("write {}", p.display()))?;
+            replay_flags[h.user - 1] = vec!["--profile-csv".into(), p.display().to_string()];
+        }
+    }
     let spawn_client = |u: u8| -> Result<Kill> {
         let mut cmd = Command::new(&exe);
         with_secret(&mut cmd);
@@ -427,6 +441,7 @@ pub fn run(a: &RunArgs) -> Result<std::process::ExitCode> {
                 ])
                 .arg(&dir)
                 .args(netem_flags[u as usize - 1].iter())
+                .args(replay_flags[u as usize - 1].iter())
                 .arg(format!("--netem-seed={}", a.netem_seed + u as u64))
                 .args(a.po_threshold.map(|t| format!("--po-threshold={t}")))
                 .args(transport_flags.iter())

@@ -125,6 +125,13 @@ impl SessionParams {
             parse_profile(&self.profile1).context("--profile1")?,
             parse_profile(&self.profile2).context("--profile2")?,
         ];
+        if let Some(r) = super::replay_plant::parse(&self.lp.plant) {
+            anyhow::ensure!(
+                r.users.len() == 1,
+                "--plant replay:DIR over the network replays one user's hand: add :1 or :2"
+            );
+        }
+        super::replay_plant::apply(&self.lp.plant, &mut c)?;
         c.force_limit_n = Some(sim::netloop::PHANTOM_MAX_FORCE_N);
         c.jitter = self.jitter.to_jitter()?;
         self.force_path.apply(&mut c);

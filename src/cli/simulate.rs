@@ -38,6 +38,7 @@ pub fn run(a: &SimulateArgs) -> Result<std::process::ExitCode> {
         super::profile_args::parse_profile(&p1).context("--profile1")?,
         super::profile_args::parse_profile(&p2).context("--profile2")?,
     ];
+    super::replay_plant::apply(&l.plant, &mut cfg)?;
     cfg.jitter = a.jitter.to_jitter()?;
     a.force_path.apply(&mut cfg);
     cfg.validate()?;

@@ -13,15 +13,18 @@
 //! `docs/devices.md` for which protections are the device's and which the network's.
 //!
 //! Implementations here: [`simulated::SimulatedDevice`] (the thesis's linear plants
-//! and the nonlinear PHANToM). They are sans-IO: `exchange` takes the tick number and reads no clock; a real
+//! and the nonlinear PHANToM), and the replay device ([`replay`]: a recorded hand's
+//! force played into the recording's plant). They are sans-IO: `exchange` takes the tick number and reads no clock; a real
 //! driver lives outside `sim` (`docs/devices.md`, "A real driver").
 
 pub mod info;
+pub mod replay;
 pub mod safety;
 pub mod simulated;
 pub mod stable_limits;
 
 pub use info::{Clocking, DeviceInfo};
+pub use replay::{RecordedHand, ReplayError};
 pub use safety::{Applied, DeviceFault, SafeDevice, SafetyLimits};
 pub use simulated::SimulatedDevice;
 
