@@ -162,14 +162,23 @@ impl SessionParams {
 
     /// One line naming the session: the loop, the mode, the length, the profiles.
     pub fn describe(&self) -> String {
+        // A replayed user's force is the recording's, whatever its profile flag says.
+        let replayed = super::replay_plant::parse(&self.lp.plant).map_or(vec![], |r| r.users);
+        let p = |u: usize, s: &str| {
+            if replayed.contains(&u) {
+                "recorded".to_string()
+            } else {
+                s.to_string()
+            }
+        };
         format!(
             "{}; {} mode, {} s ({} ticks), profiles {} / {}",
             self.lp.describe(),
             self.mode,
             self.duration,
             self.ticks(),
-            self.profile1,
-            self.profile2
+            p(1, &self.profile1),
+            p(2, &self.profile2)
         )
     }
 
