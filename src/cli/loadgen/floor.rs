@@ -160,7 +160,7 @@ mod tests {
             .unwrap();
         let mut up = [0u8; 92];
         up[..4].copy_from_slice(b"HNET");
-        up[4] = 1;
+        up[4..6].copy_from_slice(&protocol::PROTOCOL_VERSION.to_le_bytes());
         up[KIND_BYTE] = 0x10;
         up[SENDER_BYTE] = 1;
         up[16] = 42; // tick 42
