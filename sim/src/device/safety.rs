@@ -119,8 +119,9 @@ pub struct Applied {
     pub stale: bool,
     /// The fault latched so far, if any.
     pub fault: Option<DeviceFault>,
-    /// The device's sample at the start of the next tick.
-    pub sample: DeviceSample,
+    /// The device's velocity at the start of the next tick, m/s, where it gives one
+    /// (the whole sample: [`SafeDevice::sample`]).
+    pub velocity_m_s: Option<[f64; 3]>,
 }
 
 /// A device behind the safety limits.
@@ -139,6 +140,24 @@ pub struct SafeDevice<D: HapticDevice> {
     fault: Option<DeviceFault>,
     last_error: Option<DeviceError>,
     last_sample: DeviceSample,
+}
+
+/// `f` clamped at ±`max` per axis, and whether the clamp acted.
+#[inline(always)]
+fn clamp(mut f: [f64; 3], max: Option<f64>) -> ([f64; 3], bool) {
+    let mut clamped = false;
+    if let Some(m) = max {
+        for v in f.iter_mut() {
+            if *v > m {
+                *v = m;
+                clamped = true;
+            } else if *v < -m {
+                *v = -m;
+                clamped = true;
+            }
+        }
+    }
+    (f, clamped)
 }
 
 fn toward(from: f64, to: f64, step: f64) -> f64 {
@@ -220,6 +239,23 @@ impl<D: HapticDevice> SafeDevice<D> {
     #[inline(always)]
     fn tick(&mut self, tick: u64, command: Option<[f64; 3]>) -> Applied {
         let l = self.limits;
+        // The loop's common case: a fresh command on the next tick, nothing to slew,
+        // ramp, fade or latch: only the clamp acts (the same arithmetic as below).
+        if let Some(c) = command {
+            let next = self.last_tick.is_none_or(|t| tick == t.wrapping_add(1));
+            if next
+                && !self.returning
+                && l.max_step_n.is_none()
+                && self.since_enable >= l.enable_ramp_ticks
+                && self.fault.is_none()
+                && self.enabled
+            {
+                self.stale_ticks = 0;
+                self.last_cmd = c;
+                let (force_n, clamped) = clamp(c, l.max_force_n);
+                return self.put(tick, force_n, clamped, false, false);
+            }
+        }
         // Ticks the caller never exchanged are ticks without a command.
         let gap = match self.last_tick {
             Some(t) if tick > t + 1 => tick - t - 1,
@@ -260,18 +296,8 @@ impl<D: HapticDevice> SafeDevice<D> {
             }
             self.returning = !done;
         }
-        let mut clamped = false;
-        if let Some(m) = l.max_force_n {
-            for v in target.iter_mut() {
-                if *v > m {
-                    *v = m;
-                    clamped = true;
-                } else if *v < -m {
-                    *v = -m;
-                    clamped = true;
-                }
-            }
-        }
+        let (clamped_target, clamped) = clamp(target, l.max_force_n);
+        target = clamped_target;
         let mut step_limited = false;
         if let Some(s) = l.max_step_n {
             for a in 0..3 {
@@ -288,9 +314,22 @@ impl<D: HapticDevice> SafeDevice<D> {
             target = [0.0; 3];
         }
         self.since_enable = self.since_enable.saturating_add(1);
+        self.put(tick, target, clamped, step_limited, stale)
+    }
+
+    /// Holds `force_n` on the device over `tick` and reports.
+    #[inline(always)]
+    fn put(
+        &mut self,
+        tick: u64,
+        force_n: [f64; 3],
+        clamped: bool,
+        step_limited: bool,
+        stale: bool,
+    ) -> Applied {
         self.last_tick = Some(tick);
-        self.last_out = target;
-        match self.inner.exchange(tick, target) {
+        self.last_out = force_n;
+        match self.inner.exchange(tick, force_n) {
             Ok(s) => {
                 self.check_velocity(&s);
                 self.last_sample = s;
@@ -301,18 +340,21 @@ impl<D: HapticDevice> SafeDevice<D> {
             }
         }
         Applied {
-            force_n: target,
+            force_n,
             clamped,
             step_limited,
             stale,
             fault: self.fault,
-            sample: self.last_sample,
+            velocity_m_s: self.last_sample.velocity_m_s,
         }
     }
 
     #[inline(always)]
     fn check_velocity(&mut self, s: &DeviceSample) {
-        if let (Some(limit), Some(v)) = (self.limits.max_velocity_m_s, s.velocity_m_s) {
+        let Some(limit) = self.limits.max_velocity_m_s else {
+            return;
+        };
+        if let Some(v) = s.velocity_m_s {
             let speed = v[0].abs().max(v[1].abs()).max(v[2].abs());
             // A NaN velocity is a fault too (`max` would skip it).
             let bad = v.iter().any(|x| x.is_nan()) || speed > limit;

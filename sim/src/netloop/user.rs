@@ -121,7 +121,7 @@ impl UserSide {
         let p = c[0] * x[0] + c[1] * x[1] + c[2] * x[2];
         self.po_energy_j += cfg.period_s * p;
         let applied = self.device.exchange(n, plant_force(cfg.ks, r, c, cfg.axes));
-        self.x = applied.sample.velocity_m_s.unwrap_or([0.0; 3]);
+        self.x = applied.velocity_m_s.unwrap_or([0.0; 3]);
         Actuation {
             r,
             force_n: applied.force_n,
