@@ -157,6 +157,8 @@ pub(crate) enum Invalid {
     Axes(u8),
     Jitter(u8),
     Scheme(u8),
+    /// A device capability below zero.
+    Negative(&'static str),
     ConfigHash {
         header: u64,
         body: u64,
@@ -171,6 +173,7 @@ impl From<Invalid> for EncodeError {
             Invalid::Axes(bits) => EncodeError::InvalidAxes(bits),
             Invalid::Jitter(_) => EncodeError::Codec("unknown jitter kind"),
             Invalid::Scheme(_) => EncodeError::Codec("unknown scheme kind"),
+            Invalid::Negative(_) => EncodeError::Codec("negative device capability"),
             Invalid::ConfigHash { header, body } => {
                 EncodeError::ConfigHashMismatch { header, body }
             }
@@ -189,6 +192,7 @@ impl From<Invalid> for DecodeError {
             Invalid::Axes(bits) => DecodeError::InvalidAxes(bits),
             Invalid::Jitter(_) => DecodeError::Malformed("unknown jitter kind"),
             Invalid::Scheme(_) => DecodeError::Malformed("unknown scheme kind"),
+            Invalid::Negative(_) => DecodeError::Malformed("negative device capability"),
             Invalid::ConfigHash { header, body } => {
                 DecodeError::ConfigHashMismatch { header, body }
             }

@@ -57,9 +57,9 @@ pub use codec::{decode, decode_header, encode, encode_into, encode_into_vec};
 pub use error::{DecodeError, EncodeError};
 pub use hash::{config_hash, fnv1a64, FNV_OFFSET_BASIS, FNV_PRIME};
 pub use message::{
-    Axes, Downlink, Header, HumanForceProfile, JitterSpec, Join, Leave, LeaveReason, Message,
-    MessageKind, Packet, ProfileKind, Reject, RejectReason, Retry, SchemeData, SchemeSpec, Sender,
-    SessionConfig, Slot, SlotRequest, SoftwareVersion, Start, TimingMode, Uplink, Welcome,
+    Axes, DeviceCaps, Downlink, Header, HumanForceProfile, JitterSpec, Join, Leave, LeaveReason,
+    Message, MessageKind, Packet, ProfileKind, Reject, RejectReason, Retry, SchemeData, SchemeSpec,
+    Sender, SessionConfig, Slot, SlotRequest, SoftwareVersion, Start, TimingMode, Uplink, Welcome,
 };
 pub use outbox::Outbox;
 pub use validate::{sender_allowed, validate, Expect, Refusal};
@@ -132,13 +132,15 @@ pub const COOKIE_LEN: usize = 12;
 /// request.
 pub const RETRY_LEN: usize = HEADER_LEN + COOKIE_LEN;
 
-/// Smallest [`Join`] packet: header + slot 1 + empty token (8) + version 6.
-pub const MIN_JOIN_LEN: usize = HEADER_LEN + 1 + 8 + 6;
+/// Smallest [`Join`] packet: header + slot 1 + empty token (8) + version 6 + device
+/// capabilities 32.
+pub const MIN_JOIN_LEN: usize = HEADER_LEN + 1 + 8 + 6 + 32;
 
 const _: () = assert!(RETRY_LEN <= MIN_JOIN_LEN);
 
-/// Largest [`Join`] packet: header + slot 1 + token (8 + cap) + version 6.
-pub const MAX_JOIN_LEN: usize = HEADER_LEN + 1 + 8 + MAX_FIELD_BYTES + 6;
+/// Largest [`Join`] packet: header + slot 1 + token (8 + cap) + version 6 + device
+/// capabilities 32.
+pub const MAX_JOIN_LEN: usize = HEADER_LEN + 1 + 8 + MAX_FIELD_BYTES + 6 + 32;
 
 /// Largest [`Welcome`] packet: header + slot 1 + largest config.
 pub const MAX_WELCOME_LEN: usize = HEADER_LEN + 1 + MAX_CONFIG_LEN;

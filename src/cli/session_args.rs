@@ -125,6 +125,13 @@ impl SessionParams {
             parse_profile(&self.profile1).context("--profile1")?,
             parse_profile(&self.profile2).context("--profile2")?,
         ];
+        if let Some(r) = super::replay_plant::parse(&self.lp.plant) {
+            anyhow::ensure!(
+                r.users.len() == 1,
+                "--plant replay:DIR over the network replays one user's hand: add :1 or :2"
+            );
+        }
+        super::replay_plant::apply(&self.lp.plant, &mut c)?;
         c.force_limit_n = Some(sim::netloop::PHANTOM_MAX_FORCE_N);
         c.jitter = self.jitter.to_jitter()?;
         self.force_path.apply(&mut c);
@@ -155,14 +162,23 @@ impl SessionParams {
 
     /// One line naming the session: the loop, the mode, the length, the profiles.
     pub fn describe(&self) -> String {
+        // A replayed user's force is the recording's, whatever its profile flag says.
+        let replayed = super::replay_plant::parse(&self.lp.plant).map_or(vec![], |r| r.users);
+        let p = |u: usize, s: &str| {
+            if replayed.contains(&u) {
+                "recorded".to_string()
+            } else {
+                s.to_string()
+            }
+        };
         format!(
             "{}; {} mode, {} s ({} ticks), profiles {} / {}",
             self.lp.describe(),
             self.mode,
             self.duration,
             self.ticks(),
-            self.profile1,
-            self.profile2
+            p(1, &self.profile1),
+            p(2, &self.profile2)
         )
     }
 

@@ -2,10 +2,11 @@
 //! The offline simulator, the schedule replay and the networked client all drive a
 //! [`UserSide`], so the client-side orchestration exists exactly once.
 
-use super::client_step::{coupling_step, plant_force, CouplingState};
+use super::client_step::{coupling_step, plant_force, CouplingState, FLAG_CLAMPED};
 use super::config::{ConfigError, ForceHold, LoopConfig};
 use super::scheme::wave::{wave_receive, WaveReceive};
-use crate::plant::{build_device, build_device_first_order_hold, AnyDevice, Device};
+use crate::device::{DeviceFault, SafeDevice, SafetyLimits, SimulatedDevice};
+use crate::plant::AnyDevice;
 
 /// `R_i[n]` on the active axes, N.
 #[inline(always)]
@@ -24,7 +25,9 @@ pub fn human_force(cfg: &LoopConfig, user: usize, n: u64) -> [f64; 3] {
 #[derive(Debug, Clone)]
 pub struct UserSide {
     user: usize,
-    device: AnyDevice,
+    device: SafeDevice<SimulatedDevice>,
+    /// `X_i[n]`, m/s: the velocity of the device's last sample.
+    x: [f64; 3],
     coupling: CouplingState,
     /// Passivity-observer energy, J (see [`Actuation::po_energy_j`]).
     po_energy_j: f64,
@@ -35,10 +38,13 @@ pub struct UserSide {
 pub struct Actuation {
     /// Human force `R_i[n]`, N.
     pub r: [f64; 3],
-    /// Force held on the device over the tick, N (after clamping).
+    /// Force held on the device over the tick, N (after the safety wrapper).
     pub force_n: [f64; 3],
     /// Flag bits ([`super::record::FLAG_CLAMPED`]).
     pub flags: u32,
+    /// The device fault the safety wrapper latched (the force is zero from the next
+    /// tick on; the client stops the session on it).
+    pub fault: Option<DeviceFault>,
     /// Passivity observer after this tick (Hannaford–Ryu, thesis (1-8)):
     /// `E[n] = E[n−1] + T·Σ_axes C[n]·X[n]`, J, the energy the device delivered into
     /// the rest of the loop (coupling, network, shared VE and the other user). The
@@ -50,13 +56,32 @@ pub struct Actuation {
 impl UserSide {
     /// User `user` (0 or 1) of `cfg`, at rest.
     pub fn new(cfg: &LoopConfig, user: usize) -> Result<UserSide, ConfigError> {
-        let build = match cfg.force_hold {
-            ForceHold::PerTick => build_device,
-            ForceHold::Linear => build_device_first_order_hold,
+        UserSide::with_limits(
+            cfg,
+            user,
+            SafetyLimits::for_loop(cfg.period_s, cfg.force_limit_n),
+        )
+    }
+
+    /// [`UserSide::new`] with the device's safety `limits` (the client adds its
+    /// velocity limit to [`SafetyLimits::for_loop`]).
+    pub fn with_limits(
+        cfg: &LoopConfig,
+        user: usize,
+        limits: SafetyLimits,
+    ) -> Result<UserSide, ConfigError> {
+        let sim = match cfg.force_hold {
+            ForceHold::PerTick => SimulatedDevice::new(&cfg.plants[user], cfg.period_s, cfg.axes)?,
+            ForceHold::Linear => {
+                SimulatedDevice::new_first_order_hold(&cfg.plants[user], cfg.period_s, cfg.axes)?
+            }
         };
+        let mut device = SafeDevice::new(sim, limits);
+        let x = open_device(&mut device);
         Ok(UserSide {
             user,
-            device: build(&cfg.plants[user], cfg.period_s, cfg.axes)?,
+            device,
+            x,
             coupling: CouplingState::default(),
             po_energy_j: 0.0,
         })
@@ -65,7 +90,7 @@ impl UserSide {
     /// Step 1: the velocity sample `X_i[n]`, m/s.
     #[inline(always)]
     pub fn velocity(&self) -> [f64; 3] {
-        self.device.velocity()
+        self.x
     }
 
     /// Steps 2-3 with the remote sample `X_j[n−d]`: returns `(O_i[n], Y_i[n])`.
@@ -112,46 +137,60 @@ impl UserSide {
         (self.coupling.o_prev, self.coupling.y_prev)
     }
 
-    /// Step 6 at tick `n` with the VE force `c` (N): `Ks·(R − C)`, clamped, held on the
-    /// device for one tick. Under [`ForceHold::Linear`] (no clamp, linear plants) the
-    /// device gets the line from `Ks·(R[n] − C[n])` to `Ks·(R((n+1)T⁻) − C[n])` across
-    /// the tick; the recorded force is the line's start.
+    /// Step 6 at tick `n` with the VE force `c` (N): `Ks·(R − C)` through the
+    /// device's safety wrapper (the clamp at `cfg.force_limit_n`), held on the device
+    /// for one tick. Under [`ForceHold::Linear`] (no clamp, linear plants) the device
+    /// gets the line from `Ks·(R[n] − C[n])` to `Ks·(R((n+1)T⁻) − C[n])` across the
+    /// tick; the recorded force is the line's start.
     #[inline(always)]
     pub fn actuate(&mut self, cfg: &LoopConfig, n: u64, c: [f64; 3]) -> Actuation {
         let r = human_force(cfg, self.user, n);
         let x = self.velocity();
         let p = c[0] * x[0] + c[1] * x[1] + c[2] * x[2];
         self.po_energy_j += cfg.period_s * p;
-        let (force_n, flags) = plant_force(cfg.ks, r, c, cfg.axes, cfg.force_limit_n);
-        match cfg.force_hold {
-            ForceHold::PerTick => self.device.step(force_n),
-            ForceHold::Linear => {
-                let next = cfg.profiles[self.user].value_before(n + 1, cfg.period_s);
-                let mut ramp = [0.0; 3];
-                for a in 0..3 {
-                    if cfg.axes[a] {
-                        ramp[a] = cfg.ks * (next - r[a]);
-                    }
+        if cfg.force_hold == ForceHold::Linear {
+            let next = cfg.profiles[self.user].value_before(n + 1, cfg.period_s);
+            let mut ramp = [0.0; 3];
+            for a in 0..3 {
+                if cfg.axes[a] {
+                    ramp[a] = cfg.ks * (next - r[a]);
                 }
-                self.device.step_ramped(force_n, ramp);
             }
+            self.device.inner_mut().set_ramp(ramp);
         }
+        let applied = self.device.exchange(n, plant_force(cfg.ks, r, c, cfg.axes));
+        self.x = applied.velocity_m_s.unwrap_or([0.0; 3]);
         Actuation {
             r,
-            force_n,
-            flags,
+            force_n: applied.force_n,
+            flags: if applied.clamped { FLAG_CLAMPED } else { 0 },
+            fault: applied.fault,
             po_energy_j: self.po_energy_j,
         }
     }
 
-    /// The device (for probing its state).
+    /// The device's plant model (for probing its state).
     pub fn device(&self) -> &AnyDevice {
-        &self.device
+        self.device.inner().plant()
     }
 
-    /// Mutable device access (for probing its state).
+    /// Mutable access to the plant model (for probing its state); call
+    /// [`UserSide::resample`] after changing it.
     pub fn device_mut(&mut self) -> &mut AnyDevice {
-        &mut self.device
+        self.device.inner_mut().plant_mut()
+    }
+
+    /// Takes the velocity sample again from the model (after [`UserSide::device_mut`]
+    /// set its state).
+    pub fn resample(&mut self) {
+        let s = self.device.inner().sample_now();
+        self.device.set_sample(s);
+        self.x = s.velocity_m_s.unwrap_or([0.0; 3]);
+    }
+
+    /// The fault the device's safety wrapper latched, if any.
+    pub fn device_fault(&self) -> Option<DeviceFault> {
+        self.device.fault()
     }
 
     /// The coupling state.
@@ -163,4 +202,12 @@ impl UserSide {
     pub fn coupling_state_mut(&mut self) -> &mut CouplingState {
         &mut self.coupling
     }
+}
+
+/// Opens a simulated device with its forces on and returns its first velocity.
+fn open_device(d: &mut SafeDevice<SimulatedDevice>) -> [f64; 3] {
+    // A simulated device cannot fail to open or enable once built.
+    let s = d.open().ok();
+    let _ = d.enable_forces(true);
+    s.and_then(|s| s.velocity_m_s).unwrap_or([0.0; 3])
 }

@@ -238,6 +238,7 @@ fn quic_rtt(n: usize) -> Result<Vec<f64>> {
                     requested_slot: slot,
                     token,
                     client_version: SoftwareVersion::CURRENT,
+                    device: protocol::DeviceCaps::phantom(),
                 })
             };
             u.send(0, join(Vec::new()))?;
@@ -350,6 +351,7 @@ pub fn join_pair(server: SocketAddr, session: u64) -> Result<[User; 2]> {
                 requested_slot: slot,
                 token,
                 client_version: SoftwareVersion::CURRENT,
+                device: protocol::DeviceCaps::phantom(),
             })
         };
         u.send(0, join(Vec::new()))?;
