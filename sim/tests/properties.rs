@@ -52,11 +52,20 @@ proptest! {
         // (1-z^-1) Z{1/(s(s+a)(s+b))} = 1/(ab) - 1/(a(b-a)) (z-1)/(z-pa) + 1/(b(b-a)) (z-1)/(z-pb)
         for w in [0.2f64, 1.0, 2.7] {
             let z = Complex::from_polar(1.0, w);
-            let expect = Complex::new(1.0 / (a * b), 0.0)
-                - (z - 1.0) / (z - pa) * (1.0 / (a * (b - a)))
-                + (z - 1.0) / (z - pb) * (1.0 / (b * (b - a)));
+            let terms = [
+                Complex::new(1.0 / (a * b), 0.0),
+                -(z - 1.0) / (z - pa) * (1.0 / (a * (b - a))),
+                (z - 1.0) / (z - pb) * (1.0 / (b * (b - a))),
+            ];
+            let expect = terms[0] + terms[1] + terms[2];
+            // The reference sums terms far larger than their sum where both poles sit
+            // near z = 1 (a = 0.1, b = 0.6, T = 0.5 ms: terms ~17, sum ~2e-7), so its
+            // own rounding is ~eps times the terms: the bound allows that, and is
+            // relative to the sum elsewhere.
+            let scale: f64 = terms.iter().map(|c| c.norm()).sum();
+            let tol = (1e-9 * expect.norm()).max(1e-13 * scale);
             let got = g.eval(z);
-            prop_assert!((got - expect).norm() <= 1e-9 * expect.norm().max(1e-12), "w={} got {} expect {}", w, got, expect);
+            prop_assert!((got - expect).norm() <= tol, "w={} got {} expect {} tol {}", w, got, expect, tol);
         }
     }
 
