@@ -57,6 +57,16 @@ fn lockstep(
     d: &str,
     scheme: &[&str],
 ) -> (std::path::PathBuf, String, serde_json::Value) {
+    lockstep_for(name, d, "1.5", scheme)
+}
+
+/// [`lockstep`] of `duration` s.
+fn lockstep_for(
+    name: &str,
+    d: &str,
+    duration: &str,
+    scheme: &[&str],
+) -> (std::path::PathBuf, String, serde_json::Value) {
     let dir = tmp(name);
     let mut args = vec![
         "run",
@@ -65,7 +75,7 @@ fn lockstep(
         "--delay",
         d,
         "--duration",
-        "1.5",
+        duration,
     ];
     args.extend(LOOP);
     args.extend(scheme);
@@ -128,4 +138,26 @@ fn a_lockstep_tdpa_run_equals_simulate_bit_for_bit() {
     let f = |d: &Path| common::column(&d.join("user1.csv"), "F_x");
     assert_ne!(f(&dir), f(&raw), "the controller is in the loop");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// d = 30, where the raw loop at this coupling diverges: a TDPA run whose controller
+/// acted and kept the energy balance is held to "passive by construction" (predicted
+/// stable) and agrees with its converging observation over 5 s (passivity bounds the
+/// energy, not the transient: over the first 1.5 s the envelope still grows, and
+/// `check` says so; docs/schemes.md); the raw run of the same loop
+/// is predicted unstable, so the verdict is not a constant (the broken-balance case,
+/// predicted marginal, is `sim::check::tdpa_verdict`'s unit tests).
+#[test]
+fn a_tdpa_run_whose_controller_acted_is_held_to_passivity_not_to_the_raw_verdict() {
+    let tdpa = ["--scheme", "tdpa", "--allow-unstable"];
+    let (dir, text, j) = lockstep_for("scheme-tdpa-30", "30", "5", &tdpa);
+    assert_eq!(j["replay"]["holds"], true, "{text}");
+    assert!(text.contains("passive by construction"), "{text}");
+    assert_eq!(j["predicted"], "stable", "{text}");
+    assert_eq!(j["status"], "agree", "{text}");
+    let (raw_dir, raw_text, rj) = lockstep("scheme-raw-30", "30", &["--allow-unstable"]);
+    assert_eq!(rj["predicted"], "unstable", "{raw_text}");
+    assert_ne!(rj["predicted"], j["predicted"], "{raw_text}");
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&raw_dir);
 }

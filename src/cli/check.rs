@@ -495,9 +495,31 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
         &u2[..replay.ticks],
         &sv[..replay.ticks],
     );
+    // A TDPA run whose controller acted is held to "passive by construction", not to
+    // the raw loop's Jury verdict (`sim::check::tdpa_verdict`).
+    let tdpa_bound = match cfg.scheme {
+        sim::netloop::scheme::Scheme::Tdpa { alpha_max_ns_per_m } => Some(alpha_max_ns_per_m),
+        _ => None,
+    };
+    let mut tdpa_notes = Vec::new();
     let mut axes = Vec::new();
     for axis in Axis::ALL.into_iter().filter(|a| cfg.axes[a.index()]) {
-        let p = predict(&pcfg, axis)?;
+        let mut p = predict(&pcfg, axis)?;
+        let tdpa = tdpa_bound.map(|bound| {
+            sim::check::tdpa_prediction(
+                p.verdict,
+                u1[..replay.ticks]
+                    .iter()
+                    .chain(&u2[..replay.ticks])
+                    .map(|r| (r.alpha_ns_per_m, r.tdpa_w_j)),
+                bound,
+            )
+        });
+        if let Some(t) = &tdpa {
+            p.verdict = t.verdict;
+            tdpa_notes.push(t.note());
+        }
+        let acted = tdpa.is_some_and(|t| t.acted());
         let (realized, realized_error) = match sim::check::realized_rate(&cfg, &sched, axis.index())
         {
             Ok(r) => (Some(r), None),
@@ -522,7 +544,7 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
         // time-varying schedule it is an estimate, printed beside the others.
         let rho_r = realized
             .as_ref()
-            .filter(|r| r.time_invariant)
+            .filter(|r| r.time_invariant && !acted)
             .map(|r| r.rho_per_tick);
         let observed_rho = observed
             .growth_rate_per_s
@@ -535,7 +557,7 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
             observed.window_start_tick,
             observed.window_ticks,
         );
-        let judged_rho = observed_rho.filter(|_| saturated_at.is_none());
+        let judged_rho = observed_rho.filter(|_| saturated_at.is_none() && !acted);
         axes.push(AxisOutcome {
             axis: axis.suffix().to_string(),
             predicted: p.verdict,
@@ -585,6 +607,9 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
             a.observed.observed, a.observed.note
         ));
         obs_lines.push(rates_line(&tag, a, cfg.period_s));
+    }
+    if let Some(n) = tdpa_notes.first() {
+        pred_lines.push(n.clone());
     }
     let deadline_misses = vec![
         DeadlineMisses::of(1, &u1, cfg.period_s),

@@ -8,6 +8,7 @@ pub mod completeness;
 pub mod guard;
 pub mod rate_tolerance;
 pub mod realized;
+pub mod tdpa_verdict;
 
 pub use agreement::{judge, CheckStatus, Judgement};
 pub use classify::{classify, Classification, ClassifyInput, Observed};
@@ -16,3 +17,4 @@ pub use completeness::{assess, Completeness, CompletenessInput, FileTicks, Serve
 pub use guard::{stability_guard, GuardError, GuardNote};
 pub use rate_tolerance::{rate_check, saturated_in_window, RateCheck};
 pub use realized::{realized_rate, RealizedRate};
+pub use tdpa_verdict::{tdpa_prediction, TdpaPrediction};
