@@ -3,31 +3,9 @@
 //! Join each get their own. Spawns the real server and clients; waits are hang
 //! guards, the assertions are on exit codes and what the clients printed.
 mod common;
-use common::{bin, spawn_server, stop_server, tmp, wait_exit, Proc};
+use common::{bin, finish_client, spawn_client, spawn_server, stop_server, tmp, Proc};
 
 use std::process::{Command, Stdio};
-
-/// Spawns `hapticnet client --server ADDR --out OUT ARGS…`.
-fn client(addr: &std::net::SocketAddr, out: &std::path::Path, args: &[&str]) -> Proc {
-    Proc(
-        Command::new(bin())
-            .args(["client", "--server", &addr.to_string(), "--out"])
-            .arg(out)
-            .args(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    )
-}
-
-/// Waits (hang guard 60 s) and returns the exit code and stderr.
-fn finish(c: &mut Proc) -> (Option<i32>, String) {
-    let st = wait_exit(&mut c.0, 60).expect("client hung");
-    let mut err = String::new();
-    std::io::Read::read_to_string(c.0.stderr.as_mut().unwrap(), &mut err).unwrap();
-    (st.code(), err)
-}
 
 #[test]
 fn a_safety_stop_exits_4_for_both_users() {
@@ -38,10 +16,10 @@ fn a_safety_stop_exits_4_for_both_users() {
     );
     // Any motion is above this velocity limit: user 1 stops at once, and user 2 is
     // told by the server (Leave SafetyStop).
-    let mut c1 = client(&addr, &out, &["--user", "1", "--velocity-limit", "1e-12"]);
-    let mut c2 = client(&addr, &out, &["--user", "2"]);
-    let (code1, err1) = finish(&mut c1);
-    let (code2, err2) = finish(&mut c2);
+    let mut c1 = spawn_client(&addr, &out, &["--user", "1", "--velocity-limit", "1e-12"]);
+    let mut c2 = spawn_client(&addr, &out, &["--user", "2"]);
+    let (code1, err1) = finish_client(&mut c1);
+    let (code2, err2) = finish_client(&mut c2);
     stop_server(&mut server);
     assert_eq!(code1, Some(client::exit::SAFETY_STOP.into()), "{err1}");
     assert_eq!(code2, Some(client::exit::SAFETY_STOP.into()), "{err2}");
@@ -55,8 +33,8 @@ fn a_session_that_expires_before_it_starts_exits_3_at_once() {
     // The partner never comes. The client's own join timeout is far away: it must
     // end on the server's Leave (before, it ignored it, joined the next session and
     // ended with "no answer" when its own 30 s ran out).
-    let mut c1 = client(&addr, &out, &["--user", "1", "--join-timeout", "30"]);
-    let (code, err) = finish(&mut c1);
+    let mut c1 = spawn_client(&addr, &out, &["--user", "1", "--join-timeout", "30"]);
+    let (code, err) = finish_client(&mut c1);
     stop_server(&mut server);
     assert_eq!(code, Some(client::exit::SESSION_ENDED.into()), "{err}");
     assert!(err.contains("ended before it started"), "{err}");
@@ -82,7 +60,7 @@ fn a_refused_join_exits_5() {
             .spawn()
             .unwrap(),
     );
-    let (code, err) = finish(&mut c);
+    let (code, err) = finish_client(&mut c);
     stop_server(&mut server);
     // The wrong secret's Join fails its tag at a verified address: an unauthenticated
     // Reject, which the client keeps as advisory until its join timeout, then exits

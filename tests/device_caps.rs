@@ -3,31 +3,9 @@
 //! DeviceLimit), unless it hosts with `--allow-unstable`. Real server and clients on
 //! 127.0.0.1:0; waits are hang guards, the assertions are on exit codes and output.
 mod common;
-use common::{bin, spawn_server, stop_server, tmp, wait_exit, Proc};
+use common::{bin, finish_client, spawn_client, spawn_server, stop_server, tmp};
 
-use std::process::{Command, Stdio};
-
-/// Spawns `hapticnet client --server ADDR --out OUT ARGS…`.
-fn client(addr: &std::net::SocketAddr, out: &std::path::Path, args: &[&str]) -> Proc {
-    Proc(
-        Command::new(bin())
-            .args(["client", "--server", &addr.to_string(), "--out"])
-            .arg(out)
-            .args(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    )
-}
-
-/// Waits (hang guard 60 s) and returns the exit code and stderr.
-fn finish(c: &mut Proc) -> (Option<i32>, String) {
-    let st = wait_exit(&mut c.0, 60).expect("client hung");
-    let mut err = String::new();
-    std::io::Read::read_to_string(c.0.stderr.as_mut().unwrap(), &mut err).unwrap();
-    (st.code(), err)
-}
+use std::process::Command;
 
 /// The server hosts `run`'s designed coupling (Ke = 1300 N/m at T = 1 ms). The
 /// PHANToM model servoed at 25 Hz renders at most a few hundred N/m stably, so a
@@ -39,7 +17,7 @@ fn a_device_weaker_than_the_coupling_is_refused_and_the_default_device_is_not() 
         &out.join("server"),
         &["--mode", "lockstep", "--duration", "0.2"],
     );
-    let mut weak = client(
+    let mut weak = spawn_client(
         &addr,
         &out.join("weak"),
         &[
@@ -51,7 +29,7 @@ fn a_device_weaker_than_the_coupling_is_refused_and_the_default_device_is_not() 
             "3",
         ],
     );
-    let (code, err) = finish(&mut weak);
+    let (code, err) = finish_client(&mut weak);
     assert_eq!(code, Some(client::exit::REFUSED.into()), "{err}");
     assert!(err.contains("DeviceLimit"), "{err}");
     assert!(
@@ -59,10 +37,10 @@ fn a_device_weaker_than_the_coupling_is_refused_and_the_default_device_is_not() 
         "{err}"
     );
     // The same server takes two clients with the default device, and the run ends.
-    let mut c1 = client(&addr, &out.join("u1"), &["--user", "1"]);
-    let mut c2 = client(&addr, &out.join("u2"), &["--user", "2"]);
-    let (code1, err1) = finish(&mut c1);
-    let (code2, err2) = finish(&mut c2);
+    let mut c1 = spawn_client(&addr, &out.join("u1"), &["--user", "1"]);
+    let mut c2 = spawn_client(&addr, &out.join("u2"), &["--user", "2"]);
+    let (code1, err1) = finish_client(&mut c1);
+    let (code2, err2) = finish_client(&mut c2);
     let log = stop_server(&mut server);
     assert_eq!(code1, Some(0), "{err1}");
     assert_eq!(code2, Some(0), "{err2}");
@@ -83,14 +61,14 @@ fn allow_unstable_hosts_the_coupling_for_the_weak_device() {
             "--allow-unstable",
         ],
     );
-    let mut c1 = client(
+    let mut c1 = spawn_client(
         &addr,
         &out.join("u1"),
         &["--user", "1", "--device", "phantom@25"],
     );
-    let mut c2 = client(&addr, &out.join("u2"), &["--user", "2"]);
-    let (code1, err1) = finish(&mut c1);
-    let (code2, err2) = finish(&mut c2);
+    let mut c2 = spawn_client(&addr, &out.join("u2"), &["--user", "2"]);
+    let (code1, err1) = finish_client(&mut c1);
+    let (code2, err2) = finish_client(&mut c2);
     stop_server(&mut server);
     assert_eq!(code1, Some(0), "{err1}");
     assert_eq!(code2, Some(0), "{err2}");

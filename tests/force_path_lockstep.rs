@@ -7,52 +7,13 @@
 //! puts u = w = 2 at rho = 0.98722 (stable) and u = w = 3 at rho = 1.00373 (unstable).
 
 mod common;
-use common::{bin, run_ok, tmp};
+use common::{assert_bit_identical, bin, cells, run_ok, tmp};
 use std::path::Path;
 use std::process::Command;
 
 const LOOP: [&str; 10] = [
     "--mode", "lockstep", "--period", "0.001", "--k", "10", "--ke", "1300", "--be", "33",
 ];
-
-/// Every cell of a CSV by column name (the `late_us` and `flags` columns are the
-/// network run's own: wall-clock lateness and held-data flags).
-fn cells(path: &Path) -> Vec<Vec<(String, String)>> {
-    let mut r = csv::Reader::from_path(path).unwrap();
-    let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
-    r.records()
-        .map(|rec| {
-            let rec = rec.unwrap();
-            h.iter()
-                .zip(rec.iter())
-                .filter(|(c, _)| *c != "late_us" && *c != "flags")
-                .map(|(c, v)| (c.clone(), v.to_string()))
-                .collect()
-        })
-        .collect()
-}
-
-/// Asserts that two recordings hold the same bits in every shared cell.
-fn assert_bit_identical(net: &Path, off: &Path, file: &str, ticks: usize) {
-    let a = cells(&net.join(file));
-    let b = cells(&off.join(file));
-    assert_eq!(a.len(), ticks, "{file}");
-    assert_eq!(b.len(), ticks, "{file}");
-    for (n, (ra, rb)) in a.iter().zip(&b).enumerate() {
-        assert_eq!(ra.len(), rb.len(), "{file} tick {n}: columns");
-        for ((ca, va), (cb, vb)) in ra.iter().zip(rb) {
-            assert_eq!(ca, cb);
-            let same = match (va.parse::<f64>(), vb.parse::<f64>()) {
-                (Ok(x), Ok(y)) => x.to_bits() == y.to_bits(),
-                _ => va == vb, // empty tick cells (None)
-            };
-            assert!(
-                same,
-                "{file} tick {n} column {ca}: network {va} vs offline {vb}"
-            );
-        }
-    }
-}
 
 fn check_json(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("check.json")).unwrap()).unwrap()

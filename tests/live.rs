@@ -3,6 +3,7 @@
 //! rate; the page counts frames in headless Chromium; a non-loopback address is
 //! refused.
 
+mod common;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::process::{Child, Command, Stdio};
@@ -188,20 +189,8 @@ fn a_non_loopback_address_is_refused() {
 /// Without Chromium the test says so on stdout, and fails when CI is set.
 #[test]
 fn the_page_counts_frames_in_headless_chromium() {
-    let chromium = ["chromium", "chromium-browser", "google-chrome"]
-        .into_iter()
-        .find(|c| {
-            Command::new(c)
-                .arg("--version")
-                .output()
-                .is_ok_and(|o| o.status.success())
-        });
-    let Some(chromium) = chromium else {
-        println!("SKIPPED the_page_counts_frames_in_headless_chromium: no chromium on PATH");
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must have chromium (.ci/run installs it)"
-        );
+    let Some(chromium) = common::chromium_or_skip("the_page_counts_frames_in_headless_chromium")
+    else {
         return;
     };
     let dir = scratch("chromium");

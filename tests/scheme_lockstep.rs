@@ -4,7 +4,7 @@
 //! really in the loop (the raw offline run differs).
 
 mod common;
-use common::{bin, run_ok, tmp};
+use common::{assert_bit_identical, bin, run_ok, tmp};
 use std::path::Path;
 use std::process::Command;
 
@@ -12,44 +12,6 @@ use std::process::Command;
 const LOOP: [&str; 8] = [
     "--period", "0.001", "--k", "10", "--ke", "1300", "--be", "33",
 ];
-
-/// Every cell of a CSV by column name, without the network run's own `late_us` and
-/// `flags`.
-fn cells(path: &Path) -> Vec<Vec<(String, String)>> {
-    let mut r = csv::Reader::from_path(path).unwrap();
-    let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
-    r.records()
-        .map(|rec| {
-            let rec = rec.unwrap();
-            h.iter()
-                .zip(rec.iter())
-                .filter(|(c, _)| *c != "late_us" && *c != "flags")
-                .map(|(c, v)| (c.clone(), v.to_string()))
-                .collect()
-        })
-        .collect()
-}
-
-fn assert_bit_identical(net: &Path, off: &Path, file: &str, ticks: usize) {
-    let a = cells(&net.join(file));
-    let b = cells(&off.join(file));
-    assert_eq!(a.len(), ticks, "{file}");
-    assert_eq!(b.len(), ticks, "{file}");
-    for (n, (ra, rb)) in a.iter().zip(&b).enumerate() {
-        assert_eq!(ra.len(), rb.len(), "{file} tick {n}: columns");
-        for ((ca, va), (cb, vb)) in ra.iter().zip(rb) {
-            assert_eq!(ca, cb);
-            let same = match (va.parse::<f64>(), vb.parse::<f64>()) {
-                (Ok(x), Ok(y)) => x.to_bits() == y.to_bits(),
-                _ => va == vb,
-            };
-            assert!(
-                same,
-                "{file} tick {n} column {ca}: network {va} vs offline {vb}"
-            );
-        }
-    }
-}
 
 /// A lockstep `run` of 1.5 s with `scheme` at delay `d`: its stdout and the check.
 fn lockstep(

@@ -245,20 +245,9 @@ fn the_server_refuses_a_non_loopback_live_address() {
 /// DOM. Without Chromium the test says so on stdout, and fails when CI is set.
 #[test]
 fn the_server_page_counts_frames_in_headless_chromium() {
-    let chromium = ["chromium", "chromium-browser", "google-chrome"]
-        .into_iter()
-        .find(|c| {
-            Command::new(c)
-                .arg("--version")
-                .output()
-                .is_ok_and(|o| o.status.success())
-        });
-    let Some(chromium) = chromium else {
-        println!("SKIPPED the_server_page_counts_frames_in_headless_chromium: no chromium on PATH");
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must have chromium (.ci/run installs it)"
-        );
+    let Some(chromium) =
+        common::chromium_or_skip("the_server_page_counts_frames_in_headless_chromium")
+    else {
         return;
     };
     let dir = tmp("server-live-chromium");

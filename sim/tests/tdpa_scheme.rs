@@ -3,27 +3,18 @@
 //! observer falls far below it; the controller does not act on a passive run; the
 //! schedule replay reproduces a TDPA run, α included, bit for bit.
 
+mod common;
 use sim::netloop::jitter::{JitterDist, JitterPolicy, TickJitter};
 use sim::netloop::replay::{replay, Schedule};
 use sim::netloop::scheme::Scheme;
 use sim::netloop::{simulate, LoopConfig, PHANTOM_MAX_FORCE_N};
-use sim::plant::{Axis, PlantSpec};
+use sim::plant::Axis;
 use sim::predict::predict;
 use sim::stability::Verdict;
 
 /// `run`'s design for d = 1 (T = 1 ms, k = 10 N/m, Ke = 1300 N/m, be = 33 N·s/m).
 fn cfg(d: usize, scheme: Scheme) -> LoopConfig {
-    let mut c = LoopConfig::symmetric(
-        PlantSpec::Thesis(Axis::X),
-        0.001,
-        d,
-        1300.0,
-        33.0,
-        10.0,
-        0.0,
-        1.0,
-    );
-    c.scheme = scheme;
+    let mut c = common::run_design(d, scheme);
     c.force_limit_n = Some(PHANTOM_MAX_FORCE_N);
     c
 }

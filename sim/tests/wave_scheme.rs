@@ -3,29 +3,19 @@
 //! the same coupling, and a wave impedance too stiff for the device is predicted
 //! unstable and diverges (the negative answer).
 
+mod common;
 use sim::check::agreement::axis_agrees;
 use sim::check::classify::{classify, input_settled_tick, ClassifyInput, Observed};
 use sim::netloop::scheme::Scheme;
 use sim::netloop::{simulate, LoopConfig};
-use sim::plant::{Axis, PlantSpec};
+use sim::plant::Axis;
 use sim::predict::predict;
 use sim::stability::Verdict;
 
 /// `run`'s design for d = 1 (T = 1 ms, k = 10 N/m, Ke = 1300 N/m, be = 33 N·s/m) at
 /// delay `d`, with `scheme`.
 fn cfg(d: usize, scheme: Scheme) -> LoopConfig {
-    let mut c = LoopConfig::symmetric(
-        PlantSpec::Thesis(Axis::X),
-        0.001,
-        d,
-        1300.0,
-        33.0,
-        10.0,
-        0.0,
-        1.0,
-    );
-    c.scheme = scheme;
-    c
+    common::run_design(d, scheme)
 }
 
 /// Predicted verdict, observed class, and whether they agree, for a 20 s offline run.

@@ -167,3 +167,87 @@ pub fn cookie_for(
     }
     panic!("no Retry from {to}");
 }
+
+/// Spawns `hapticnet client --server ADDR --out OUT ARGS…` with stdout and stderr
+/// piped (killed on drop).
+pub fn spawn_client(addr: &std::net::SocketAddr, out: &Path, args: &[&str]) -> Proc {
+    Proc(
+        Command::new(bin())
+            .args(["client", "--server", &addr.to_string(), "--out"])
+            .arg(out)
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap(),
+    )
+}
+
+/// Waits for a [`spawn_client`] child (hang guard 60 s); its exit code and stderr.
+pub fn finish_client(c: &mut Proc) -> (Option<i32>, String) {
+    let st = wait_exit(&mut c.0, 60).expect("client hung");
+    let mut err = String::new();
+    std::io::Read::read_to_string(c.0.stderr.as_mut().unwrap(), &mut err).unwrap();
+    (st.code(), err)
+}
+
+/// Every cell of a recorded CSV by column name, without the network run's own
+/// `late_us` and `flags` (wall-clock lateness and held-data flags).
+pub fn cells(path: &Path) -> Vec<Vec<(String, String)>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            h.iter()
+                .zip(rec.iter())
+                .filter(|(c, _)| *c != "late_us" && *c != "flags")
+                .map(|(c, v)| (c.clone(), v.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+/// Asserts that recording `file` of a networked run (`net`) and of an offline one
+/// (`off`) hold `ticks` rows with the same bits in every shared cell.
+pub fn assert_bit_identical(net: &Path, off: &Path, file: &str, ticks: usize) {
+    let a = cells(&net.join(file));
+    let b = cells(&off.join(file));
+    assert_eq!(a.len(), ticks, "{file}");
+    assert_eq!(b.len(), ticks, "{file}");
+    for (n, (ra, rb)) in a.iter().zip(&b).enumerate() {
+        assert_eq!(ra.len(), rb.len(), "{file} tick {n}: columns");
+        for ((ca, va), (cb, vb)) in ra.iter().zip(rb) {
+            assert_eq!(ca, cb);
+            let same = match (va.parse::<f64>(), vb.parse::<f64>()) {
+                (Ok(x), Ok(y)) => x.to_bits() == y.to_bits(),
+                _ => va == vb, // empty tick cells (None)
+            };
+            assert!(
+                same,
+                "{file} tick {n} column {ca}: network {va} vs offline {vb}"
+            );
+        }
+    }
+}
+
+/// A headless browser on PATH, or None after saying on stdout that `test` skips
+/// its browser step; under `CI` a missing browser fails (`.ci/run` installs it).
+pub fn chromium_or_skip(test: &str) -> Option<&'static str> {
+    let found = ["chromium", "chromium-browser", "google-chrome"]
+        .into_iter()
+        .find(|c| {
+            Command::new(c)
+                .arg("--version")
+                .output()
+                .is_ok_and(|o| o.status.success())
+        });
+    if found.is_none() {
+        println!("SKIPPED {test}: no chromium on PATH");
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have chromium (.ci/run installs it)"
+        );
+    }
+    found
+}

@@ -29,6 +29,7 @@
 //! the thesis loop, its prediction and every recording assume.
 
 use super::{DeviceError, DeviceInfo, DeviceSample, HapticDevice};
+use crate::netloop::watchdog::toward;
 
 /// Default hold of a stale command before the fade, ms (the force watchdog's trip).
 pub const DEFAULT_STALE_HOLD_MS: f64 = 50.0;
@@ -158,16 +159,6 @@ fn clamp(mut f: [f64; 3], max: Option<f64>) -> ([f64; 3], bool) {
         }
     }
     (f, clamped)
-}
-
-fn toward(from: f64, to: f64, step: f64) -> f64 {
-    if (to - from).abs() <= step {
-        to
-    } else if to > from {
-        from + step
-    } else {
-        from - step
-    }
 }
 
 impl<D: HapticDevice> SafeDevice<D> {

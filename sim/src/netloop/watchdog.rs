@@ -126,7 +126,10 @@ pub struct Limited {
     pub transition: Option<Transition>,
 }
 
-fn toward(from: f64, to: f64, step: f64) -> f64 {
+/// `from` moved toward `to` by at most `step` (`to` itself once within `step`): the
+/// bounded step of the watchdog's fade and return, and of the device wrapper's.
+#[inline(always)]
+pub(crate) fn toward(from: f64, to: f64, step: f64) -> f64 {
     if (to - from).abs() <= step {
         to
     } else if to > from {

@@ -156,6 +156,32 @@ pub struct RunResult {
     pub recording_kept: bool,
 }
 
+impl RunResult {
+    /// A run of `spec` that has not produced anything yet (status `failed`, nothing
+    /// observed), recorded under `dir`: what a run is until its check fills it in.
+    pub fn failed(spec: RunSpec, predicted: String, rho: f64, dir: String) -> RunResult {
+        RunResult {
+            spec,
+            predicted,
+            rho,
+            observed: "failed".into(),
+            agree: None,
+            replay_holds: false,
+            dir,
+            error: None,
+            complete: None,
+            status: "failed".into(),
+            exit_code: None,
+            tau_predicted_s: None,
+            observed_rho: None,
+            delay_mean_ticks: [None, None],
+            held_fraction: [None, None],
+            miss_rate: None,
+            recording_kept: true,
+        }
+    }
+}
+
 /// Above this many runs a sweep keeps only the summary of the runs that agree,
 /// unless `--keep all`.
 pub const KEEP_ALL_MAX_RUNS: usize = 20;
@@ -404,25 +430,7 @@ fn run_one(
         None => prediction_of(r),
         Some(_) => ("unknown".to_string(), f64::NAN),
     };
-    let mut res = RunResult {
-        spec: r.clone(),
-        predicted,
-        rho,
-        observed: "failed".into(),
-        agree: None,
-        replay_holds: false,
-        dir: rel,
-        error: None,
-        complete: None,
-        status: "failed".into(),
-        exit_code: None,
-        tau_predicted_s: None,
-        observed_rho: None,
-        delay_mean_ticks: [None, None],
-        held_fraction: [None, None],
-        miss_rate: None,
-        recording_kept: true,
-    };
+    let mut res = RunResult::failed(r.clone(), predicted, rho, rel);
     let mut cmd = std::process::Command::new(exe);
     // The run dies with the sweep (its own children die with it in turn). Spawned
     // from the worker thread that waits for it, which PR_SET_PDEATHSIG follows.
@@ -824,25 +832,7 @@ mod tests {
     /// that has one, and says so; with none known, the fields stay unknown.
     #[test]
     fn an_unrecorded_run_takes_the_servers_config_from_a_recorded_one() {
-        let res = |s: RunSpec| RunResult {
-            spec: s,
-            predicted: "unknown".into(),
-            rho: f64::NAN,
-            observed: "failed".into(),
-            agree: None,
-            replay_holds: false,
-            dir: String::new(),
-            error: None,
-            complete: None,
-            status: "failed".into(),
-            exit_code: None,
-            tau_predicted_s: None,
-            observed_rho: None,
-            delay_mean_ticks: [None, None],
-            held_fraction: [None, None],
-            miss_rate: None,
-            recording_kept: true,
-        };
+        let res = |s: RunSpec| RunResult::failed(s, "unknown".into(), f64::NAN, String::new());
         let mut unknown = spec("lockstep", 0.01, 12.0, None);
         external::mark_unknown(&mut unknown);
         assert!(unknown.k.is_nan() && unknown.mode == external::UNKNOWN);
