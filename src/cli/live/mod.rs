@@ -59,11 +59,11 @@ fn follow(
     done: mpsc::Receiver<Option<f64>>,
     publisher: hub::Publisher,
 ) {
-    use sim::netloop::record::{Columns, RecordRow, UserRow};
-    let mut tails = files.map(tail::Tail::new);
-    // Found by name in each file's header once it is read (the feed shows x only);
-    // a header without them is reported once and that file is not shown.
-    let mut columns: [Option<Result<Columns, ()>>; 2] = [None, None];
+    let mut n = 0;
+    let mut tails = files.map(|p| {
+        n += 1;
+        tail::RowTail::<sim::netloop::record::UserRow>::new(p, format!("user{n}.csv"))
+    });
     let mut f = feed::Feed::new(period_s, predicted_rho);
     let frame = Duration::from_secs_f64(1.0 / feed::FRAME_HZ);
     loop {
@@ -76,21 +76,8 @@ fn follow(
             Err(mpsc::RecvTimeoutError::Disconnected) => true,
         };
         for (i, t) in tails.iter_mut().enumerate() {
-            let lines = t.poll();
-            if let (None, Some(h)) = (&columns[i], t.header()) {
-                let h: Vec<&str> = h.split(',').collect();
-                columns[i] = Some(UserRow::columns(&h, [true, false, false]).map_err(|e| {
-                    tracing::warn!("live view: user{}.csv: {e}; not shown", i + 1);
-                }));
-            }
-            let Some(Ok(cols)) = &columns[i] else {
-                continue;
-            };
-            for line in lines {
-                let fields: Vec<&str> = line.split(',').collect();
-                if let Ok(row) = UserRow::parse(cols, &fields) {
-                    f.push(i as u8 + 1, &row);
-                }
+            for row in t.poll() {
+                f.push(i as u8 + 1, &row);
             }
         }
         match serde_json::to_string(&f.take_update(finished)) {

@@ -8,7 +8,7 @@
 
 use super::hub::{self, Publisher};
 use super::server_feed::ServerFeed;
-use super::tail::Tail;
+use super::tail::RowTail;
 use anyhow::Result;
 use std::collections::HashSet;
 use std::net::SocketAddr;
@@ -71,10 +71,7 @@ fn session_dirs(out: &Path) -> Vec<PathBuf> {
 /// The session being followed.
 struct Current {
     dir: PathBuf,
-    tail: Tail,
-    /// The x columns, found by name once the header is read (`Err`: the header
-    /// lacks them, reported once, and the session is not shown).
-    columns: Option<Result<sim::netloop::record::Columns, ()>>,
+    tail: RowTail<sim::netloop::record::ServerRow>,
 }
 
 fn follow(
@@ -101,9 +98,8 @@ fn follow(
                     .unwrap_or_default();
                 f.begin_session(&name);
                 current = Some(Current {
-                    tail: Tail::new(d.join("server.csv")),
+                    tail: RowTail::new(d.join("server.csv"), format!("{}/server.csv", d.display())),
                     dir: d,
-                    columns: None,
                 });
             }
         }
@@ -111,21 +107,8 @@ fn follow(
             // session.json is written after the CSV is closed: once it is there, the
             // poll after it reads the session's last rows.
             let ended = read_end(&c.dir);
-            use sim::netloop::record::{RecordRow, ServerRow};
-            let lines = c.tail.poll();
-            if let (None, Some(h)) = (&c.columns, c.tail.header()) {
-                let h: Vec<&str> = h.split(',').collect();
-                c.columns = Some(ServerRow::columns(&h, [true, false, false]).map_err(|e| {
-                    tracing::warn!("live view: {}/server.csv: {e}; not shown", c.dir.display());
-                }));
-            }
-            if let Some(Ok(cols)) = &c.columns {
-                for line in lines {
-                    let fields: Vec<&str> = line.split(',').collect();
-                    if let Ok(row) = ServerRow::parse(cols, &fields) {
-                        f.push(&row);
-                    }
-                }
+            for row in c.tail.poll() {
+                f.push(&row);
             }
             if let Some((reason, text)) = ended {
                 f.end_session(&reason, &text);

@@ -63,6 +63,47 @@ impl Tail {
     }
 }
 
+/// A [`Tail`] of a recording read as rows of type `R`: the x columns are found by
+/// name in the header once it is read; a header without them is reported once (as
+/// `what`) and the file gives no rows.
+#[derive(Debug)]
+pub struct RowTail<R> {
+    tail: Tail,
+    what: String,
+    columns: Option<Result<sim::netloop::record::Columns, ()>>,
+    row: std::marker::PhantomData<R>,
+}
+
+impl<R: sim::netloop::record::RecordRow> RowTail<R> {
+    /// Follows `path`; `what` names it in the one warning a bad header gives.
+    pub fn new(path: PathBuf, what: String) -> RowTail<R> {
+        RowTail {
+            tail: Tail::new(path),
+            what,
+            columns: None,
+            row: std::marker::PhantomData,
+        }
+    }
+
+    /// The rows completed since the last poll (lines that do not parse are skipped).
+    pub fn poll(&mut self) -> Vec<R> {
+        let lines = self.tail.poll();
+        if let (None, Some(h)) = (&self.columns, self.tail.header()) {
+            let h: Vec<&str> = h.split(',').collect();
+            self.columns = Some(R::columns(&h, [true, false, false]).map_err(|e| {
+                tracing::warn!("live view: {}: {e}; not shown", self.what);
+            }));
+        }
+        let Some(Ok(cols)) = &self.columns else {
+            return Vec::new();
+        };
+        lines
+            .iter()
+            .filter_map(|l| R::parse(cols, &l.split(',').collect::<Vec<_>>()).ok())
+            .collect()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
