@@ -164,6 +164,40 @@ fn a_saturated_unstable_run_agrees_without_judging_its_rate() {
     );
 }
 
+/// A wave run whose fit is shorter than half a period of its realized mode
+/// (`sim::check::min_rate_span_s`): `run --scheme wave --mode lockstep --duration 5`
+/// converges as predicted; its 0.4 s fit reads the mode's phase as a slower rate
+/// (0.97915 against 0.97483/tick, ratio 0.827), which disagreed before. Its rate is
+/// not held, and the summary says why; the 3 s run of the same loop fits 0.63 s, and
+/// its rate is held and matches (the rule is not a constant).
+#[test]
+fn a_fit_shorter_than_half_a_period_does_not_judge_the_rate() {
+    let dir = tmp("corpus-wave-short-fit");
+    let r = run(
+        &["--scheme", "wave", "--mode", "lockstep", "--duration", "5"],
+        &dir,
+    );
+    labels("wave 5 s", &r, "converging", Some(true), true, 0);
+    let axis = &r.1["axes"][0];
+    let need = axis["rate_span_needed_s"].as_f64().unwrap();
+    assert!(
+        axis["observed"]["fit_span_s"].as_f64().unwrap() < need,
+        "{}",
+        r.2
+    );
+    assert!(axis["rate_check"].is_null(), "{}", r.2);
+    assert!(r.2.contains("less than half a period"), "{}", r.2);
+    let dir = tmp("corpus-wave-long-fit");
+    let r = run(
+        &["--scheme", "wave", "--mode", "lockstep", "--duration", "3"],
+        &dir,
+    );
+    labels("wave 3 s", &r, "converging", Some(true), true, 0);
+    let axis = &r.1["axes"][0];
+    assert!(axis["rate_span_needed_s"].is_null(), "{}", r.2);
+    assert_eq!(axis["rate_check"]["matches"], true, "{}", r.2);
+}
+
 /// The run: input from tick 300, the passivity observer stops it at tick
 /// 875 of 1000. Before: "converging (floor)" and exit 0. Now: diverging, and the run
 /// is incomplete (a safety stop), so the exit code is 6 (`check`'s 4, the safety stop

@@ -146,3 +146,75 @@ fn the_schedule_replay_reproduces_a_wave_run_bit_for_bit() {
         assert!(!rep.holds, "d={d}");
     }
 }
+
+/// The whole judgement `check` makes, rates included, on an offline run of `ticks`
+/// (its schedule is the nominal one): the verdict pair, the exact realized rate and
+/// the observed rate, held against it only when the fit spans half a period of the
+/// realized mode (`guard`; off: always held). Returns the agreement, whether the rate
+/// was held, and the evidence.
+fn judge_with_rates(c: &LoopConfig, ticks: u64, guard: bool) -> (Option<bool>, bool, String) {
+    use sim::check::agreement::axis_agrees_with_rates;
+    use sim::check::{min_rate_span_s, rate_check, realized_rate};
+    use sim::netloop::replay::Schedule;
+    let p = predict(c, Axis::X).unwrap();
+    let tr = simulate(c, ticks).unwrap();
+    let c1: Vec<f64> = tr.user1.iter().map(|r| r.c[0]).collect();
+    let clamped = vec![false; c1.len()];
+    let o = classify(ClassifyInput {
+        c1: &c1,
+        clamped: &clamped,
+        period_s: c.period_s,
+        steady_state_n: p.c1_steady_state,
+        dominant_freq_rad_s: p.dominant_pole.freq_rad_s,
+        predicted_time_constant_s: p.dominant_pole.time_constant_s,
+        input_settled_tick: input_settled_tick(&c.profiles),
+    });
+    let r = realized_rate(c, &Schedule::nominal(c, ticks), 0).unwrap();
+    let need = min_rate_span_s(r.freq_rad_s);
+    let rate = (o.growth_rate_per_s.is_finite() && (!guard || o.fit_span_s >= need))
+        .then(|| (o.growth_rate_per_s * c.period_s).exp());
+    let agree = axis_agrees_with_rates(p.verdict, Some(r.rho_per_tick), o.observed, rate);
+    let why = format!(
+        "predicted {:?}, observed {:?} ({}), realized {} (half period {need:.3} s), {:?}",
+        p.verdict,
+        o.observed,
+        o.note,
+        r.rho_per_tick,
+        rate_check(Some(r.rho_per_tick), rate)
+    );
+    (agree, rate.is_some(), why)
+}
+
+/// `check`'s rate test on the wave loop at several delays and run lengths. A 5 s
+/// lockstep run at d = 1 (`run --scheme wave --mode lockstep --duration 5`) converges
+/// as predicted, but its fit spans 0.4 s of a mode whose half period is 0.565 s, and
+/// read the phase as a slower rate (ratio 0.827): without the half-period rule it
+/// disagrees, which this test shows too; with it, the rate of that fit is not held.
+/// Where the fit is long enough the rate is still held (and matches or decays
+/// faster), so the rule is not a constant.
+#[test]
+fn the_rate_check_agrees_on_wave_runs_of_several_lengths() {
+    let wave = Scheme::Wave { b_ns_per_m: 33.0 };
+    let mut held = 0;
+    for d in [1, 2, 5, 10, 20, 30, 50] {
+        for ticks in [2000, 3000, 5000, 10_000] {
+            let (agree, h, why) = judge_with_rates(&cfg(d, wave), ticks, true);
+            assert_eq!(agree, Some(true), "wave d={d} ticks={ticks}: {why}");
+            held += usize::from(h);
+        }
+    }
+    assert!(held >= 14, "the rate was held on only {held} of 28 runs");
+    let (agree, h, why) = judge_with_rates(&cfg(1, wave), 5000, true);
+    assert!(agree == Some(true) && !h, "d=1, 5 s: {why}");
+    let (agree, h, why) = judge_with_rates(&cfg(1, wave), 5000, false);
+    assert!(
+        agree == Some(false) && h,
+        "d=1, 5 s without the rule: {why}"
+    );
+    // The raw loop on both sides of its margin (unstable from d = 23): the rate test
+    // still agrees with a diverging run.
+    for d in [1, 22, 23, 30] {
+        let (agree, _, why) = judge_with_rates(&cfg(d, Scheme::Raw), 5000, true);
+        assert_eq!(agree, Some(true), "raw d={d}: {why}");
+    }
+}

@@ -191,6 +191,11 @@ pub struct AxisOutcome {
     /// the class is decided on: the fits stop there, so the rate of a fit cut short is
     /// not held against the realized one (`sim::check::saturated_in_window`).
     pub rate_saturated_at_tick: Option<u64>,
+    /// When the deciding fit spans less than half a period of the realized dominant
+    /// mode: that half period, s. The rate of so short a fit is not held against the
+    /// realized one (`sim::check::min_rate_span_s`).
+    #[serde(default)]
+    pub rate_span_needed_s: Option<f64>,
     /// This axis's agreement (None: undecided).
     pub agree: Option<bool>,
 }
@@ -572,7 +577,15 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
             observed.window_start_tick,
             observed.window_ticks,
         );
-        let judged_rho = observed_rho.filter(|_| saturated_at.is_none() && !acted);
+        // Nor when the fit is shorter than half a period of the realized mode, whose
+        // phase then bends the envelope's slope (`sim::check::min_rate_span_s`).
+        let span_needed = realized
+            .as_ref()
+            .filter(|r| r.time_invariant)
+            .map(|r| sim::check::min_rate_span_s(r.freq_rad_s))
+            .filter(|need| observed.growth_rate_per_s.is_finite() && observed.fit_span_s < *need);
+        let judged_rho =
+            observed_rho.filter(|_| saturated_at.is_none() && span_needed.is_none() && !acted);
         axes.push(AxisOutcome {
             axis: axis.suffix().to_string(),
             predicted: p.verdict,
@@ -586,6 +599,7 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
             ),
             rate_check: sim::check::rate_check(rho_r, judged_rho),
             rate_saturated_at_tick: saturated_at,
+            rate_span_needed_s: span_needed,
             observed_rho_per_tick: observed_rho,
             realized,
             realized_error,
@@ -749,6 +763,14 @@ fn rates_line(tag: &str, a: &AxisOutcome, period_s: f64) -> String {
              saturated at tick {} in the decided window, which cut the fit short",
             tau(r),
             a.rate_saturated_at_tick.unwrap_or_default()
+        ),
+        (Some(r), _) if a.rate_span_needed_s.is_some() => format!(
+            "observed {r:.8}/tick ({}); not held against the realized rate: the fit spans \
+             {:.3} s, less than half a period ({:.3} s) of the realized mode, whose phase \
+             then bends the envelope",
+            tau(r),
+            a.observed.fit_span_s,
+            a.rate_span_needed_s.unwrap_or_default()
         ),
         (Some(r), Some(c)) => format!("observed {r:.8}/tick ({}); {}", tau(r), c.describe()),
         (Some(r), None) => format!("observed {r:.8}/tick ({})", tau(r)),

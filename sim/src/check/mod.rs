@@ -15,6 +15,6 @@ pub use classify::{classify, Classification, ClassifyInput, Observed};
 pub use compare::{check_replay, check_replay_shaped, check_replay_with_watchdog, ReplayReport};
 pub use completeness::{assess, Completeness, CompletenessInput, FileTicks, ServerEnd};
 pub use guard::{stability_guard, GuardError, GuardNote};
-pub use rate_tolerance::{rate_check, saturated_in_window, RateCheck};
+pub use rate_tolerance::{min_rate_span_s, rate_check, saturated_in_window, RateCheck};
 pub use realized::{realized_rate, RealizedRate};
 pub use tdpa_verdict::{tdpa_prediction, TdpaPrediction};

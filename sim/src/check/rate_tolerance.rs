@@ -65,6 +65,30 @@ pub fn rate_check(realized_rho: Option<f64>, observed_rho: Option<f64>) -> Optio
     })
 }
 
+/// The shortest fit over which the observed rate may be held against the realized
+/// one, s: half the oscillation period `π/ω` of the realized dominant mode (0 for a
+/// real mode, or no frequency known).
+///
+/// Why: the classifier's envelope is the block maximum of `|ΔC|`, and for a mode
+/// `e^{−σt}·cos(ωt + φ)` its log-slope is `−σ − ω·tan(ωt + φ)`, not `−σ`: flat at a
+/// lobe's peak, steep just before a zero crossing. Over half a period or more the phase
+/// term averages out between lobes; over a shorter fit its share is set by where the
+/// window falls, and the fit reads the phase as a rate. Measured on `hapticnet run
+/// --scheme wave --mode lockstep --duration 5` (d = 1): the realized mode is
+/// 0.97483/tick at 5.56 rad/s (half period 0.565 s), it falls from the 10 % skip to
+/// the 1e-12 N floor in 0.4 s, and the fit through those 9 blocks, which start on a
+/// lobe, read 0.97915/tick (ratio of logs 0.827, residual 0.47): a converging run, as
+/// predicted, that the rate test called a disagreement. The 2 s and 3 s runs of the
+/// same loop fit 0.74 s and 0.63 s and match (0.981, 0.942). A fit shorter than this
+/// decides the class, not the rate, as one that saturation cut short does.
+pub fn min_rate_span_s(freq_rad_s: f64) -> f64 {
+    if freq_rad_s.is_finite() && freq_rad_s > 0.0 {
+        std::f64::consts::PI / freq_rad_s
+    } else {
+        0.0
+    }
+}
+
 /// Whether an observed rate may be held against the realized one at all: only when
 /// the force never saturated in the input-free window `[start, start + ticks)` that
 /// the class is decided on. The classifier's fits stop at the first clamped tick
@@ -158,6 +182,19 @@ mod tests {
         assert_eq!(saturated_in_window(&c, 2000, 10), None);
         assert_eq!(saturated_in_window(&c, 650, 0), None);
         assert_eq!(saturated_in_window(&c, u64::MAX, u64::MAX), None);
+    }
+
+    #[test]
+    fn the_rate_needs_half_a_period_of_an_oscillating_mode_and_nothing_of_a_real_one() {
+        assert!((min_rate_span_s(5.56) - std::f64::consts::PI / 5.56).abs() < 1e-15);
+        // The wave run of the docs: 0.4 s of fit is short of 0.565 s; 0.63 s is not.
+        assert!(0.4 < min_rate_span_s(5.56) && 0.63 >= min_rate_span_s(5.56));
+        // A real mode (or no frequency) never makes a fit too short.
+        for f in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert_eq!(min_rate_span_s(f), 0.0, "{f}");
+        }
+        // Nyquist (a negative real mode): one tick of T = 1 ms.
+        assert!((min_rate_span_s(std::f64::consts::PI / 1e-3) - 1e-3).abs() < 1e-15);
     }
 
     #[test]
