@@ -218,3 +218,55 @@ fn the_rate_check_agrees_on_wave_runs_of_several_lengths() {
         assert_eq!(agree, Some(true), "raw d={d}: {why}");
     }
 }
+
+/// The largest change per tick of user 1's motor command `R − F` (the VE force plus
+/// the wave channel's sender-end force, without the hand's own force), N, over
+/// `ticks` of an offline run with the profiles `p1`, `p2`.
+fn largest_command_step_n(
+    c: &LoopConfig,
+    profiles: [sim::netloop::config::ForceProfile; 2],
+    ticks: u64,
+) -> f64 {
+    let mut c = c.clone();
+    c.profiles = profiles;
+    let tr = simulate(&c, ticks).unwrap();
+    let cmd: Vec<f64> = tr.user1.iter().map(|r| r.r[0] - r.f[0]).collect();
+    cmd.windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Wave's force steps at the hand on unfaulted ticks are its answer to the profile's
+/// 1 N step of human force within one tick: the sender-end damper `b·X_j` follows the
+/// device's velocity at once (0.73 N on tick 2 offline, as in real time). A hand does
+/// not step its force in 1 ms: with the same 1 N reached in 50 ms (a 20 N/s ramp) or a
+/// 2 Hz sine the largest step is 0.027 N and 0.017 N, raw's size (0.027 N, 0.016 N).
+#[test]
+fn wave_steps_at_the_hand_come_from_a_step_of_human_force() {
+    let wave = cfg(1, Scheme::Wave { b_ns_per_m: 33.0 });
+    let raw = cfg(1, Scheme::Raw);
+    use sim::netloop::config::ForceProfile;
+    let step = |a: f64| ForceProfile::Step {
+        amplitude_n: a,
+        start_tick: 0,
+    };
+    let ramp = |s: f64| ForceProfile::Ramp {
+        slope_n_per_s: s,
+        start_tick: 0,
+    };
+    let sine = |a: f64| ForceProfile::Sine {
+        amplitude_n: a,
+        freq_hz: 2.0,
+        phase_rad: 0.0,
+    };
+    let s = largest_command_step_n(&wave, [step(1.0), step(-1.0)], 3000);
+    assert!(s > 0.5, "wave, step input: {s} N");
+    for (name, p) in [
+        ("ramp 20 N/s", [ramp(20.0), ramp(-20.0)]),
+        ("sine 1 N 2 Hz", [sine(1.0), sine(-1.0)]),
+    ] {
+        let w = largest_command_step_n(&wave, p.clone(), 3000);
+        let r = largest_command_step_n(&raw, p, 3000);
+        assert!(w < 0.05 && w < 2.0 * r, "{name}: wave {w} N, raw {r} N");
+    }
+}

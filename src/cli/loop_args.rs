@@ -239,7 +239,7 @@ impl LoopArgs {
         if c.ke.is_some() && c.be.is_some() {
             p.coupling_source = CouplingSource::Given;
         }
-        p.scheme = self.scheme.resolve()?;
+        p.scheme = self.scheme.resolve(p.be)?;
         Ok(p)
     }
 }

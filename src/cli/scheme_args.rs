@@ -4,7 +4,7 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use sim::netloop::scheme::{
-    Scheme, TdpaController, DEFAULT_TDPA_ALPHA_MAX_NS_PER_M, DEFAULT_WAVE_B_NS_PER_M,
+    matched_wave_b, Scheme, TdpaController, DEFAULT_TDPA_ALPHA_MAX_NS_PER_M,
 };
 
 /// The TDPA controller named by `--tdpa-controller` (`bounded`, `instant`; None: the
@@ -25,7 +25,8 @@ pub struct SchemeArgs {
     /// or tdpa (time-domain passivity at each device port) [default: raw].
     #[arg(long)]
     pub scheme: Option<String>,
-    /// Wave impedance b, N·s/m (`--scheme wave`) [default: 33].
+    /// Wave impedance b, N·s/m (`--scheme wave`) [default: the coupling's be,
+    /// impedance matching; 33 if be is 0].
     #[arg(long, allow_negative_numbers = true)]
     pub wave_b: Option<f64>,
     /// Upper bound of the TDPA controller's damper α, N·s/m (`--scheme tdpa`)
@@ -54,14 +55,16 @@ impl SchemeArgs {
         .collect()
     }
 
-    /// The scheme (its parameters are checked against the loop by
-    /// `LoopConfig::validate`). A parameter of another scheme is refused.
-    pub fn resolve(&self) -> Result<Scheme> {
+    /// The scheme for a loop whose coupling damper is `be_ns_per_m` (the default wave
+    /// impedance is matched to it, `matched_wave_b`); its parameters are checked
+    /// against the loop by `LoopConfig::validate`. A parameter of another scheme is
+    /// refused.
+    pub fn resolve(&self, be_ns_per_m: f64) -> Result<Scheme> {
         let name = self.scheme.as_deref().unwrap_or("raw");
         let controller = tdpa_controller(self.tdpa_controller.as_deref())?;
         let s = Scheme::parse(
             name,
-            self.wave_b.unwrap_or(DEFAULT_WAVE_B_NS_PER_M),
+            self.wave_b.unwrap_or_else(|| matched_wave_b(be_ns_per_m)),
             self.tdpa_alpha_max
                 .unwrap_or(DEFAULT_TDPA_ALPHA_MAX_NS_PER_M),
             controller,
@@ -101,5 +104,45 @@ pub fn scheme_flags(s: &Scheme) -> Vec<String> {
             format!("--tdpa-alpha-max={alpha_max_ns_per_m}"),
             format!("--tdpa-controller={}", controller.name()),
         ],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wave(b: Option<f64>) -> SchemeArgs {
+        SchemeArgs {
+            scheme: Some("wave".into()),
+            wave_b: b,
+            ..SchemeArgs::default()
+        }
+    }
+
+    #[test]
+    fn the_default_wave_impedance_is_the_couplings_damper() {
+        // Matched to be, so it differs with be (not a constant) ...
+        assert_eq!(
+            wave(None).resolve(6.5).unwrap(),
+            Scheme::Wave { b_ns_per_m: 6.5 }
+        );
+        assert_eq!(
+            wave(None).resolve(33.0).unwrap(),
+            Scheme::Wave { b_ns_per_m: 33.0 }
+        );
+        // ... a coupling without a damper gets the constant, and a given --wave-b wins.
+        assert_eq!(
+            wave(None).resolve(0.0).unwrap(),
+            Scheme::Wave {
+                b_ns_per_m: sim::netloop::scheme::DEFAULT_WAVE_B_NS_PER_M
+            }
+        );
+        assert_eq!(
+            wave(Some(20.0)).resolve(6.5).unwrap(),
+            Scheme::Wave { b_ns_per_m: 20.0 }
+        );
+        // The other schemes do not take it.
+        let raw = SchemeArgs::default().resolve(6.5).unwrap();
+        assert_eq!(raw, Scheme::Raw);
     }
 }

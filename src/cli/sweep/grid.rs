@@ -548,6 +548,12 @@ pub fn expand(
             seed: seeds[ix[10]],
             scheme: scheme_list[ix[12]],
         };
+        // Without --wave-b each cell's wave impedance is matched to its own be.
+        if let (Scheme::Wave { .. }, None) = (r.scheme, f.wave_b) {
+            r.scheme = Scheme::Wave {
+                b_ns_per_m: sim::netloop::scheme::matched_wave_b(r.be),
+            };
+        }
         r.duration = duration_of(&r)
             .with_context(|| format!("run {:04} of the grid ({})", r.index, r.flags().join(" ")))?;
         runs.push(r);
@@ -654,6 +660,26 @@ mod tests {
         assert_eq!(
             runs[4].prediction_config().unwrap().scheme,
             Scheme::Wave { b_ns_per_m: 20.0 }
+        );
+        // Without --wave-b each cell's wave impedance is its own be (and a given
+        // --wave-b is kept, above).
+        let f = SweepFile {
+            be: Some(Axis::List(vec![6.5, 33.0])),
+            compare: Some(vec!["raw".into(), "wave".into()]),
+            ..SweepFile::default()
+        };
+        let runs = expand(&f, &|_| Ok(1.0)).unwrap();
+        let waves: Vec<(f64, Scheme)> = runs
+            .iter()
+            .filter(|r| r.scheme.name() == "wave")
+            .map(|r| (r.be, r.scheme))
+            .collect();
+        assert_eq!(
+            waves,
+            [
+                (6.5, Scheme::Wave { b_ns_per_m: 6.5 }),
+                (33.0, Scheme::Wave { b_ns_per_m: 33.0 })
+            ]
         );
         // Without compare: raw only, as before.
         let plain = expand(&SweepFile::default(), &|_| Ok(1.0)).unwrap();

@@ -9,10 +9,26 @@ pub mod wave;
 
 use serde::{Deserialize, Serialize};
 
-/// Default wave impedance b, N·s/m: the designed coupling damper of the real-time
-/// loop (be = 33 N·s/m), so that the receiving end is matched to the coupling's
-/// damper at high frequency (Niemeyer & Slotine 2004, impedance matching).
+/// Wave impedance b, N·s/m, for a coupling without a damper (be ≤ 0, where
+/// [`matched_wave_b`] has nothing to match): the designed coupling damper of the
+/// real-time loop, be = 33 N·s/m.
 pub const DEFAULT_WAVE_B_NS_PER_M: f64 = 33.0;
+
+/// The default wave impedance for a coupling with damper `be_ns_per_m`: b = be, so
+/// that the receiving end is matched to the coupling's damper at high frequency
+/// (Niemeyer & Slotine 2004, impedance matching); [`DEFAULT_WAVE_B_NS_PER_M`] when
+/// be is not positive. Why not one constant: the channel's sender-end force is the
+/// damper `b·X_j` on the device, and a b far above the coupling's be rings. Measured
+/// (`predict --scheme wave --delay 50`, which designs Ke = 50 N/m, be = 6.5 N·s/m):
+/// with b = 33 the loop is unstable (ρ = 1.00406, a pole at 2484 rad/s), with
+/// b = be = 6.5 stable (ρ = 0.99897; 0.99900 at d = 1, 0.99911 at d = 200).
+pub fn matched_wave_b(be_ns_per_m: f64) -> f64 {
+    if be_ns_per_m.is_finite() && be_ns_per_m > 0.0 {
+        be_ns_per_m
+    } else {
+        DEFAULT_WAVE_B_NS_PER_M
+    }
+}
 
 /// Default upper bound of the TDPA passivity controller's damper α, N·s/m. It acts
 /// for single ticks (α is recomputed every tick); at 1e4 the observer of the
