@@ -35,15 +35,30 @@ fn a_session_that_expires_before_it_starts_exits_3_at_once() {
     // ended with "no answer" when its own 30 s ran out).
     let mut c1 = spawn_client(&addr, &out, &["--user", "1", "--join-timeout", "30"]);
     let (code, err) = finish_client(&mut c1);
-    stop_server(&mut server);
+    let server_err = stop_server(&mut server);
     assert_eq!(code, Some(client::exit::SESSION_ENDED.into()), "{err}");
     assert!(err.contains("ended before it started"), "{err}");
     assert!(err.contains("Timeout"), "{err}");
     // That it ended on this Leave (exit 3, the message above) is the point: before,
-    // it joined the next session and ended with "no answer" 30 s later. Whether the
-    // server opened a second session is not asserted: a Join the client retransmitted
-    // just before the Leave reached it can arrive after the expiry and open one,
-    // which then expires on its own (seen once under load).
+    // it joined the next session and ended with "no answer" 30 s later. And the
+    // server opened exactly one session: a Join the client retransmitted just before
+    // the Leave reached it, arriving after the expiry, is answered with the Leave
+    // again instead of opening a second session (`server::ended`; before, one was
+    // seen under load).
+    let mut dirs: Vec<String> = std::fs::read_dir(out.join("server"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("session-"))
+        .collect();
+    dirs.sort();
+    assert_eq!(dirs, ["session-1"], "{server_err}");
+    assert_eq!(
+        server_err
+            .matches("(1, \"Timeout: session never started")
+            .count(),
+        1,
+        "{server_err}"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
 

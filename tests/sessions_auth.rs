@@ -1,5 +1,6 @@
-//! Issue #13 with a session secret: a Join captured and replayed after its session
-//! ended never recreates the session (a fresh Join still works), and SIGTERM of the
+//! Issue #13 with a session secret: a Join captured and replayed (or retransmitted)
+//! after its session ended never recreates the session but gets its Leave again (a
+//! fresh Join still works), and SIGTERM of the
 //! server sends every user an authenticated Shutdown. Real server, hand-made
 //! authenticated clients ([`client::auth_link::AuthLink`]). No timing assertions.
 mod common;
@@ -109,8 +110,13 @@ fn server(out: &std::path::Path, extra: &[&str]) -> (common::Proc, SocketAddr) {
     spawn_server(out, &args)
 }
 
+/// A Join sent again after its session ended, from its own address with its nonce:
+/// a client's retransmission that crossed the Leave, or a captured Join replayed from
+/// a spoofed source (the two are the same bytes). Within the window after the end
+/// (`server::ended`) it gets the session's Leave again, sealed with that slot's keys,
+/// and never a Welcome; a fresh Join (a new nonce) opens a new session.
 #[test]
-fn a_join_replayed_after_its_session_ended_gets_nothing_a_fresh_one_joins() {
+fn a_join_replayed_after_its_session_ended_gets_its_leave_again_a_fresh_one_joins() {
     let out = tmp("auth-replay");
     let (mut srv, addr) = server(&out, &["--join-timeout-ms", "200"]);
     let s = sock();
@@ -127,15 +133,15 @@ fn a_join_replayed_after_its_session_ended_gets_nothing_a_fresh_one_joins() {
         std::thread::sleep(Duration::from_millis(20));
     }
     assert!(json.exists());
-    // The captured Join, replayed from its own address (a spoofed source, within the
-    // cookie's life): no answer at all.
+    // The same Join again, from its own address (within the cookie's life): the Leave
+    // again, which verifies under the ended slot's keys (a fresh seq), no Welcome.
     s.send_to(&join, addr).unwrap();
-    let mut fresh_link = link(1);
-    let answered = recv_auth(&s, &mut fresh_link, 1, welcome);
+    let again = recv_auth(&s, &mut l, 20, leave(LeaveReason::Timeout));
     assert!(
-        answered.is_empty(),
-        "a replayed Join was answered: {answered:?}"
+        again.iter().any(leave(LeaveReason::Timeout)),
+        "not answered with the session's Leave: {again:?}"
     );
+    assert!(!again.iter().any(welcome), "welcomed again: {again:?}");
     // From another address its cookie does not verify: only a Retry comes back.
     let attacker = sock();
     attacker.send_to(&join, addr).unwrap();
@@ -155,7 +161,13 @@ fn a_join_replayed_after_its_session_ended_gets_nothing_a_fresh_one_joins() {
         .unwrap();
     assert!(recv_auth(&s2, &mut l2, 20, welcome).iter().any(welcome));
     let err = stop_server(&mut srv);
-    assert!(err.contains("\"auth: replayed join\": 1"), "{err}");
+    assert!(!err.contains("auth: replayed join"), "{err}");
+    // Session 9 ended once (the first); the fresh Join's session-9.2 was still open.
+    assert!(
+        err.contains("sessions [(9, \"Timeout: session never started"),
+        "{err}"
+    );
+    assert!(out.join("session-9.2").exists());
     assert!(!out.join("session-9.3").exists());
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -2,6 +2,7 @@
 //! peer timeouts, and per-session recordings.
 
 use crate::auth_gate::{Admit, Gate, SlotAuth};
+use crate::ended::{EndedSession, EndedSessions, EndedSlot, JoinIdentity, Retransmitted};
 use crate::session::{Outgoing, Session};
 use crate::verify::{AddressCheck, RETRY_SENT};
 use protocol::{decode, encode_into, Message, Packet, Reject, RejectReason, SessionConfig};
@@ -61,6 +62,9 @@ pub struct ServerStats {
     pub after_end: u64,
     /// Slots moved to a new source address by an authenticated packet (NAT rebinding).
     pub rebinds: u64,
+    /// Joins taken as retransmissions of the Join of a session that had ended
+    /// ([`crate::ended`]): answered with its Leave again or absorbed, no session opened.
+    pub join_retransmissions: u64,
 }
 
 impl ServerStats {
@@ -81,6 +85,8 @@ struct Live {
     auth: [Option<SlotAuth>; 2],
     /// This session's recording directory ([`session_dir`]).
     dir: std::path::PathBuf,
+    /// The identity of the Join each slot was last welcomed with ([`crate::ended`]).
+    joins: [Option<JoinIdentity>; 2],
 }
 
 /// A fresh recording directory for session `sid` under `out`: `session-<sid>`, or,
@@ -106,8 +112,10 @@ struct Server {
     stats: ServerStats,
     out: Vec<Outgoing>,
     rows: Vec<ServerRow>,
-    /// The last [`RECENTLY_ENDED`] session ids that ended.
-    recently_ended: std::collections::VecDeque<u64>,
+    /// The newest sessions that ended: a late datagram for one counts as after its
+    /// end, and a retransmitted Join of one is answered with its Leave again
+    /// ([`crate::ended`]).
+    ended: EndedSessions,
     /// Authenticated mode: the secret's gate.
     gate: Option<Gate>,
     /// Sealed Rejects (authenticated mode), sent after `out`.
@@ -184,9 +192,6 @@ const PLAIN_REJECTS_PER_TICK: u32 = 20;
 /// tag).
 const TRAILER_MAX: usize = protocol::auth::NONCE_LEN + protocol::auth::TAG_LEN;
 
-/// How many ended session ids the server remembers (bounded).
-const RECENTLY_ENDED: usize = 64;
-
 /// What the server loop needs from a transport: addressed datagrams in and out. Raw
 /// UDP is one; QUIC DATAGRAM frames, one connection per peer, are the other
 /// ([`crate::quic`]), so the sans-IO [`Session`] and the authentication gate serve
@@ -222,42 +227,9 @@ pub(crate) async fn serve_on<D: Datagrams>(
     opts: ServerOptions,
     shutdown: impl Future<Output = ()>,
 ) -> std::io::Result<ServerStats> {
-    let mut cfg = protocol::convert::to_loop_config_server(&opts.config)
-        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e.to_string()))?;
-    [cfg.uplink, cfg.downlink] = opts.force_path_ticks;
-    let bad = |e: String| std::io::Error::new(std::io::ErrorKind::InvalidInput, e);
-    cfg.validate().map_err(|e| bad(e.to_string()))?;
-    if cfg.has_force_path_delay() && opts.config.timing != protocol::TimingMode::Lockstep {
-        return Err(bad(
-            "server-side uplink/downlink delay lines are a lockstep experiment; in real              time the network's own delay is the force path (--netem-up/--netem-down)"
-                .into(),
-        ));
-    }
-    let gate = opts.secret.clone().map(Gate::new);
-    if gate.is_none() {
-        tracing::warn!(
-            "NO SESSION SECRET: the server runs UNAUTHENTICATED; anyone who can reach it \
-             can join and inject forces (set --secret, --secret-file or HAPTICNET_SECRET)"
-        );
-    }
+    let mut srv = Server::new(opts)?;
     let t0 = Instant::now();
     let now_ms = || t0.elapsed().as_millis() as u64;
-    let mut srv = Server {
-        opts,
-        cfg,
-        sessions: HashMap::new(),
-        stats: ServerStats::default(),
-        out: Vec::with_capacity(16),
-        rows: Vec::with_capacity(16),
-        recently_ended: std::collections::VecDeque::with_capacity(RECENTLY_ENDED),
-        gate,
-        raw: Vec::new(),
-        plain_reject_budget: PLAIN_REJECTS_PER_TICK,
-        touched: None,
-        spent: SpentJoins::default(),
-        pool: WriterPool::new()?,
-        addresses: AddressCheck::random()?,
-    };
     let mut buf = vec![0u8; 2048];
     let mut tx = vec![0u8; protocol::MAX_PACKET_LEN + TRAILER_MAX];
     let mut timer = tokio::time::interval(Duration::from_millis(50));
@@ -267,11 +239,7 @@ pub(crate) async fn serve_on<D: Datagrams>(
         tokio::select! {
             _ = &mut shutdown => break,
             _ = timer.tick() => {
-                let now = now_ms();
-                srv.plain_reject_budget = PLAIN_REJECTS_PER_TICK;
-                for l in srv.sessions.values_mut() {
-                    l.session.on_timer(now, &mut srv.out);
-                }
+                srv.on_timer(now_ms());
                 sweep_all = true;
             }
             r = socket.recv_dgram(&mut buf) => match r {
@@ -283,36 +251,7 @@ pub(crate) async fn serve_on<D: Datagrams>(
         for (to, bytes) in srv.raw.drain(..) {
             let _ = socket.send_dgram(&bytes, to).await;
         }
-        // Retire ended sessions: close their recordings. A datagram can only have
-        // ended its own session, so the per-datagram cost does not grow with the
-        // number of sessions.
-        let touched = srv.touched.take();
-        let ended: Vec<Live> = if sweep_all {
-            srv.sessions
-                .extract_if(|_, l| l.session.ended().is_some())
-                .map(|(_, l)| l)
-                .collect()
-        } else {
-            touched
-                .filter(|sid| {
-                    srv.sessions
-                        .get(sid)
-                        .is_some_and(|l| l.session.ended().is_some())
-                })
-                .and_then(|sid| srv.sessions.remove(&sid))
-                .into_iter()
-                .collect()
-        };
-        for l in ended {
-            if srv.recently_ended.len() == RECENTLY_ENDED {
-                srv.recently_ended.pop_front();
-            }
-            srv.recently_ended.push_back(l.session.id());
-            for a in l.auth.iter().flatten() {
-                srv.spent.insert((l.session.id(), a.nonce_c));
-            }
-            finish(l, &mut srv.stats, &srv.opts.stability);
-        }
+        srv.retire(sweep_all, now_ms());
     }
     // Tell every user first, while the sessions (and so their keys) still exist: a
     // Shutdown sealed after the sessions were drained would have no key to be sealed
@@ -426,6 +365,143 @@ fn finish(l: Live, stats: &mut ServerStats, stability: &str) {
 }
 
 impl Server {
+    /// A server with no sessions yet, for `opts` (its config is checked here).
+    fn new(opts: ServerOptions) -> std::io::Result<Server> {
+        let mut cfg = protocol::convert::to_loop_config_server(&opts.config)
+            .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e.to_string()))?;
+        [cfg.uplink, cfg.downlink] = opts.force_path_ticks;
+        let bad = |e: String| std::io::Error::new(std::io::ErrorKind::InvalidInput, e);
+        cfg.validate().map_err(|e| bad(e.to_string()))?;
+        if cfg.has_force_path_delay() && opts.config.timing != protocol::TimingMode::Lockstep {
+            return Err(bad(
+                "server-side uplink/downlink delay lines are a lockstep experiment; in real \
+                 time the network's own delay is the force path (--netem-up/--netem-down)"
+                    .into(),
+            ));
+        }
+        let gate = opts.secret.clone().map(Gate::new);
+        if gate.is_none() {
+            tracing::warn!(
+                "NO SESSION SECRET: the server runs UNAUTHENTICATED; anyone who can reach it \
+                 can join and inject forces (set --secret, --secret-file or HAPTICNET_SECRET)"
+            );
+        }
+        Ok(Server {
+            opts,
+            cfg,
+            sessions: HashMap::new(),
+            stats: ServerStats::default(),
+            out: Vec::with_capacity(16),
+            rows: Vec::with_capacity(16),
+            ended: EndedSessions::default(),
+            gate,
+            raw: Vec::new(),
+            plain_reject_budget: PLAIN_REJECTS_PER_TICK,
+            touched: None,
+            spent: SpentJoins::default(),
+            pool: WriterPool::new()?,
+            addresses: AddressCheck::random()?,
+        })
+    }
+
+    /// The 50 ms timer at server time `now`: peer and join timeouts of every session,
+    /// and a fresh budget of unauthenticated Rejects.
+    fn on_timer(&mut self, now: u64) {
+        self.plain_reject_budget = PLAIN_REJECTS_PER_TICK;
+        for l in self.sessions.values_mut() {
+            l.session.on_timer(now, &mut self.out);
+        }
+    }
+
+    /// Retires ended sessions at `now` (after their last packets were sent): closes
+    /// their recordings, spends their Joins' nonces and remembers them
+    /// ([`crate::ended`]). After a datagram only the session it was for is looked at
+    /// (a datagram can only have ended its own session, so the per-datagram cost does
+    /// not grow with the number of sessions); after a timer tick (`sweep_all`), all.
+    fn retire(&mut self, sweep_all: bool, now: u64) {
+        let touched = self.touched.take();
+        let ended: Vec<Live> = if sweep_all {
+            self.sessions
+                .extract_if(|_, l| l.session.ended().is_some())
+                .map(|(_, l)| l)
+                .collect()
+        } else {
+            touched
+                .filter(|sid| {
+                    self.sessions
+                        .get(sid)
+                        .is_some_and(|l| l.session.ended().is_some())
+                })
+                .and_then(|sid| self.sessions.remove(&sid))
+                .into_iter()
+                .collect()
+        };
+        for mut l in ended {
+            let id = l.session.id();
+            for a in l.auth.iter().flatten() {
+                self.spent.insert((id, a.nonce_c));
+            }
+            let slots = [protocol::Slot::One, protocol::Slot::Two].map(|s| {
+                let i = s.index();
+                Some(EndedSlot {
+                    addr: l.session.peer(s)?,
+                    join: l.joins[i]?,
+                    leave: l.session.leave_sent(s).cloned(),
+                    auth: l.auth[i].take(),
+                })
+            });
+            self.ended.push(EndedSession {
+                id,
+                ended_ms: now,
+                seq: l.session.last_seq(),
+                slots,
+            });
+            finish(l, &mut self.stats, &self.opts.stability);
+        }
+    }
+
+    /// Answers a Join that is a retransmission of the Join of a session that ended
+    /// (the rule in [`crate::ended`]): with that session's Leave again, or nothing.
+    /// False when the Join is not one (it is a new Join).
+    fn answer_retransmission(
+        &mut self,
+        sid: u64,
+        from: SocketAddr,
+        id: &JoinIdentity,
+        now: u64,
+    ) -> bool {
+        let Some(r) = self.ended.retransmission(sid, from, id, now) else {
+            return false;
+        };
+        self.stats.join_retransmissions += 1;
+        self.stats.after_end += 1;
+        let Retransmitted::Answer { leave, auth } = r else {
+            return true;
+        };
+        let mut buf = vec![0u8; protocol::MAX_PACKET_LEN + TRAILER_MAX];
+        let Ok(len) = encode_into(&leave, &mut buf) else {
+            return true;
+        };
+        let len = match (&self.gate, auth) {
+            (Some(_), Some(a)) => a.seal_down(&mut buf, len),
+            (Some(_), None) => None,
+            // Unauthenticated: out of the same budget as Rejects (no reflection).
+            (None, _) if self.plain_reject_budget == 0 => {
+                self.stats.reject(REJECT_NOT_SENT);
+                None
+            }
+            (None, _) => {
+                self.plain_reject_budget -= 1;
+                Some(len)
+            }
+        };
+        if let Some(len) = len {
+            buf.truncate(len);
+            self.raw.push((from, buf));
+        }
+        true
+    }
+
     /// Answers `from` with a Reject and counts it. In authenticated mode the Reject
     /// is sealed with the handshake key bound to `nonce_c` (the nonce of the verified Join it answers),
     /// or sent unauthenticated, within a small budget, when there is none.
@@ -604,11 +680,12 @@ impl Server {
                 self.refuse_bound(from, sid, r.reject_reason(), text, nonce_c);
                 return;
             }
-            self.join(sid, j, from, now, nonce_c);
+            let id = JoinIdentity::of(&pkt.header, j, nonce_c);
+            self.join(sid, j, from, now, nonce_c, id);
             return;
         }
         let Some(l) = self.sessions.get_mut(&sid) else {
-            if self.recently_ended.contains(&sid) {
+            if self.ended.contains(sid) {
                 self.stats.after_end += 1;
             } else {
                 self.stats.reject("unknown session");
@@ -675,7 +752,8 @@ impl Server {
         }
     }
 
-    /// `nonce_c`: the client nonce of a verified Join (authenticated mode).
+    /// `nonce_c`: the client nonce of a verified Join (authenticated mode); `id` the
+    /// Join's identity ([`crate::ended`]).
     fn join(
         &mut self,
         sid: u64,
@@ -683,7 +761,13 @@ impl Server {
         from: SocketAddr,
         now: u64,
         nonce_c: Option<protocol::auth::Nonce>,
+        id: JoinIdentity,
     ) {
+        // A Join in flight when its session ended is answered with that session's
+        // Leave, before it can open a second session under the same id.
+        if self.answer_retransmission(sid, from, &id, now) {
+            return;
+        }
         // Refuse before creating anything: a bad join leaves no session or file behind.
         if nonce_c.is_some_and(|n| self.spent.contains(&(sid, n))) {
             self.stats.reject(REPLAYED_JOIN);
@@ -747,6 +831,7 @@ impl Server {
                     rec,
                     auth: [None, None],
                     dir,
+                    joins: [None, None],
                 },
             );
             tracing::info!("session {sid} created");
@@ -760,6 +845,7 @@ impl Server {
             .on_join(from, j.requested_slot, now, wall_clock_us(), &mut self.out)
         {
             Ok(s) => {
+                l.joins[s.index()] = Some(id);
                 if let (Some(gate), Some(nc)) = (&self.gate, nonce_c) {
                     // A repeated Join (same nonce) keeps its keys; a new nonce re-keys.
                     let a = &mut l.auth[s.index()];
@@ -799,6 +885,10 @@ fn reject_name(r: RejectReason) -> &'static str {
         RejectReason::DeviceLimit => "reject: device limit",
     }
 }
+
+#[cfg(test)]
+#[path = "net_join_tests.rs"]
+mod join_tests;
 
 #[cfg(test)]
 mod tests {

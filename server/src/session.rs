@@ -182,6 +182,10 @@ pub struct Session {
     fade: [ForceWatchdog; 2],
     /// Lockstep force-path delay lines (`cfg.uplink`, `cfg.downlink`; issue #14).
     lines: crate::force_path::ForcePathLines,
+    /// The last Leave sent to each user (as sent: header included), so that the
+    /// server can answer a retransmitted Join of an ended session with it again
+    /// (`crate::ended`).
+    leaves: [Option<Packet>; 2],
 }
 
 impl Session {
@@ -216,6 +220,7 @@ impl Session {
             fade: [ForceWatchdog::new(wd), ForceWatchdog::new(wd)],
             lines: crate::force_path::ForcePathLines::new(&cfg),
             cfg,
+            leaves: [None, None],
         }
     }
 
@@ -373,11 +378,23 @@ impl Session {
     fn send(&mut self, out: &mut Vec<Outgoing>, slot: usize, tick: u64, m: Message) {
         if let Some(to) = self.peers[slot] {
             let header = self.header(tick);
-            out.push(Outgoing {
-                to,
-                packet: Packet::new(header, m),
-            });
+            let packet = Packet::new(header, m);
+            if matches!(packet.message, Message::Leave(_)) {
+                self.leaves[slot] = Some(packet.clone());
+            }
+            out.push(Outgoing { to, packet });
         }
+    }
+
+    /// The last Leave this session sent to `slot`, as sent (`None`: it sent none, e.g.
+    /// the user left by itself or finished Done).
+    pub fn leave_sent(&self, slot: Slot) -> Option<&Packet> {
+        self.leaves[slot.index()].as_ref()
+    }
+
+    /// The `seq` of the last packet this session sent (0: none yet).
+    pub fn last_seq(&self) -> u64 {
+        self.seq
     }
 
     /// Handles a join from `from`. A repeated join from the bound address is answered
