@@ -478,6 +478,14 @@ impl Server {
         let Retransmitted::Answer { leave, auth } = r else {
             return true;
         };
+        // Out of the same budget as unverified Rejects, also with a secret: the same
+        // bytes may be a captured Join replayed from the client's address, and the
+        // server must not answer a flood of them one for one.
+        if self.plain_reject_budget == 0 {
+            self.stats.reject(REJECT_NOT_SENT);
+            return true;
+        }
+        self.plain_reject_budget -= 1;
         let mut buf = vec![0u8; protocol::MAX_PACKET_LEN + TRAILER_MAX];
         let Ok(len) = encode_into(&leave, &mut buf) else {
             return true;
@@ -485,15 +493,7 @@ impl Server {
         let len = match (&self.gate, auth) {
             (Some(_), Some(a)) => a.seal_down(&mut buf, len),
             (Some(_), None) => None,
-            // Unauthenticated: out of the same budget as Rejects (no reflection).
-            (None, _) if self.plain_reject_budget == 0 => {
-                self.stats.reject(REJECT_NOT_SENT);
-                None
-            }
-            (None, _) => {
-                self.plain_reject_budget -= 1;
-                Some(len)
-            }
+            (None, _) => Some(len),
         };
         if let Some(len) = len {
             buf.truncate(len);

@@ -4,7 +4,7 @@
 //! is answered with that Leave again and opens no second session; a new Join from the
 //! same client still opens one (`crate::ended`).
 
-use super::{Server, ServerOptions, REPLAYED_JOIN};
+use super::{Server, ServerOptions, REJECT_NOT_SENT, REPLAYED_JOIN};
 use crate::ended::JOIN_LINGER_MS;
 use protocol::auth::{Nonce, Secret};
 use protocol::cookie::{join_token, Cookie};
@@ -286,5 +286,34 @@ fn with_a_secret_the_same_nonce_gets_the_sealed_leave_and_a_new_nonce_a_session(
     assert!(sent_to(&mut srv, a).0.iter().any(is_welcome));
     assert_eq!(srv.sessions.len(), 1);
     assert!(out.join("session-1.2").exists());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn a_flood_of_retransmitted_joins_is_answered_within_the_reject_budget_only() {
+    let out = scratch("budget");
+    let mut srv = Server::new(options(&out, true)).unwrap();
+    let a = addr(5004);
+    let n: Nonce = [3; 16];
+    let c = cookie(&mut srv, a, &join(SlotRequest::One, Some(n), None), 0);
+    let j = join(SlotRequest::One, Some(n), Some(&c));
+    deliver(&mut srv, &j, a, 0);
+    let end = JOIN_TIMEOUT_MS + 1;
+    expire(&mut srv, end);
+    sent_to(&mut srv, a);
+    // 25 copies within one timer period: 20 answers (the budget), 5 counted unsent.
+    for _ in 0..25 {
+        deliver(&mut srv, &j, a, end + 1);
+    }
+    let (got, _) = sent_to(&mut srv, a);
+    assert_eq!(got.len(), 20, "{got:?}");
+    assert!(got.iter().all(is_leave));
+    assert_eq!(srv.stats.rejected.get(REJECT_NOT_SENT), Some(&5));
+    assert!(srv.sessions.is_empty());
+    // The next timer tick refills the budget: a client's next retransmission is
+    // answered again.
+    srv.on_timer(end + 50);
+    deliver(&mut srv, &j, a, end + 50);
+    assert!(matches!(sent_to(&mut srv, a).0.as_slice(), [p] if is_leave(p)));
     let _ = std::fs::remove_dir_all(&out);
 }
