@@ -891,6 +891,10 @@ fn reject_name(r: RejectReason) -> &'static str {
 mod join_tests;
 
 #[cfg(test)]
+#[path = "net_hostile_tests.rs"]
+mod hostile_tests;
+
+#[cfg(test)]
 mod tests {
     use super::{session_dir, SpentJoins, SPENT_JOINS};
 
