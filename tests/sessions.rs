@@ -150,7 +150,8 @@ fn a_hundred_half_open_sessions_cost_no_threads_and_under_a_mib_each() {
 
 /// A session whose partner never comes expires after --join-timeout-ms: before
 /// that, slot 1 is taken (refused); after it, user 1 is told (Leave Timeout), the
-/// session's `session.json` says why, and a new user 1 gets the slot.
+/// session's `session.json` says why, user 1's Join sent again gets that Leave again
+/// (no second session), and a new user 1 gets the slot.
 #[test]
 fn a_session_that_never_starts_expires_and_frees_its_slot() {
     let out = tmp("sessions-expire");
@@ -186,7 +187,21 @@ fn a_session_that_never_starts_expires_and_frees_its_slot() {
     let text = std::fs::read_to_string(&json).unwrap();
     assert!(text.contains("\"end_reason\": \"Timeout\""), "{text}");
     assert!(text.contains("never started"), "{text}");
-    // After the expiry the slot is free again.
+    // User 1's Join once more, as a retransmission that crossed the Leave: answered
+    // with the Leave again, not with a Welcome into a second session 5.
+    a.send_to(&join_bytes(5, SlotRequest::One, &ca), addr)
+        .unwrap();
+    let again = recv_until(&a, |p| matches!(p.message, Message::Leave(_)));
+    assert!(
+        again.iter().any(|p| matches!(
+            &p.message,
+            Message::Leave(l) if l.reason == protocol::LeaveReason::Timeout
+        )),
+        "the retransmitted Join was not answered with the Leave: {again:?}"
+    );
+    assert!(!again.iter().any(is_welcome), "{again:?}");
+    assert!(!out.join("session-5.2").exists(), "a second session 5");
+    // After the expiry the slot is free again (for another client).
     b.send_to(&join_bytes(5, SlotRequest::One, &cb), addr)
         .unwrap();
     assert!(
