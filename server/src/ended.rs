@@ -6,7 +6,7 @@
 //! server's Leave reached it are still in flight when the session ends (its join
 //! timeout, a peer timeout, a user's Quit). Such a Join must not open a second
 //! session under the same id, which nobody waits in and which expires on its own.
-//! The rule (TCP's TIME_WAIT, RFC 9293 §3.6.1, applied to this handshake): for
+//! The rule (TCP's TIME-WAIT state, RFC 9293, applied to this handshake): for
 //! [`JOIN_LINGER_MS`] after a session ended, a Join for that session id from the
 //! address a slot was bound to, carrying the same [`JoinIdentity`] as the Join that
 //! slot was welcomed with, is a retransmission of that Join:
@@ -37,14 +37,16 @@ use std::collections::VecDeque;
 use std::net::SocketAddr;
 
 /// How long after a session ended (ms) a Join can still be a retransmission of one of
-/// its Joins. A client stops sending Joins one down-path delay after the end (when the
-/// Leave arrives), so its last Join arrives one round trip after the end; 5 s is more
-/// than twice the round trip of any path the experiments configure (netem delays of at
-/// most 1 s each way), and short enough that a client restarted on the same address
-/// (unauthenticated mode, see the module docs) waits only seconds. TCP keeps its
-/// TIME_WAIT for 2 MSL (RFC 9293 §3.4.2: MSL 2 min; Linux uses 60 s): this protocol
-/// has no segments that live minutes, and a UDP Join is not delayed by retransmission
-/// queues.
+/// its Joins. A client stops sending Joins when the Leave reaches it, so its last Join
+/// arrives about one round trip after the end. 5 s is more than twice the round trip
+/// of the longest path `hapticnet run` accepts on the default 1 ms period (it refuses
+/// a netem delay beyond 1000 ticks, 1 s, each way; the tests use at most 20 ms), and
+/// short enough that a client restarted on the same address (unauthenticated mode,
+/// see the module docs) waits only seconds. On a path with a round trip beyond 5 s a
+/// Join could still cross the end and open a second session, which then expires by
+/// its own join timeout. TCP keeps its TIME-WAIT for 2 MSL (RFC 9293: MSL 2 min;
+/// Linux waits 60 s in all) because its segments can be delayed in retransmission
+/// queues for minutes; a UDP Join is not.
 pub const JOIN_LINGER_MS: u64 = 5_000;
 
 /// How many ended sessions the server remembers (for the rule above, and to count a
