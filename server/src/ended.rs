@@ -45,8 +45,8 @@ use std::net::SocketAddr;
 /// see the module docs) waits only seconds. On a path with a round trip beyond 5 s a
 /// Join could still cross the end and open a second session, which then expires by
 /// its own join timeout. TCP keeps its TIME-WAIT for 2 MSL (RFC 9293: MSL 2 min;
-/// Linux waits 60 s in all) because its segments can be delayed in retransmission
-/// queues for minutes; a UDP Join is not.
+/// Linux waits 60 s in all), sized for segments the network may hold for minutes;
+/// here a few round trips cover the Joins in flight.
 pub const JOIN_LINGER_MS: u64 = 5_000;
 
 /// How many ended sessions the server remembers (for the rule above, and to count a
