@@ -16,7 +16,13 @@
 //!   was lost learns the end from the next Join it sends;
 //! * when the session sent that slot no Leave (the user left or finished by itself),
 //!   it is absorbed without an answer (counted as after its session ended);
-//! * it never creates a session, keys or a recording.
+//! * it never creates a session, keys or a recording;
+//! * the answers come out of the budget of unverified Rejects (20 per 50 ms, in
+//!   `crate::net`), with or without a secret: the same bytes may be a captured Join
+//!   replayed from the client's address.
+//!
+//! (A client that never received any Welcome ignores such a Leave, since it was never
+//! in the session; it is welcomed into a new one after the window.)
 //!
 //! A Join that is not a retransmission still opens a session: a new client nonce
 //! (authenticated), other contents or another address (unauthenticated), or any Join
