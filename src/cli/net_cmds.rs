@@ -178,8 +178,14 @@ pub fn server(a: &ServerArgs) -> Result<std::process::ExitCode> {
             }
         };
         eprintln!(
-            "server: {} datagrams, rejected {:?}, {} after their session ended, {} rebinds, sessions {:?}",
-            stats.received, stats.rejected, stats.after_end, stats.rebinds, stats.sessions_ended
+            "server: {} datagrams, rejected {:?}, {} after their session ended ({} of them \
+             retransmitted Joins), {} rebinds, sessions {:?}",
+            stats.received,
+            stats.rejected,
+            stats.after_end,
+            stats.join_retransmissions,
+            stats.rebinds,
+            stats.sessions_ended
         );
         Ok::<_, anyhow::Error>(())
     })?;
