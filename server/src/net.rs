@@ -357,8 +357,14 @@ fn finish(l: Live, stats: &mut ServerStats, stability: &str) {
             "downlink_ticks": l.session.force_path_ticks().1,
         },
     });
+    // Written whole, then renamed into place: `session.json` is the sign that the
+    // session's recording is finished (`run --server-out` and the tests wait for it),
+    // so it must never be seen half written.
     let path = l.dir.join("session.json");
-    if let Err(e) = std::fs::write(&path, format!("{summary:#}\n")) {
+    let part = l.dir.join("session.json.part");
+    if let Err(e) =
+        std::fs::write(&part, format!("{summary:#}\n")).and_then(|()| std::fs::rename(&part, &path))
+    {
         tracing::error!("write {}: {e}", path.display());
     }
     stats.sessions_ended.push((id, why));
