@@ -48,6 +48,56 @@ fn a_device_weaker_than_the_coupling_is_refused_and_the_default_device_is_not() 
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// The wave scheme's sender-end force is a damper b on the device alone, so a wave
+/// session's b (here the default, the coupling's be = 33 N·s/m) is held against the
+/// device's stable one-port damping. The PHANToM model servoed at 200 Hz takes
+/// Ke = 1300 N/m (its stiffness limit is ~8400 N/m) but damps stably only up to
+/// ~21 N·s/m: refused, naming the wave impedance. At 500 Hz (~46 N·s/m) it is taken,
+/// and the session runs.
+#[test]
+fn a_wave_impedance_above_the_devices_damping_is_refused() {
+    let out = tmp("device-caps-wave");
+    let (mut server, addr) = spawn_server(
+        &out.join("server"),
+        &[
+            "--mode",
+            "lockstep",
+            "--duration",
+            "0.2",
+            "--scheme",
+            "wave",
+        ],
+    );
+    let mut weak = spawn_client(
+        &addr,
+        &out.join("weak"),
+        &[
+            "--user",
+            "1",
+            "--device",
+            "phantom@200",
+            "--join-timeout",
+            "3",
+        ],
+    );
+    let (code, err) = finish_client(&mut weak);
+    assert_eq!(code, Some(client::exit::REFUSED.into()), "{err}");
+    assert!(err.contains("DeviceLimit"), "{err}");
+    assert!(err.contains("wave impedance b = 33"), "{err}");
+    let mut c1 = spawn_client(
+        &addr,
+        &out.join("u1"),
+        &["--user", "1", "--device", "phantom@500"],
+    );
+    let mut c2 = spawn_client(&addr, &out.join("u2"), &["--user", "2"]);
+    let (code1, err1) = finish_client(&mut c1);
+    let (code2, err2) = finish_client(&mut c2);
+    stop_server(&mut server);
+    assert_eq!(code1, Some(0), "{err1}");
+    assert_eq!(code2, Some(0), "{err2}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn allow_unstable_hosts_the_coupling_for_the_weak_device() {
     let out = tmp("device-caps-allowed");

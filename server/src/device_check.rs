@@ -10,7 +10,15 @@
 //! wall's damping bound is far below what the two-user loop is stable with (the
 //! thesis's be = 17 N·s/m at 100 Hz against the PHANToM model's 14.8 N·s/m wall
 //! limit there), so the loop's own prediction (`predict`, the server's stability
-//! guard) is the judge of damping, not this check.
+//! guard) is the judge of the coupling's damping, not this check.
+//!
+//! The wave scheme's impedance b is different: the channel's sender-end force
+//! `b·X_j − √(2b)·v_j` is, at low frequency, a damper acting on the device alone
+//! (`docs/schemes.md`, "Choosing b"), so a b above the device's largest stable
+//! one-port damping is refused like a Ke above its stiffness. For the thesis x plant
+//! at 1 kHz that limit is about 89 N·s/m (`1 + a > b·g` for the ZOH-sampled
+//! `22.53/(s + 303)`); the wave loop itself is unstable from b ≈ 50, which the
+//! stability guard refuses first.
 
 use protocol::{DeviceCaps, SlotRequest};
 use sim::netloop::LoopConfig;
@@ -32,12 +40,21 @@ pub fn device_refusal(
         SlotRequest::Two => cfg.couplings[1].ke,
         SlotRequest::Any => cfg.couplings[0].ke.max(cfg.couplings[1].ke),
     };
-    (ke > caps.max_stiffness_n_per_m).then(|| {
-        format!(
+    if ke > caps.max_stiffness_n_per_m {
+        return Some(format!(
             "the session's coupling Ke = {ke} N/m is stiffer than the device's stable maximum {:.1} N/m at its {} Hz (start the server with --allow-unstable to host it anyway)",
             caps.max_stiffness_n_per_m, caps.nominal_rate_hz
-        )
-    })
+        ));
+    }
+    match cfg.scheme {
+        sim::netloop::scheme::Scheme::Wave { b_ns_per_m } if b_ns_per_m > caps.max_damping_n_s_per_m => {
+            Some(format!(
+                "the session's wave impedance b = {b_ns_per_m} N·s/m, a damper on the device, is above the device's stable maximum damping {:.1} N·s/m at its {} Hz (start the server with --allow-unstable to host it anyway)",
+                caps.max_damping_n_s_per_m, caps.nominal_rate_hz
+            ))
+        }
+        _ => None,
+    }
 }
 
 #[cfg(test)]
@@ -84,6 +101,41 @@ mod tests {
         // At the limit is within it.
         assert_eq!(
             device_refusal(&cfg, SlotRequest::Any, &caps(2000.0), false),
+            None
+        );
+    }
+
+    #[test]
+    fn a_wave_impedance_above_the_devices_damping_is_refused_unless_allowed() {
+        let mut cfg = LoopConfig::symmetric(
+            sim::plant::PlantSpec::parse("thesis-x").unwrap(),
+            1e-3,
+            1,
+            1300.0,
+            33.0,
+            10.0,
+            0.0,
+            1.0,
+        );
+        let wave = |b: f64| sim::netloop::scheme::Scheme::Wave { b_ns_per_m: b };
+        // caps(): 10 N·s/m of damping, stiffness ample.
+        cfg.scheme = wave(33.0);
+        let why = device_refusal(&cfg, SlotRequest::One, &caps(1e4), false).unwrap();
+        assert!(why.contains("b = 33") && why.contains("10.0"), "{why}");
+        assert_eq!(
+            device_refusal(&cfg, SlotRequest::One, &caps(1e4), true),
+            None
+        );
+        // Within (and at) the device's damping: taken.
+        cfg.scheme = wave(10.0);
+        assert_eq!(
+            device_refusal(&cfg, SlotRequest::Any, &caps(1e4), false),
+            None
+        );
+        // Raw and TDPA put no damper of their own on the device: the same be is taken.
+        cfg.scheme = sim::netloop::scheme::Scheme::Raw;
+        assert_eq!(
+            device_refusal(&cfg, SlotRequest::Any, &caps(1e4), false),
             None
         );
     }
