@@ -12,7 +12,10 @@ use sim::netloop::record::{FLAG_PLAYOUT_LATE, FLAG_SKIPPED, FLAG_WAVE_ZERO};
 /// predicts at the buffer's delay D = 4 whatever the netem force path, and the
 /// prediction (stable) and the observed class (converging) agree. In the recording
 /// every tick that applied zero waves had missed the buffer, and the ticks whose
-/// waves were applied used strictly newer samples each time. Completeness is not
+/// waves were applied used strictly newer samples each time. The wave drift
+/// correction acted, and the position drift it leaves at the end is under 1 % of
+/// what the replay of the same schedule with the correction off leaves (measured:
+/// 8e-10 m against 0.48 mm; the negative is that replay). Completeness is not
 /// asserted (when this test was written a last uplink reordered behind its Leave could
 /// leave `server.csv` a tick short; the server now runs those ticks,
 /// `server/tests/session_ticks.rs`).
@@ -73,5 +76,63 @@ fn a_realtime_wave_run_behind_a_playout_buffer_through_netem_jitter_replays_and_
         }
     }
     assert!(zeroed_total > 0, "no sample missed the buffer: {text}");
+    // The drift correction acted (the replay that held reproduced its δ), and the
+    // position drift it leaves is a fraction of what the same schedule leaves with
+    // the correction off (replayed from the recording).
+    let du = column(&dir.join("user1.csv"), "wave_du_x");
+    let dv = column(&dir.join("user2.csv"), "wave_dv_x");
+    assert!(
+        du.iter().chain(&dv).any(|d| *d != 0.0),
+        "no correction applied: {text}"
+    );
+    let (on, off) = drift_with_and_without_correction(&dir);
+    for u in 0..2 {
+        assert!(
+            on[u].abs() <= 0.01 * off[u].abs() + 1e-7,
+            "user {}: drift {} m corrected, {} m without: {text}",
+            u + 1,
+            on[u],
+            off[u]
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The position drift at the end of the recorded run in `dir` (per user, m, at the
+/// playout delay), and that of the replay of its schedule with the drift correction
+/// off.
+fn drift_with_and_without_correction(dir: &std::path::Path) -> ([f64; 2], [f64; 2]) {
+    use sim::netloop::record::{ServerRow, UserRow};
+    use sim::netloop::replay::{replay_corrected, Schedule};
+    use sim::netloop::scheme::wave::position_drift_m;
+    use sim::netloop::scheme::wave_drift::WaveCorrection;
+    let man: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let cfg: sim::netloop::LoopConfig = serde_json::from_value(man["config"].clone()).unwrap();
+    let wd = serde_json::from_value(man["watchdog"].clone()).ok();
+    let shaping = serde_json::from_value(man["device_shaping"].clone()).ok();
+    let u1: Vec<UserRow> = recorder::read_rows(&dir.join("user1.csv"), cfg.axes).unwrap();
+    let u2: Vec<UserRow> = recorder::read_rows(&dir.join("user2.csv"), cfg.axes).unwrap();
+    let sv: Vec<ServerRow> = recorder::read_rows(&dir.join("server.csv"), cfg.axes).unwrap();
+    let n = u1.len().min(u2.len()).min(sv.len());
+    let mut sched = Schedule::from_rows(&u1[..n], &u2[..n], &sv[..n]);
+    for s in &mut sched.server {
+        for t in [&mut s.x1_tick, &mut s.x2_tick] {
+            if t.is_some_and(|t| t >= n as u64) {
+                *t = None;
+            }
+        }
+    }
+    let off = replay_corrected(&cfg, &sched, wd, shaping, WaveCorrection::Off).unwrap();
+    let d = cfg.effective_delays();
+    let end = |a: &[UserRow], b: &[UserRow], d: usize| {
+        *position_drift_m(cfg.period_s, a, b, d, 0).last().unwrap()
+    };
+    (
+        [end(&u1[..n], &u2[..n], d[0]), end(&u2[..n], &u1[..n], d[1])],
+        [
+            end(&off.user1, &off.user2, d[0]),
+            end(&off.user2, &off.user1, d[1]),
+        ],
+    )
 }

@@ -121,6 +121,8 @@ pub(crate) fn check_config(c: &SessionConfig) -> Result<(), Invalid> {
 fn scheme_data(d: &crate::message::SchemeData, field: &'static str) -> Result<(), Invalid> {
     finite3(&d.wave_u, field)?;
     finite3(&d.wave_v, field)?;
+    finite3(&d.wave_u_int, field)?;
+    finite3(&d.wave_v_int, field)?;
     finite(d.e_in_j, field)
 }
 
@@ -525,6 +527,25 @@ mod tests {
         assert_eq!(decode(&b), Err(DecodeError::InvalidSender(3)));
     }
 
+    /// A version-3 peer (no wave integrals in SchemeData, shorter Uplink and
+    /// Downlink) is refused at the header with a version mismatch, like any other
+    /// version, before its lengths are looked at; the same bytes at version 4 decode.
+    #[test]
+    fn a_version_3_packet_is_refused_at_the_header() {
+        assert_eq!(PROTOCOL_VERSION, 4);
+        let good = encode(&uplink()).unwrap();
+        assert!(decode(&good).is_ok());
+        let mut b = good.clone();
+        b[4..6].copy_from_slice(&3u16.to_le_bytes());
+        let want = Err(DecodeError::UnsupportedVersion {
+            got: 3,
+            supported: 4,
+        });
+        assert_eq!(decode(&b), want);
+        // A version-3 Uplink was 48 bytes shorter (two 3-axis f64 fields fewer).
+        assert_eq!(decode(&b[..UPLINK_LEN - 48]), want);
+    }
+
     #[test]
     fn rejects_wrong_length() {
         let good = encode(&uplink()).unwrap();
@@ -563,6 +584,15 @@ mod tests {
         assert_eq!(
             encode(&p),
             Err(EncodeError::NonFinite { field: "uplink.y" })
+        );
+        // The wave integrals (SchemeData bytes 48..96, the Uplink's 136..184).
+        let mut b = encode(&uplink()).unwrap();
+        b[160..168].copy_from_slice(&f64::NAN.to_le_bytes());
+        assert_eq!(
+            decode(&b),
+            Err(DecodeError::NonFinite {
+                field: "uplink.scheme"
+            })
         );
     }
 

@@ -69,7 +69,7 @@ pub const MAGIC: [u8; 4] = *b"HNET";
 
 /// The protocol version this crate speaks (header bytes 4–5). Bytes 0–5 (magic and
 /// version) keep their meaning in every version, so a peer can always tell.
-pub const PROTOCOL_VERSION: u16 = 3;
+pub const PROTOCOL_VERSION: u16 = 4;
 
 /// Cap on every length-prefixed field (strings and the join token), bytes.
 pub const MAX_FIELD_BYTES: usize = 256;
@@ -100,8 +100,9 @@ pub const CONFIG_FIXED_LEN: usize =
 /// Encoded [`SchemeSpec`]: kind u8, param f64.
 pub const SCHEME_LEN: usize = 1 + 8;
 
-/// Encoded [`SchemeData`]: 2 × 3 × f64 waves + f64 `E_in`.
-pub const SCHEME_DATA_LEN: usize = 24 + 24 + 8;
+/// Encoded [`SchemeData`]: 2 × 3 × f64 waves + 2 × 3 × f64 wave integrals + f64
+/// `E_in`.
+pub const SCHEME_DATA_LEN: usize = 24 + 24 + 24 + 24 + 8;
 
 /// Encoded [`JitterSpec`]: kind u8, σ f64, max u32, seed u64, playout u32.
 pub const JITTER_LEN: usize = 1 + 8 + 4 + 8 + 4;

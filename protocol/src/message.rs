@@ -346,15 +346,22 @@ impl SchemeSpec {
     };
 }
 
-/// What the cross-path scheme sends with a velocity sample (all 0 for raw), 56 bytes:
-/// the Uplink carries the sender's, the Downlink relays the other user's of the same
-/// tick as `xj`.
+/// What the cross-path scheme sends with a velocity sample (all 0 for raw), 104
+/// bytes: the Uplink carries the sender's, the Downlink relays the other user's of
+/// the same tick as `xj`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, SchemaWrite, SchemaRead)]
 pub struct SchemeData {
     /// Wave: the forward wave `u` of the channel this user sends on, √W per axis.
     pub wave_u: [f64; 3],
     /// Wave: the return wave `v` of the channel this user receives on, √W per axis.
     pub wave_v: [f64; 3],
+    /// Wave: the sender's running integral `U = T·Σ u` of the forward waves it sent,
+    /// through this sample, √W·s per axis (the receiver's drift correction,
+    /// `sim::netloop::scheme::wave_drift`; new in version 4).
+    pub wave_u_int: [f64; 3],
+    /// Wave: the sender's running integral `V = T·Σ v` of the return waves it sent,
+    /// √W·s per axis (new in version 4).
+    pub wave_v_int: [f64; 3],
     /// TDPA: the sender's `E_in` through its previous tick, J.
     pub e_in_j: f64,
 }

@@ -8,6 +8,7 @@ use sim::check::{classify, CheckStatus, ClassifyInput, Completeness, ServerEnd};
 use sim::netloop::record::{
     AxisSet, RecordRow, ServerRow, UserRow, FLAG_CLAMPED, FLAG_SAFETY_STOP,
 };
+use sim::netloop::scheme::wave_drift::WaveCorrection;
 use sim::netloop::LoopConfig;
 use sim::plant::Axis;
 use sim::predict::predict;
@@ -351,6 +352,17 @@ fn read_or_reason<T: RecordRow>(
     }
 }
 
+/// Whether `user1.csv`'s header has the wave drift correction's columns
+/// (`wave_du_*`); recordings made before the correction existed do not.
+fn wave_correction_recorded(files: &RunFiles) -> bool {
+    use std::io::BufRead;
+    std::fs::File::open(files.path("user1.csv"))
+        .ok()
+        .and_then(|f| std::io::BufReader::new(f).lines().next())
+        .and_then(|l| l.ok())
+        .is_some_and(|h| h.split(',').any(|c| c.starts_with("wave_du_")))
+}
+
 /// The server's `session.json` in the run directory: its end reason and text.
 fn server_end(files: &RunFiles, problems: &mut Vec<String>) -> Option<ServerEnd> {
     let text = std::fs::read_to_string(files.path("session.json")).ok()?;
@@ -420,7 +432,16 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
     let wd = serde_json::from_value(man["watchdog"].clone()).ok();
     // Runs whose devices shaped the force (--impulse-limit, --enable-ramp-ms) say so.
     let shaping = serde_json::from_value(man["device_shaping"].clone()).ok();
-    let replay = sim::check::check_replay_shaped(&cfg, wd, shaping, &u1, &u2, &sv, tolerance)?;
+    // A wave run recorded before the drift correction existed has no `wave_du`
+    // columns: its clients did not correct, so it replays without the correction.
+    let correction = if wave_correction_recorded(files) {
+        WaveCorrection::Capped
+    } else {
+        WaveCorrection::Off
+    };
+    let replay = sim::check::check_replay_corrected(
+        &cfg, wd, shaping, correction, &u1, &u2, &sv, tolerance,
+    )?;
     // With a playout buffer the loop runs at the playout delay D (exactly, when
     // d + Jmax <= D); with hold-last under jitter the nominal d is only a heuristic.
     let pcfg = cfg.prediction_config();
@@ -625,6 +646,9 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
     }
     if let Some(n) = tdpa_notes.first() {
         pred_lines.push(n.clone());
+    }
+    if let Some(l) = super::wave_drift_line::line(&cfg, wd, shaping, &u1, &u2, &sv) {
+        obs_lines.push(l);
     }
     let deadline_misses = vec![
         DeadlineMisses::of(1, &u1, cfg.period_s),

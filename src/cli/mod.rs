@@ -32,6 +32,7 @@ pub mod secret;
 pub mod session_args;
 pub mod simulate;
 pub mod sweep;
+pub mod wave_drift_line;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};

@@ -4,7 +4,8 @@
 use super::*;
 use protocol::SchemeData;
 use sim::netloop::scheme::tdpa::{tdpa_commit, tdpa_control, TdpaCommand, TdpaPort};
-use sim::netloop::scheme::wave::{wave_return, wave_send, WaveIntake};
+use sim::netloop::scheme::wave::{wave_return, wave_send};
+use sim::netloop::scheme::wave_drift::{WaveEnd, WaveIntegrals, WaveSample};
 use sim::netloop::scheme::Scheme;
 
 /// What the network task hands the tick loop.
@@ -95,8 +96,12 @@ pub(super) fn run_loop(
         Scheme::Tdpa { .. } => cfg.scheme.tdpa_params().map(|p| (TdpaPort::default(), p)),
         _ => None,
     };
-    // The wave scheme takes each sample's waves at most once (zero otherwise).
-    let mut wave_intake = WaveIntake::default();
+    // The wave scheme takes each sample's waves at most once (zero otherwise) and
+    // corrects the drift that misses leave (`sim::netloop::scheme::wave_drift`); it
+    // sends the running integrals of its own waves with them.
+    let mut wave_end = WaveEnd::default();
+    let mut wave_ints = WaveIntegrals::default();
+    let mut wave_drift = ([0.0; 3], [0.0; 3]);
     let mut guard = crate::core::safety::SafetyMonitor::new(SAFETY_CLAMP_TICKS, p.po_threshold_j);
     // The delay this user runs at (the playout delay behind a buffer): a sample of
     // another age is flagged as held.
@@ -207,10 +212,18 @@ pub(super) fn run_loop(
         // offline loop and the replay run): the waves and E_in go up with X.
         let (o, y, up_scheme, reflected) = match cfg.scheme {
             Scheme::Wave { b_ns_per_m: b } => {
-                let (wu, wv, zeroed) = wave_intake.take(used_xj_tick, sj.wave_u, sj.wave_v);
-                if zeroed {
+                let arrived = WaveSample {
+                    u: sj.wave_u,
+                    v: sj.wave_v,
+                    u_int: sj.wave_u_int,
+                    v_int: sj.wave_v_int,
+                };
+                let a = wave_end.take(t, used_xj_tick, &arrived);
+                if a.zeroed {
                     flags |= FLAG_WAVE_ZERO;
                 }
+                wave_drift = (a.du, a.dv);
+                let (wu, wv) = (a.u, a.v);
                 let (u, f) = wave_send(b, x, wv);
                 let (o, y, v) = if held {
                     let (o, y) = me.hold_coupling();
@@ -219,9 +232,12 @@ pub(super) fn run_loop(
                     let r = me.couple_wave(cfg, b, x, wu);
                     (r.o, r.y, r.v)
                 };
+                let sent = wave_ints.send(t, u, v);
                 let s = SchemeData {
                     wave_u: u,
                     wave_v: v,
+                    wave_u_int: sent.u_int,
+                    wave_v_int: sent.v_int,
                     e_in_j: 0.0,
                 };
                 (o, y, s, Some(f))
@@ -362,6 +378,8 @@ pub(super) fn run_loop(
             f: act.force_n,
             alpha_ns_per_m: alpha,
             tdpa_w_j: observer_j,
+            wave_du: wave_drift.0,
+            wave_dv: wave_drift.1,
         });
         last_used = (used_xj_tick, inbox.c_source_tick(), c);
         n += 1;
@@ -434,6 +452,8 @@ fn skipped_row(
         f: act.force_n,
         alpha_ns_per_m: 0.0,
         tdpa_w_j: 0.0,
+        wave_du: [0.0; 3],
+        wave_dv: [0.0; 3],
     }
 }
 

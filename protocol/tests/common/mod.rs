@@ -244,6 +244,8 @@ pub struct MScheme {
 pub struct MSchemeData {
     wave_u: [f64; 3],
     wave_v: [f64; 3],
+    wave_u_int: [f64; 3],
+    wave_v_int: [f64; 3],
     e_in_j: f64,
 }
 
@@ -251,6 +253,8 @@ fn m_scheme_data(d: &SchemeData) -> MSchemeData {
     MSchemeData {
         wave_u: d.wave_u,
         wave_v: d.wave_v,
+        wave_u_int: d.wave_u_int,
+        wave_v_int: d.wave_v_int,
         e_in_j: d.e_in_j,
     }
 }
@@ -809,11 +813,15 @@ pub fn packet_of(kind: MessageKind) -> BoxedStrategy<Packet> {
 
 /// Any finite scheme data.
 fn scheme_data() -> impl Strategy<Value = SchemeData> {
-    (vec3(), vec3(), finite()).prop_map(|(wave_u, wave_v, e_in_j)| SchemeData {
-        wave_u,
-        wave_v,
-        e_in_j,
-    })
+    (vec3(), vec3(), vec3(), vec3(), finite()).prop_map(
+        |(wave_u, wave_v, wave_u_int, wave_v_int, e_in_j)| SchemeData {
+            wave_u,
+            wave_v,
+            wave_u_int,
+            wave_v_int,
+            e_in_j,
+        },
+    )
 }
 
 /// Any valid packet of any kind.

@@ -3,6 +3,7 @@
 
 use crate::netloop::record::{ServerRow, UserRow};
 use crate::netloop::replay::{ReplayError, Schedule};
+use crate::netloop::scheme::wave_drift::WaveCorrection;
 use crate::netloop::LoopConfig;
 use serde::{Deserialize, Serialize};
 
@@ -91,6 +92,32 @@ pub fn check_replay_shaped(
     server: &[ServerRow],
     tolerance: f64,
 ) -> Result<ReplayReport, ReplayError> {
+    check_replay_corrected(
+        cfg,
+        wd,
+        shaping,
+        WaveCorrection::default(),
+        user1,
+        user2,
+        server,
+        tolerance,
+    )
+}
+
+/// [`check_replay_shaped`] replaying the wave scheme with the drift correction
+/// `correction` ([`WaveCorrection::Off`] for a recording made before the correction
+/// existed: its user files have no `wave_du` columns).
+#[allow(clippy::too_many_arguments)]
+pub fn check_replay_corrected(
+    cfg: &LoopConfig,
+    wd: Option<crate::netloop::watchdog::WatchdogConfig>,
+    shaping: Option<crate::device::safety::ShapingLimits>,
+    correction: WaveCorrection,
+    user1: &[UserRow],
+    user2: &[UserRow],
+    server: &[ServerRow],
+    tolerance: f64,
+) -> Result<ReplayReport, ReplayError> {
     let ticks = user1.len().min(user2.len()).min(server.len());
     let mut sched = Schedule::from_rows(&user1[..ticks], &user2[..ticks], &server[..ticks]);
     // A relayed velocity of a tick past the compared rows (a user ahead of the VE in
@@ -103,7 +130,7 @@ pub fn check_replay_shaped(
             }
         }
     }
-    let tr = crate::netloop::replay::replay_shaped(cfg, &sched, wd, shaping)?;
+    let tr = crate::netloop::replay::replay_corrected(cfg, &sched, wd, shaping, correction)?;
     let mut acc = Acc {
         max_abs: 0.0,
         max_rel: 0.0,
@@ -138,6 +165,16 @@ pub fn check_replay_shaped(
                 acc.cmp(r.tdpa_w_j, m.tdpa_w_j, || {
                     format!("{name} tick {n} tdpa_w_j")
                 });
+            }
+            if matches!(cfg.scheme, crate::netloop::scheme::Scheme::Wave { .. }) {
+                for &a in &axes {
+                    acc.cmp(r.wave_du[a], m.wave_du[a], || {
+                        format!("{name} tick {n} wave_du_{}", sfx[a])
+                    });
+                    acc.cmp(r.wave_dv[a], m.wave_dv[a], || {
+                        format!("{name} tick {n} wave_dv_{}", sfx[a])
+                    });
+                }
             }
         }
     }

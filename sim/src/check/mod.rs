@@ -12,7 +12,10 @@ pub mod tdpa_verdict;
 
 pub use agreement::{judge, CheckStatus, Judgement};
 pub use classify::{classify, Classification, ClassifyInput, Observed};
-pub use compare::{check_replay, check_replay_shaped, check_replay_with_watchdog, ReplayReport};
+pub use compare::{
+    check_replay, check_replay_corrected, check_replay_shaped, check_replay_with_watchdog,
+    ReplayReport,
+};
 pub use completeness::{assess, Completeness, CompletenessInput, FileTicks, ServerEnd};
 pub use guard::{stability_guard, GuardError, GuardNote};
 pub use rate_tolerance::{rate_check, saturated_in_window, RateCheck};

@@ -11,7 +11,8 @@ use super::config::{ConfigError, LoopConfig};
 use super::delay::DelayLine;
 use super::record::{ServerRow, UserRow, FLAG_WAVE_ZERO};
 use super::scheme::tdpa::{tdpa_step, TdpaPort, TdpaTick};
-use super::scheme::wave::{wave_send, WaveChannel, WaveIntake, WaveReceive};
+use super::scheme::wave::{wave_send, WaveChannel, WaveReceive};
+use super::scheme::wave_drift::{WaveEnd, WaveIntegrals, WaveSample};
 use super::scheme::Scheme;
 use super::server_step::{ve_step, VeState};
 use super::user::UserSide;
@@ -38,7 +39,10 @@ pub struct LoopState {
     history: [Vec<[f64; 3]>; 2],
     /// The wave scheme's channels ([`Scheme::Wave`]): `waves[0]` carries user 2's
     /// motion to user 1 (forward d21, back d12), `waves[1]` user 1's to user 2.
-    /// None for the other schemes.
+    /// None for the other schemes. A constant delay applies every sample once and in
+    /// order, so no wave is ever lost: the drift correction
+    /// ([`super::scheme::wave_drift`]) is identically zero here, and these lines
+    /// carry the waves only (the integrals would never be read).
     waves: Option<Box<[WaveChannel; 2]>>,
     /// The wave scheme under tick-domain jitter (behind a playout buffer): the waves
     /// travel with the velocity sample and are picked by the same
@@ -54,13 +58,14 @@ pub struct LoopState {
 /// The wave scheme's state in the offline loop under tick-domain jitter.
 #[derive(Debug, Clone)]
 struct WaveJitter {
-    /// `u[i]`: the forward wave user i sent with its velocity, by tick modulo the
-    /// length (the indexing of [`LoopState`]'s velocity history).
-    u: [Vec<[f64; 3]>; 2],
-    /// `v[i]`: the return wave user i sent with its velocity, likewise.
-    v: [Vec<[f64; 3]>; 2],
-    /// Each user's rule for taking the partner's waves ([`WaveIntake`]).
-    intake: [WaveIntake; 2],
+    /// `sent[i]`: the waves and wave integrals user i sent with its velocity, by
+    /// tick modulo the length (the indexing of [`LoopState`]'s velocity history).
+    sent: [Vec<WaveSample>; 2],
+    /// Each user's running integrals of the waves it sends.
+    ints: [WaveIntegrals; 2],
+    /// Each user's end for the partner's waves ([`WaveEnd`]: each sample at most
+    /// once, and the drift correction).
+    ends: [WaveEnd; 2],
 }
 
 /// The TDPA scheme's state in the offline loop.
@@ -159,14 +164,23 @@ fn wave_tick(
 }
 
 /// What [`wave_jittered`] returns: per user the receive result, the sender-end force
-/// (N), the source tick and whether the waves were zeroed.
-type JitteredWaves = ([WaveReceive; 2], [[f64; 3]; 2], [Option<u64>; 2], [bool; 2]);
+/// (N), the source tick, whether the waves were zeroed and the drift corrections
+/// `(δ_u, δ_v)` (√W).
+type JitteredWaves = (
+    [WaveReceive; 2],
+    [[f64; 3]; 2],
+    [Option<u64>; 2],
+    [bool; 2],
+    [([f64; 3], [f64; 3]); 2],
+);
 
 /// Both users' wave ends under tick-domain jitter at tick `n`: user i takes the
 /// partner's waves of the sample [`TickJitter::source_tick`](super::jitter::TickJitter::source_tick)
 /// picks (the forward wave `u_j` and the return wave `v_j` travel in one sample, as
-/// the velocity does), through its [`WaveIntake`]; then as [`wave_tick`]. Returns the
-/// receive results, the sender-end forces (N), the source ticks and the zeroed flags.
+/// the velocity does), through its [`WaveEnd`] (each sample at most once, the drift
+/// correction); then as [`wave_tick`], and each user's sent waves and integrals go
+/// into its history. Returns the receive results, the sender-end forces (N), the
+/// source ticks, the zeroed flags and the corrections.
 #[cold]
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
@@ -180,31 +194,35 @@ fn wave_jittered(
     x1: [f64; 3],
     x2: [f64; 3],
 ) -> JitteredWaves {
-    let len = wj.u[0].len() as u64;
+    let len = wj.sent[0].len() as u64;
+    let t = cfg.period_s;
     // Direction 0 carries user 2's sample to user 1, direction 1 user 1's to user 2.
     let src = [
         j.source_tick(0, cfg.delays[0], n).0,
         j.source_tick(1, cfg.delays[1], n).0,
     ];
-    let pick = |h: &Vec<[f64; 3]>, s: Option<u64>| s.map_or([0.0; 3], |t| h[(t % len) as usize]);
-    let mut arrived = [([0.0; 3], [0.0; 3], false); 2];
-    for i in 0..2 {
-        let p = 1 - i;
-        arrived[i] = wj.intake[i].take(src[i], pick(&wj.u[p], src[i]), pick(&wj.v[p], src[i]));
-    }
+    let pick = |h: &Vec<WaveSample>, s: Option<u64>| {
+        s.map_or(WaveSample::default(), |t| h[(t % len) as usize])
+    };
+    let arrived = [0, 1].map(|i| wj.ends[i].take(t, src[i], &pick(&wj.sent[1 - i], src[i])));
     let x = [x1, x2];
     let mut r = [WaveReceive::default(); 2];
     let mut f = [[0.0; 3]; 2];
     let slot = (n % len) as usize;
     for i in 0..2 {
-        let (u_arr, v_arr, _) = arrived[i];
-        let (u, fi) = wave_send(b, x[i], v_arr);
-        r[i] = users[i].couple_wave(cfg, b, x[i], u_arr);
+        let a = &arrived[i];
+        let (u, fi) = wave_send(b, x[i], a.v);
+        r[i] = users[i].couple_wave(cfg, b, x[i], a.u);
         f[i] = fi;
-        wj.u[i][slot] = u;
-        wj.v[i][slot] = r[i].v;
+        wj.sent[i][slot] = wj.ints[i].send(t, u, r[i].v);
     }
-    (r, f, src, [arrived[0].2, arrived[1].2])
+    (
+        r,
+        f,
+        src,
+        arrived.map(|a| a.zeroed),
+        arrived.map(|a| (a.du, a.dv)),
+    )
 }
 
 /// Both users' TDPA step at tick `n`: each side sends its `E_in` with its velocity of
@@ -276,9 +294,12 @@ impl LoopState {
                 (Some(j), true) => {
                     let len = j.history_ticks(cfg.delays[0].max(cfg.delays[1]));
                     Some(Box::new(WaveJitter {
-                        u: [vec![[0.0; 3]; len], vec![[0.0; 3]; len]],
-                        v: [vec![[0.0; 3]; len], vec![[0.0; 3]; len]],
-                        intake: [WaveIntake::default(); 2],
+                        sent: [
+                            vec![WaveSample::default(); len],
+                            vec![WaveSample::default(); len],
+                        ],
+                        ints: [WaveIntegrals::default(); 2],
+                        ends: [WaveEnd::default(); 2],
                     }))
                 }
                 _ => None,
@@ -338,8 +359,10 @@ impl LoopState {
         let x1 = self.users[0].velocity();
         let x2 = self.users[1].velocity();
         let lag = |d: usize| n.checked_sub(d as u64);
-        // FLAG_WAVE_ZERO per user (only the jittered wave loop can set it).
+        // FLAG_WAVE_ZERO per user and the drift corrections (only the jittered wave
+        // loop can miss a sample).
         let mut zeroed = [0u32; 2];
+        let mut drift = [([0.0; 3], [0.0; 3]); 2];
         let (o1, y1, o2, y2, src1, src2, reflected) = if let Some(w) = self.waves.as_deref_mut() {
             let Scheme::Wave { b_ns_per_m: b } = cfg.scheme else {
                 unreachable!("wave channels exist only for the wave scheme")
@@ -351,8 +374,9 @@ impl LoopState {
             let Scheme::Wave { b_ns_per_m: b } = cfg.scheme else {
                 unreachable!("wave state exists only for the wave scheme")
             };
-            let (r, f, src, z) = wave_jittered(wj, &mut self.users, cfg, j, b, n, x1, x2);
+            let (r, f, src, z, d) = wave_jittered(wj, &mut self.users, cfg, j, b, n, x1, x2);
             zeroed = z.map(|z| if z { FLAG_WAVE_ZERO } else { 0 });
+            drift = d;
             (r[0].o, r[0].y, r[1].o, r[1].y, src[0], src[1], Some(f))
         } else {
             let (xj1, xj2, src1, src2) = match &cfg.jitter {
@@ -408,6 +432,7 @@ impl LoopState {
         u.f = a1.force_n;
         u.alpha_ns_per_m = td[0].alpha_ns_per_m;
         u.tdpa_w_j = td[0].observer_j;
+        (u.wave_du, u.wave_dv) = drift[0];
         let u = &mut out.user2;
         u.tick = n;
         u.t_s = t_s;
@@ -424,6 +449,7 @@ impl LoopState {
         u.f = a2.force_n;
         u.alpha_ns_per_m = td[1].alpha_ns_per_m;
         u.tdpa_w_j = td[1].observer_j;
+        (u.wave_du, u.wave_dv) = drift[1];
         let sv = &mut out.server;
         sv.tick = n;
         sv.t_s = t_s;
@@ -442,6 +468,13 @@ impl LoopState {
     /// downlink 2 (the last four empty without force-path delays), then for the wave
     /// scheme the `u` and `v` lines of wave channel 0 and of wave channel 1 (the
     /// raw delay lines are then empty). Returns None for nonlinear devices.
+    ///
+    /// The wave integrals and the drift correction's state (`Û`, what is owed, the
+    /// reservoir) are not in it, like TDPA's controller while inactive: the
+    /// prediction covers the loop at a constant delay, on which no sample is missed
+    /// and the correction is exactly zero (the constant-delay path does not run
+    /// it), so they do not act on the probed map; as integrators (eigenvalues at
+    /// z = 1) under a nonlinear cap they would only make the probed map marginal.
     pub fn state_vector(&self, axis: usize) -> Option<Vec<f64>> {
         let mut v = Vec::new();
         for u in &self.users {

@@ -12,7 +12,8 @@ use super::record::{
 };
 use super::relay::set_relayed;
 use super::scheme::tdpa::{tdpa_commit, tdpa_control, TdpaCommand, TdpaPort};
-use super::scheme::wave::{wave_return, wave_send, WaveIntake};
+use super::scheme::wave::{wave_return, wave_send};
+use super::scheme::wave_drift::{WaveCorrection, WaveEnd, WaveIntegrals, WaveSample};
 use super::scheme::Scheme;
 use super::server_step::{ve_hold, ve_step, VeState};
 use super::user::UserSide;
@@ -178,20 +179,36 @@ pub fn replay_shaped(
     wd: Option<WatchdogConfig>,
     shaping: Option<crate::device::safety::ShapingLimits>,
 ) -> Result<Trajectory, ReplayError> {
+    replay_corrected(cfg, sched, wd, shaping, WaveCorrection::default())
+}
+
+/// [`replay_shaped`] with the wave scheme's drift correction `correction` (the
+/// default, [`WaveCorrection::Capped`], is what the offline loop and the client
+/// run): [`WaveCorrection::Off`] replays a recording made before the correction
+/// existed, or asks what a run would have been without it.
+pub fn replay_corrected(
+    cfg: &LoopConfig,
+    sched: &Schedule,
+    wd: Option<WatchdogConfig>,
+    shaping: Option<crate::device::safety::ShapingLimits>,
+    correction: WaveCorrection,
+) -> Result<Trajectory, ReplayError> {
     cfg.validate()?;
     let wave_b = match cfg.scheme {
         Scheme::Wave { b_ns_per_m } => Some(b_ns_per_m),
         _ => None,
     };
-    // Wave: the forward wave `u` and the return wave `v` each user sent with its
-    // velocity of each tick; the partner's arrive with the sample of `xj_tick`.
-    let mut hu: [Vec<[f64; 3]>; 2] = [Vec::new(), Vec::new()];
-    let mut hv: [Vec<[f64; 3]>; 2] = [Vec::new(), Vec::new()];
+    // Wave: the waves `u`, `v` and their integrals each user sent with its velocity
+    // of each tick; the partner's arrive with the sample of `xj_tick`.
+    let mut hw: [Vec<WaveSample>; 2] = [Vec::new(), Vec::new()];
+    let mut ints = [WaveIntegrals::default(); 2];
     let mut reflected = [[0.0; 3]; 2];
-    // Each user's rule for taking the partner's waves (each sample at most once), and
-    // whether this tick's were zeroed (FLAG_WAVE_ZERO).
-    let mut intake = [WaveIntake::default(); 2];
+    // Each user's end for the partner's waves (each sample at most once, the drift
+    // correction), whether this tick's were zeroed (FLAG_WAVE_ZERO) and the
+    // corrections applied.
+    let mut ends = [WaveEnd::new(correction); 2];
     let mut zeroed = [0u32; 2];
+    let mut drift = [([0.0; 3], [0.0; 3]); 2];
     let alpha_max = cfg.scheme.tdpa_params();
     let mut ports = [TdpaPort::default(); 2];
     // `E_in` each user sent with its velocity of each tick (TDPA), J.
@@ -250,17 +267,28 @@ pub fn replay_shaped(
                 // The partner's waves of the sample used (pushed below for every
                 // tick, so the fetch is by tick like the velocity's).
                 let src = sched.users[i][idx].xj_tick;
-                let (u_arr, v_arr) = (
-                    fetch(&hu[j], src, "user", n)?,
-                    fetch(&hv[j], src, "user", n)?,
-                );
-                // A skipped tick took nothing (the client did not run it).
-                let (u_arr, v_arr, z) = if sched.users[i][idx].flags & FLAG_SKIPPED != 0 {
-                    (u_arr, v_arr, false)
-                } else {
-                    intake[i].take(src, u_arr, v_arr)
+                let sample = match src {
+                    None => WaveSample::default(),
+                    Some(m) => *hw[j].get(m as usize).ok_or(ReplayError::NonCausal {
+                        who: "user",
+                        tick: n,
+                        used: m,
+                    })?,
                 };
-                zeroed[i] = if z { FLAG_WAVE_ZERO } else { 0 };
+                // A skipped tick took nothing and sent nothing (the client did not
+                // run it): its waves are computed but never used, and its integrals
+                // do not grow.
+                let skipped = sched.users[i][idx].flags & FLAG_SKIPPED != 0;
+                let (u_arr, v_arr) = if skipped {
+                    drift[i] = ([0.0; 3], [0.0; 3]);
+                    zeroed[i] = 0;
+                    (sample.u, sample.v)
+                } else {
+                    let a = ends[i].take(t, src, &sample);
+                    drift[i] = (a.du, a.dv);
+                    zeroed[i] = if a.zeroed { FLAG_WAVE_ZERO } else { 0 };
+                    (a.u, a.v)
+                };
                 let (u_i, f_i) = wave_send(b, x[i], v_arr);
                 reflected[i] = f_i;
                 let v_i = if sched.users[i][idx].flags & (FLAG_SKIPPED | FLAG_COUPLING_HELD) != 0 {
@@ -271,8 +299,16 @@ pub fn replay_shaped(
                     (o[i], y[i]) = (r.o, r.y);
                     r.v
                 };
-                hu[i].push(u_i);
-                hv[i].push(v_i);
+                hw[i].push(if skipped {
+                    WaveSample {
+                        u: u_i,
+                        v: v_i,
+                        u_int: ints[i].u,
+                        v_int: ints[i].v,
+                    }
+                } else {
+                    ints[i].send(t, u_i, v_i)
+                });
                 hy[i].push(y[i]);
                 continue;
             }
@@ -396,6 +432,8 @@ pub fn replay_shaped(
                 f: act.force_n,
                 alpha_ns_per_m: alpha,
                 tdpa_w_j: observer_j,
+                wave_du: drift[i].0,
+                wave_dv: drift[i].1,
             };
             if i == 0 {
                 tr.user1.push(row);

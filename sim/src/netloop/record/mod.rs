@@ -93,6 +93,13 @@ pub struct UserRow {
     /// The TDPA observer after control, `W_i(n) = E_in,j(s − 1) − E_out,i(n)`, J (0
     /// for the other schemes; column `tdpa_w_j`; see [`super::scheme::tdpa`]).
     pub tdpa_w_j: f64,
+    /// The wave scheme's drift correction δ_u added to the forward wave this user's
+    /// receiving end applied, √W per axis (0 with no miss, and for the other
+    /// schemes; columns `wave_du_x`, ...; see [`super::scheme::wave_drift`]).
+    pub wave_du: [f64; 3],
+    /// The drift correction δ_v added to the return wave this user's sending end
+    /// applied, √W per axis (columns `wave_dv_x`, ...).
+    pub wave_dv: [f64; 3],
 }
 
 /// The server's view of one VE tick.
@@ -134,15 +141,16 @@ pub use columns::{AxisSet, ColumnError, Columns, Layout, Record, Slot, ALL_AXES}
 
 /// Columns of `user1.csv` / `user2.csv`: `tick, t_s`, per active axis `R, X, O, Y,
 /// C, xj_tick, c_tick` (suffixed `_x`, `_y`, `_z`), `late_us, flags, po_energy_j`,
-/// `F` per active axis, then `alpha_ns_per_m, tdpa_w_j` (TDPA; read as 0 from a file
-/// that has no such columns).
+/// `F` per active axis, then `alpha_ns_per_m, tdpa_w_j` (TDPA), then per active axis
+/// `wave_du, wave_dv` (the wave scheme's drift correction); the last two groups read
+/// as 0 from a file that has no such columns.
 pub const USER_LAYOUT: Layout = Layout {
     head: &["tick", "t_s"],
     group: &["R", "X", "O", "Y", "C", "xj_tick", "c_tick"],
     tail: &["late_us", "flags", "po_energy_j"],
     tail_axis: &["F"],
     extra: &["alpha_ns_per_m", "tdpa_w_j"],
-    extra_axis: &[],
+    extra_axis: &["wave_du", "wave_dv"],
 };
 
 /// Columns of `server.csv`: `tick, t_s`, per active axis `Y1, Y2, V, C1, y1_tick,
@@ -242,6 +250,10 @@ impl RecordRow for UserRow {
         }
         o.f(self.alpha_ns_per_m);
         o.f(self.tdpa_w_j);
+        for a in active(axes) {
+            o.f(self.wave_du[a]);
+            o.f(self.wave_dv[a]);
+        }
         o.0
     }
 
@@ -269,6 +281,8 @@ impl RecordRow for UserRow {
                 v[a] = r.f(Slot::Group(a, i))?;
             }
             row.f[a] = r.f(Slot::TailAxis(a, 0))?;
+            row.wave_du[a] = r.f(Slot::ExtraAxis(a, 0))?;
+            row.wave_dv[a] = r.f(Slot::ExtraAxis(a, 1))?;
         }
         Ok(row)
     }
@@ -360,6 +374,8 @@ mod tests {
             f: [0.5, -8.5, 1e-300],
             alpha_ns_per_m: 12.25,
             tdpa_w_j: -1e-9,
+            wave_du: [1e-5, -0.0, 2.0],
+            wave_dv: [-3e-7, 0.5, 0.0],
         }
     }
 
@@ -378,8 +394,8 @@ mod tests {
                 "{h:?}"
             );
         }
-        assert_eq!(user_header(X_ONLY).len(), 2 + 7 + 3 + 1 + 2);
-        assert_eq!(user_header(ALL_AXES).len(), 2 + 21 + 3 + 3 + 2);
+        assert_eq!(user_header(X_ONLY).len(), 2 + 7 + 3 + 1 + 2 + 2);
+        assert_eq!(user_header(ALL_AXES).len(), 2 + 21 + 3 + 3 + 2 + 6);
         assert_eq!(server_header(X_ONLY).len(), 2 + 6 + 1 + 4);
         assert!(server_header(ALL_AXES).contains(&"x2_tick_z".to_string()));
         assert!(user_header(ALL_AXES).contains(&"F_z".to_string()));
@@ -402,6 +418,8 @@ mod tests {
             v[2] = 0.0;
         }
         want.f = [0.5, 0.0, 0.0];
+        want.wave_du = [1e-5, 0.0, 0.0];
+        want.wave_dv = [-3e-7, 0.0, 0.0];
         assert_eq!(back, want);
         // An all-axes file read for an x-only run ignores y and z the same way.
         assert_eq!(round_trip(&row, ALL_AXES, X_ONLY).unwrap(), want);
@@ -475,6 +493,24 @@ mod tests {
         assert_ne!(back, row);
         let cols = ServerRow::columns(&refs(&h), X_ONLY).unwrap();
         assert_eq!(ServerRow::parse(&cols, &refs(&fields)).unwrap(), row);
+    }
+
+    /// A user file from before the drift-correction columns reads, with δ 0; the
+    /// same row with the columns keeps them.
+    #[test]
+    fn an_older_user_file_without_the_wave_correction_still_reads() {
+        let row = user_row();
+        let h = user_header(X_ONLY);
+        let fields = row.fields(X_ONLY);
+        let n = h.len() - 2;
+        assert_eq!(h[n], "wave_du_x");
+        let cols = UserRow::columns(&refs(&h[..n]), X_ONLY).unwrap();
+        let back = UserRow::parse(&cols, &refs(&fields[..n])).unwrap();
+        assert_eq!((back.wave_du, back.wave_dv), ([0.0; 3], [0.0; 3]));
+        let cols = UserRow::columns(&refs(&h), X_ONLY).unwrap();
+        let full = UserRow::parse(&cols, &refs(&fields)).unwrap();
+        assert_eq!(full.wave_du[0], 1e-5);
+        assert_eq!(full.wave_dv[0], -3e-7);
     }
 
     #[test]

@@ -6,6 +6,7 @@
 
 pub mod tdpa;
 pub mod wave;
+pub mod wave_drift;
 
 use serde::{Deserialize, Serialize};
 

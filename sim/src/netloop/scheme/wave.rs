@@ -117,14 +117,32 @@ impl WaveIntake {
     /// sample had been applied already (or an older one came).
     #[inline(always)]
     pub fn take(&mut self, src: Option<u64>, u: [f64; 3], v: [f64; 3]) -> WaveTake {
+        match self.admit(src) {
+            Some(_) => (u, v, false),
+            None => ([0.0; 3], [0.0; 3], self.started()),
+        }
+    }
+
+    /// The rule alone: whether the sample of remote tick `src` is applied at this
+    /// tick, and if so how many samples before it were never applied (the tick gap
+    /// since the last one applied, or since tick 0 for the first): Some(missed).
+    /// None: zero waves (no sample yet, a repeat or an older sample).
+    #[inline(always)]
+    pub fn admit(&mut self, src: Option<u64>) -> Option<u64> {
         match src {
             Some(t) if self.last.is_none_or(|l| t > l) => {
+                let missed = t - self.last.map_or(0, |l| l + 1);
                 self.last = Some(t);
-                (u, v, false)
+                Some(missed)
             }
-            Some(_) => ([0.0; 3], [0.0; 3], true),
-            None => ([0.0; 3], [0.0; 3], self.last.is_some()),
+            _ => None,
         }
+    }
+
+    /// Whether a sample has been applied yet (a zero wave after that is flagged).
+    #[inline(always)]
+    pub fn started(&self) -> bool {
+        self.last.is_some()
     }
 }
 
