@@ -215,8 +215,8 @@ fn mcap_holds_every_csv_value_the_manifest_and_check_json() {
         assert_eq!(rows.len(), 1500);
         total += n;
     }
-    // x only: 15 user and 13 server columns (an all-axes run has 31 and 33).
-    assert_eq!(total, 1500 * (15 + 15 + 13));
+    // x only: 17 user and 13 server columns (an all-axes run has 37 and 33).
+    assert_eq!(total, 1500 * (17 + 17 + 13));
     // The run has both kinds of tick cell: a missing sample (null) and a real one.
     let u1 = &topics["/user1"];
     assert!(matches!(u1[0].1["xj_tick_x"], Exported::Null));

@@ -146,3 +146,23 @@ fn the_schedule_replay_reproduces_a_wave_run_bit_for_bit() {
         assert!(!rep.holds, "d={d}");
     }
 }
+
+/// The wave integrals and the drift correction stay out of the probed state
+/// (`LoopState::state_vector`): at a constant delay no sample is missed and the
+/// correction is exactly zero, so the prediction is the one made before they existed
+/// (ρ printed by that build's `predict --ke 1300 --be 33 --scheme wave --delay 1`
+/// and `--delay 30`: 0.99899475 and 0.99893588), not a marginal one from the
+/// integrators' eigenvalues at z = 1.
+#[test]
+fn the_drift_correction_leaves_the_wave_prediction_unchanged() {
+    for (d, rho) in [(1, 0.99899475), (30, 0.99893588)] {
+        let c = cfg(d, Scheme::Wave { b_ns_per_m: 33.0 });
+        let p = predict(&c, Axis::X).unwrap();
+        assert_eq!(p.verdict, Verdict::Stable, "d = {d}");
+        assert!(
+            (p.max_root_modulus - rho).abs() < 5e-9,
+            "d = {d}: {} against {rho}",
+            p.max_root_modulus
+        );
+    }
+}

@@ -57,6 +57,8 @@ fn describe(stem: &str) -> &'static str {
         "po_energy_j" => "passivity observer energy T·ΣC·X, J",
         "alpha_ns_per_m" => "TDPA passivity controller damper α, N·s/m (0: inactive)",
         "tdpa_w_j" => "TDPA observer E_in,remote − E_out,local after control, J",
+        "wave_du" => "wave drift correction added to the forward wave applied, √W",
+        "wave_dv" => "wave drift correction added to the return wave applied, √W",
         "Y1" => "user 1's coupling force used, N",
         "Y2" => "user 2's coupling force used, N",
         "V" => "VE integrator state V_1",
