@@ -104,3 +104,44 @@ fn the_wave_scheme_refuses_jitter_its_model_does_not_cover() {
     raw.scheme = Scheme::Raw;
     assert!(raw.validate().is_ok());
 }
+
+/// `check` holds a wave run with misses to its drift correction: the replayed rows
+/// of a schedule with held samples check against themselves; with one recorded δ
+/// changed, or replayed with the correction off (as a recording from before the
+/// correction is), they do not (the negatives).
+#[test]
+fn the_check_compares_the_recorded_drift_correction() {
+    use sim::check::{check_replay, check_replay_corrected};
+    use sim::netloop::replay::{replay, Schedule};
+    use sim::netloop::scheme::wave_drift::WaveCorrection;
+    let c = common::run_design(7, WAVE);
+    let mut s = Schedule::nominal(&c, 3000);
+    for n in (20..600).step_by(13) {
+        s.users[1][n].xj_tick = s.users[1][n - 1].xj_tick;
+    }
+    let tr = replay(&c, &s).unwrap();
+    let k = tr
+        .user2
+        .iter()
+        .position(|r| r.wave_du[0] != 0.0)
+        .expect("a correction was applied");
+    let rep = check_replay(&c, &tr.user1, &tr.user2, &tr.server, 0.0).unwrap();
+    assert!(rep.holds, "{rep:?}");
+    let mut bad = tr.user2.clone();
+    bad[k].wave_du[0] *= 1.5;
+    let rep = check_replay(&c, &tr.user1, &bad, &tr.server, 0.0).unwrap();
+    assert!(!rep.holds);
+    assert!(rep.worst.contains("wave_du_x"), "{}", rep.worst);
+    let off = check_replay_corrected(
+        &c,
+        None,
+        None,
+        WaveCorrection::Off,
+        &tr.user1,
+        &tr.user2,
+        &tr.server,
+        0.0,
+    )
+    .unwrap();
+    assert!(!off.holds);
+}

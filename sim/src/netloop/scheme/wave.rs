@@ -101,7 +101,9 @@ pub fn wave_return(b: f64, u_i: [f64; 3], y: [f64; 3]) -> [f64; 3] {
 /// `√(1 − Ṫ)`); zero on loss is the passive packet-loss rule of Hirche & Buss 2004,
 /// who show that a hold of the last sample is not passive. A zero
 /// wave at the receiver makes its end look like a matched termination for that
-/// tick (`ẋ_s = Y/b`), at the sender a pure damper (`F_j = b·X_j`).
+/// tick (`ẋ_s = Y/b`), at the sender a pure damper (`F_j = b·X_j`). The share of the
+/// partner's motion a missed sample carried is restored later, within its energy,
+/// by [`super::wave_drift::WaveEnd`], which runs this rule first.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct WaveIntake {
     /// Tick of the last sample whose waves were applied.
@@ -151,8 +153,9 @@ impl WaveIntake {
 /// user i's rows) minus user j's position `delay` ticks ago, `T·Σ_{k ≤ n − delay} X_j[k]`
 /// (from user j's rows), m. The coupling's spring acts on this difference on top of the
 /// partner's motion; at a constant delay it is a transient that returns to zero as
-/// the forces settle, and every wave sample zeroed ([`WaveIntake`]) or lost leaves a
-/// permanent part (`docs/schemes.md`, "Position drift").
+/// the forces settle; every wave sample zeroed ([`WaveIntake`]) or lost leaves a
+/// permanent part unless the drift correction ([`super::wave_drift`]) restores it
+/// (`docs/schemes.md`, "Position drift").
 pub fn position_drift_m(
     period_s: f64,
     rows_i: &[crate::netloop::record::UserRow],

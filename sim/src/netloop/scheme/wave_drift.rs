@@ -19,6 +19,8 @@
 //!   before it credits nothing and adds nothing to `owed` (so with no miss the
 //!   correction is not even computed: δ is exactly 0.0, and the integrals'
 //!   rounding differences after a miss are never mistaken for a loss).
+//! - A gap longer than [`WAVE_DRIFT_MAX_GAP`] samples is an outage: its lost wave is
+//!   booked as found and dropped, neither owed nor credited.
 //! - Each tick the end applies `w + δ` with `δ = owed/(τ·T)` ([`WAVE_DRIFT_TAU_TICKS`]),
 //!   capped so that the extra energy it delivers, `(T/2)·((w + δ)² − w²) =
 //!   (T/2)·(δ² + 2·w·δ)`, does not exceed the reservoir, which is debited by it (a δ
@@ -56,6 +58,16 @@ use super::wave::WaveIntake;
 /// still short against the loop's slowest mode (about 1 s), so the drift is gone
 /// well before it shows.
 pub const WAVE_DRIFT_TAU_TICKS: f64 = 20.0;
+
+/// The longest gap, samples, whose lost wave is restored: 2τ, the longest whose
+/// restoration the credit affords on a quiet line (see [`WAVE_DRIFT_TAU_TICKS`]). A
+/// longer gap is an outage, not a miss: over it the partner's watchdog faded and the
+/// coupling held on purpose, and restoring the partner's whole motion during it would
+/// pull the far end through it within τ, a jolt at the hand (measured: a 300 ms
+/// client stall restored that way drove the device port's passivity observer below
+/// −1 J and stopped the run). Its wave is booked as found and dropped, as without
+/// the correction.
+pub const WAVE_DRIFT_MAX_GAP: u64 = 2 * WAVE_DRIFT_TAU_TICKS as u64;
 
 /// How the receiving end handles the wave lost to misses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -161,8 +173,10 @@ impl DriftLine {
             let lost = w_int[a] - self.applied[a];
             let new = lost - self.found[a];
             self.found[a] = lost;
-            self.owed[a] += new;
-            self.reservoir_j[a] += new * new / (2.0 * period_s * m);
+            if missed <= WAVE_DRIFT_MAX_GAP {
+                self.owed[a] += new;
+                self.reservoir_j[a] += new * new / (2.0 * period_s * m);
+            }
         }
     }
 
@@ -357,6 +371,24 @@ mod tests {
         assert!(dc <= ec * (1.0 + 1e-12), "capped: {dc} > {ec}");
         assert!(du > eu * (1.0 + 1e-3), "uncapped: {du} <= {eu}");
         assert!(owed_c.abs() > owed_u.abs(), "{owed_c} vs {owed_u}");
+    }
+
+    /// A gap longer than WAVE_DRIFT_MAX_GAP is an outage: nothing is owed or
+    /// credited for it (restoring it would jolt the hand); one sample shorter is a
+    /// miss and is restored.
+    #[test]
+    fn an_outage_is_dropped_and_a_miss_is_restored() {
+        let w = vec![0.2; 200];
+        let s = samples(&w);
+        for (gap, owed) in [(WAVE_DRIFT_MAX_GAP + 1, false), (WAVE_DRIFT_MAX_GAP, true)] {
+            let mut end = WaveEnd::new(WaveCorrection::Capped);
+            end.take(T, Some(0), &s[0]);
+            let next = gap + 1;
+            end.take(T, Some(next), &s[next as usize]);
+            assert_eq!(end.u.owed[0] != 0.0, owed, "gap {gap}");
+            assert_eq!(end.u.reservoir_j[0] > 0.0, owed, "gap {gap}");
+            assert!((end.u.found[0] - T * 0.2 * gap as f64).abs() < 1e-12);
+        }
     }
 
     #[test]
