@@ -101,7 +101,9 @@ pub fn wave_return(b: f64, u_i: [f64; 3], y: [f64; 3]) -> [f64; 3] {
 /// `√(1 − Ṫ)`); zero on loss is the passive packet-loss rule of Hirche & Buss 2004,
 /// who show that a hold of the last sample is not passive. A zero
 /// wave at the receiver makes its end look like a matched termination for that
-/// tick (`ẋ_s = Y/b`), at the sender a pure damper (`F_j = b·X_j`).
+/// tick (`ẋ_s = Y/b`), at the sender a pure damper (`F_j = b·X_j`). The share of the
+/// partner's motion a missed sample carried is restored later, within its energy,
+/// by [`super::wave_drift::WaveEnd`], which runs this rule first.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct WaveIntake {
     /// Tick of the last sample whose waves were applied.
@@ -117,14 +119,32 @@ impl WaveIntake {
     /// sample had been applied already (or an older one came).
     #[inline(always)]
     pub fn take(&mut self, src: Option<u64>, u: [f64; 3], v: [f64; 3]) -> WaveTake {
+        match self.admit(src) {
+            Some(_) => (u, v, false),
+            None => ([0.0; 3], [0.0; 3], self.started()),
+        }
+    }
+
+    /// The rule alone: whether the sample of remote tick `src` is applied at this
+    /// tick, and if so how many samples before it were never applied (the tick gap
+    /// since the last one applied, or since tick 0 for the first): Some(missed).
+    /// None: zero waves (no sample yet, a repeat or an older sample).
+    #[inline(always)]
+    pub fn admit(&mut self, src: Option<u64>) -> Option<u64> {
         match src {
             Some(t) if self.last.is_none_or(|l| t > l) => {
+                let missed = t - self.last.map_or(0, |l| l + 1);
                 self.last = Some(t);
-                (u, v, false)
+                Some(missed)
             }
-            Some(_) => ([0.0; 3], [0.0; 3], true),
-            None => ([0.0; 3], [0.0; 3], self.last.is_some()),
+            _ => None,
         }
+    }
+
+    /// Whether a sample has been applied yet (a zero wave after that is flagged).
+    #[inline(always)]
+    pub fn started(&self) -> bool {
+        self.last.is_some()
     }
 }
 
@@ -133,8 +153,9 @@ impl WaveIntake {
 /// user i's rows) minus user j's position `delay` ticks ago, `T·Σ_{k ≤ n − delay} X_j[k]`
 /// (from user j's rows), m. The coupling's spring acts on this difference on top of the
 /// partner's motion; at a constant delay it is a transient that returns to zero as
-/// the forces settle, and every wave sample zeroed ([`WaveIntake`]) or lost leaves a
-/// permanent part (`docs/schemes.md`, "Position drift").
+/// the forces settle; every wave sample zeroed ([`WaveIntake`]) or lost leaves a
+/// permanent part unless the drift correction ([`super::wave_drift`]) restores it
+/// (`docs/schemes.md`, "Position drift").
 pub fn position_drift_m(
     period_s: f64,
     rows_i: &[crate::netloop::record::UserRow],
