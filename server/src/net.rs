@@ -893,6 +893,10 @@ fn reject_name(r: RejectReason) -> &'static str {
 }
 
 #[cfg(test)]
+#[path = "net_test_options.rs"]
+mod test_options;
+
+#[cfg(test)]
 #[path = "net_join_tests.rs"]
 mod join_tests;
 

@@ -7,48 +7,19 @@
 //! unsolicited answer (Retry, Reject, a Leave answering a Join) goes only to the
 //! sender of the datagram that drew it (the server reflects nothing to a third party).
 
+use super::test_options::{addr, options};
 use super::{Server, ServerOptions};
 use crate::ended::RECENTLY_ENDED;
 use protocol::auth::{Nonce, Secret, SessionKeys};
 use protocol::cookie::{join_token, Cookie};
 use protocol::{
-    encode_into, Axes, Header, HumanForceProfile, Join, Leave, LeaveReason, Message, Packet,
-    Sender, SessionConfig, Slot, SlotRequest, SoftwareVersion, TimingMode, Uplink,
+    encode_into, Header, Join, Leave, LeaveReason, Message, Packet, Sender, Slot, SlotRequest,
+    SoftwareVersion, Uplink,
 };
 use std::net::SocketAddr;
 
 const SECRET: &[u8] = b"hostile input secret";
 const MAX_SESSIONS: usize = 4;
-
-fn options(out: &std::path::Path, secret: bool) -> ServerOptions {
-    ServerOptions {
-        config: SessionConfig {
-            scheme: Default::default(),
-            plant: "thesis-x".into(),
-            period_s: 0.001,
-            delay_ticks: 1,
-            ke: 1.0,
-            be: 17.0,
-            k: 10.0,
-            b: 0.0,
-            ks: 1.0,
-            axes: Axes::X,
-            timing: TimingMode::Lockstep,
-            duration_ticks: 400,
-            profiles: [HumanForceProfile::step(1.0, 0); 2],
-            jitter: protocol::JitterSpec::NONE,
-        },
-        out: out.to_path_buf(),
-        peer_timeout_ms: 200,
-        max_sessions: MAX_SESSIONS,
-        join_timeout_ms: 150,
-        secret: secret.then(|| Secret::new(SECRET.to_vec()).unwrap()),
-        watchdog_ms: 50.0,
-        stability: String::new(),
-        allow_unstable: false,
-        force_path_ticks: [[0, 0], [0, 0]],
-    }
-}
 
 /// xorshift64*: a fixed seed makes every run the same.
 struct Rng(u64);
@@ -63,10 +34,6 @@ impl Rng {
     fn below(&mut self, n: u64) -> u64 {
         self.next() % n
     }
-}
-
-fn addr(port: u16) -> SocketAddr {
-    SocketAddr::from(([127, 0, 0, 1], port))
 }
 
 fn encode(p: &Packet, key: Option<&protocol::auth::MacKey>) -> Vec<u8> {
@@ -153,7 +120,13 @@ fn run(secret: bool, seed: u64, steps: u64) {
         std::process::id()
     ));
     let _ = std::fs::remove_dir_all(&out);
-    let mut srv = Server::new(options(&out, secret)).unwrap();
+    let mut srv = Server::new(ServerOptions {
+        peer_timeout_ms: 200,
+        max_sessions: MAX_SESSIONS,
+        join_timeout_ms: 150,
+        ..options(&out, secret.then_some(SECRET), 400)
+    })
+    .unwrap();
     let hash = protocol::config_hash(&srv.opts.config);
     let mut users: Vec<User> = (0..3u16)
         .map(|k| User {

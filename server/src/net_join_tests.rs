@@ -4,58 +4,24 @@
 //! is answered with that Leave again and opens no second session; a new Join from the
 //! same client still opens one (`crate::ended`).
 
-use super::{Server, ServerOptions, REJECT_NOT_SENT, REPLAYED_JOIN};
+use super::test_options::{addr, options, JOIN_TIMEOUT_MS};
+use super::{Server, REJECT_NOT_SENT, REPLAYED_JOIN};
 use crate::ended::JOIN_LINGER_MS;
 use protocol::auth::{Nonce, Secret};
 use protocol::cookie::{join_token, Cookie};
 use protocol::{
-    decode, encode_into, Axes, Header, HumanForceProfile, Join, LeaveReason, Message, Packet,
-    Sender, SessionConfig, SlotRequest, SoftwareVersion, TimingMode,
+    decode, encode_into, Header, Join, LeaveReason, Message, Packet, Sender, SlotRequest,
+    SoftwareVersion,
 };
 use std::net::SocketAddr;
 
-const JOIN_TIMEOUT_MS: u64 = 300;
 const SECRET: &[u8] = b"join race secret";
-
-fn options(out: &std::path::Path, secret: bool) -> ServerOptions {
-    ServerOptions {
-        config: SessionConfig {
-            scheme: Default::default(),
-            plant: "thesis-x".into(),
-            period_s: 0.001,
-            delay_ticks: 1,
-            ke: 1.0,
-            be: 17.0,
-            k: 10.0,
-            b: 0.0,
-            ks: 1.0,
-            axes: Axes::X,
-            timing: TimingMode::Lockstep,
-            duration_ticks: 100,
-            profiles: [HumanForceProfile::step(1.0, 0); 2],
-            jitter: protocol::JitterSpec::NONE,
-        },
-        out: out.to_path_buf(),
-        peer_timeout_ms: 1_000,
-        max_sessions: 8,
-        join_timeout_ms: JOIN_TIMEOUT_MS,
-        secret: secret.then(|| Secret::new(SECRET.to_vec()).unwrap()),
-        watchdog_ms: 50.0,
-        stability: String::new(),
-        allow_unstable: false,
-        force_path_ticks: [[0, 0], [0, 0]],
-    }
-}
 
 /// A scratch recording directory for test `name`.
 fn scratch(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("hapticnet-joinrace-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
-}
-
-fn addr(port: u16) -> SocketAddr {
-    SocketAddr::from(([127, 0, 0, 1], port))
 }
 
 /// The datagram of a Join for session 1 asking for `slot`, with the client nonce
@@ -147,7 +113,7 @@ fn expire(srv: &mut Server, now: u64) {
 #[test]
 fn without_a_secret_a_join_retransmitted_across_the_expiry_gets_the_leave_not_a_session() {
     let out = scratch("plain");
-    let mut srv = Server::new(options(&out, false)).unwrap();
+    let mut srv = Server::new(options(&out, None, 100)).unwrap();
     let a = addr(5000);
     let c = cookie(&mut srv, a, &join(SlotRequest::One, None, None), 0);
     let j = join(SlotRequest::One, None, Some(&c));
@@ -197,7 +163,7 @@ fn without_a_secret_a_join_retransmitted_across_the_expiry_gets_the_leave_not_a_
 #[test]
 fn without_a_secret_the_same_join_after_the_window_opens_a_session() {
     let out = scratch("plain-window");
-    let mut srv = Server::new(options(&out, false)).unwrap();
+    let mut srv = Server::new(options(&out, None, 100)).unwrap();
     let a = addr(5001);
     let c = cookie(&mut srv, a, &join(SlotRequest::One, None, None), 0);
     let j = join(SlotRequest::One, None, Some(&c));
@@ -235,7 +201,7 @@ fn without_a_secret_the_same_join_after_the_window_opens_a_session() {
 #[test]
 fn with_a_secret_the_same_nonce_gets_the_sealed_leave_and_a_new_nonce_a_session() {
     let out = scratch("auth");
-    let mut srv = Server::new(options(&out, true)).unwrap();
+    let mut srv = Server::new(options(&out, Some(SECRET), 100)).unwrap();
     let a = addr(5003);
     let n1: Nonce = [1; 16];
     let c = cookie(&mut srv, a, &join(SlotRequest::One, Some(n1), None), 0);
@@ -292,7 +258,7 @@ fn with_a_secret_the_same_nonce_gets_the_sealed_leave_and_a_new_nonce_a_session(
 #[test]
 fn a_flood_of_retransmitted_joins_is_answered_within_the_reject_budget_only() {
     let out = scratch("budget");
-    let mut srv = Server::new(options(&out, true)).unwrap();
+    let mut srv = Server::new(options(&out, Some(SECRET), 100)).unwrap();
     let a = addr(5004);
     let n: Nonce = [3; 16];
     let c = cookie(&mut srv, a, &join(SlotRequest::One, Some(n), None), 0);
