@@ -7,6 +7,20 @@ use common::{bin, finish_client, spawn_client, spawn_server, stop_server, tmp};
 
 use std::process::Command;
 
+/// A client announcing `device` joins user 1's slot at `addr` and is refused
+/// (DeviceLimit); its stderr.
+fn refused(addr: &std::net::SocketAddr, out: &std::path::Path, device: &str) -> String {
+    let mut c = spawn_client(
+        addr,
+        out,
+        &["--user", "1", "--device", device, "--join-timeout", "3"],
+    );
+    let (code, err) = finish_client(&mut c);
+    assert_eq!(code, Some(client::exit::REFUSED.into()), "{err}");
+    assert!(err.contains("DeviceLimit"), "{err}");
+    err
+}
+
 /// The server hosts `run`'s designed coupling (Ke = 1300 N/m at T = 1 ms). The
 /// PHANToM model servoed at 25 Hz renders at most a few hundred N/m stably, so a
 /// client announcing it is refused; the default device (1 kHz, ~1.4e5 N/m) is not.
@@ -17,21 +31,7 @@ fn a_device_weaker_than_the_coupling_is_refused_and_the_default_device_is_not() 
         &out.join("server"),
         &["--mode", "lockstep", "--duration", "0.2"],
     );
-    let mut weak = spawn_client(
-        &addr,
-        &out.join("weak"),
-        &[
-            "--user",
-            "1",
-            "--device",
-            "phantom@25",
-            "--join-timeout",
-            "3",
-        ],
-    );
-    let (code, err) = finish_client(&mut weak);
-    assert_eq!(code, Some(client::exit::REFUSED.into()), "{err}");
-    assert!(err.contains("DeviceLimit"), "{err}");
+    let err = refused(&addr, &out.join("weak"), "phantom@25");
     assert!(
         err.contains("stiffer than the device's stable maximum"),
         "{err}"
@@ -68,21 +68,7 @@ fn a_wave_impedance_above_the_devices_damping_is_refused() {
             "wave",
         ],
     );
-    let mut weak = spawn_client(
-        &addr,
-        &out.join("weak"),
-        &[
-            "--user",
-            "1",
-            "--device",
-            "phantom@200",
-            "--join-timeout",
-            "3",
-        ],
-    );
-    let (code, err) = finish_client(&mut weak);
-    assert_eq!(code, Some(client::exit::REFUSED.into()), "{err}");
-    assert!(err.contains("DeviceLimit"), "{err}");
+    let err = refused(&addr, &out.join("weak"), "phantom@200");
     assert!(err.contains("wave impedance b = 33"), "{err}");
     let mut c1 = spawn_client(
         &addr,

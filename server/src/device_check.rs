@@ -70,9 +70,9 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_coupling_stiffer_than_the_device_is_refused_unless_allowed() {
-        let mut cfg = LoopConfig::symmetric(
+    /// `run`'s designed loop: T = 1 ms, Ke = 1300 N/m, be = 33 N·s/m, k = 10 N/m.
+    fn run_design() -> LoopConfig {
+        LoopConfig::symmetric(
             sim::plant::PlantSpec::parse("thesis-x").unwrap(),
             1e-3,
             1,
@@ -81,7 +81,12 @@ mod tests {
             10.0,
             0.0,
             1.0,
-        );
+        )
+    }
+
+    #[test]
+    fn a_coupling_stiffer_than_the_device_is_refused_unless_allowed() {
+        let mut cfg = run_design();
         cfg.couplings[0].ke = 1300.0;
         cfg.couplings[1].ke = 2000.0;
         assert_eq!(
@@ -107,16 +112,7 @@ mod tests {
 
     #[test]
     fn a_wave_impedance_above_the_devices_damping_is_refused_unless_allowed() {
-        let mut cfg = LoopConfig::symmetric(
-            sim::plant::PlantSpec::parse("thesis-x").unwrap(),
-            1e-3,
-            1,
-            1300.0,
-            33.0,
-            10.0,
-            0.0,
-            1.0,
-        );
+        let mut cfg = run_design();
         let wave = |b: f64| sim::netloop::scheme::Scheme::Wave { b_ns_per_m: b };
         // caps(): 10 N·s/m of damping, stiffness ample.
         cfg.scheme = wave(33.0);
