@@ -5,7 +5,7 @@
 
 mod common;
 use sim::check::agreement::axis_agrees;
-use sim::check::classify::{classify, input_settled_tick, ClassifyInput, Observed};
+use sim::check::classify::{classify, input_settled_tick, Classification, ClassifyInput, Observed};
 use sim::netloop::scheme::Scheme;
 use sim::netloop::{simulate, LoopConfig};
 use sim::plant::Axis;
@@ -18,10 +18,11 @@ fn cfg(d: usize, scheme: Scheme) -> LoopConfig {
     common::run_design(d, scheme)
 }
 
-/// Predicted verdict, observed class, and whether they agree, for a 20 s offline run.
-fn judge(c: &LoopConfig) -> (Verdict, Observed, Option<bool>, f64) {
+/// The observed class of an offline run of `ticks`, classified as `check` does, with
+/// the prediction it is judged against.
+fn observe(c: &LoopConfig, ticks: u64) -> (sim::predict::Prediction, Classification) {
     let p = predict(c, Axis::X).unwrap();
-    let tr = simulate(c, 20_000).unwrap();
+    let tr = simulate(c, ticks).unwrap();
     let c1: Vec<f64> = tr.user1.iter().map(|r| r.c[0]).collect();
     let clamped: Vec<bool> = tr
         .user1
@@ -37,6 +38,12 @@ fn judge(c: &LoopConfig) -> (Verdict, Observed, Option<bool>, f64) {
         predicted_time_constant_s: p.dominant_pole.time_constant_s,
         input_settled_tick: input_settled_tick(&c.profiles),
     });
+    (p, o)
+}
+
+/// Predicted verdict, observed class, and whether they agree, for a 20 s offline run.
+fn judge(c: &LoopConfig) -> (Verdict, Observed, Option<bool>, f64) {
+    let (p, o) = observe(c, 20_000);
     (
         p.verdict,
         o.observed,
@@ -154,24 +161,13 @@ fn the_schedule_replay_reproduces_a_wave_run_bit_for_bit() {
 /// was held, and the evidence.
 fn judge_with_rates(c: &LoopConfig, ticks: u64, guard: bool) -> (Option<bool>, bool, String) {
     use sim::check::agreement::axis_agrees_with_rates;
-    use sim::check::{min_rate_span_s, rate_check, realized_rate};
+    use sim::check::{fit_short_of_half_period, min_rate_span_s, rate_check, realized_rate};
     use sim::netloop::replay::Schedule;
-    let p = predict(c, Axis::X).unwrap();
-    let tr = simulate(c, ticks).unwrap();
-    let c1: Vec<f64> = tr.user1.iter().map(|r| r.c[0]).collect();
-    let clamped = vec![false; c1.len()];
-    let o = classify(ClassifyInput {
-        c1: &c1,
-        clamped: &clamped,
-        period_s: c.period_s,
-        steady_state_n: p.c1_steady_state,
-        dominant_freq_rad_s: p.dominant_pole.freq_rad_s,
-        predicted_time_constant_s: p.dominant_pole.time_constant_s,
-        input_settled_tick: input_settled_tick(&c.profiles),
-    });
+    let (p, o) = observe(c, ticks);
     let r = realized_rate(c, &Schedule::nominal(c, ticks), 0).unwrap();
     let need = min_rate_span_s(r.freq_rad_s);
-    let rate = (o.growth_rate_per_s.is_finite() && (!guard || o.fit_span_s >= need))
+    let short = guard && fit_short_of_half_period(&r, &o).is_some();
+    let rate = (o.growth_rate_per_s.is_finite() && !short)
         .then(|| (o.growth_rate_per_s * c.period_s).exp());
     let agree = axis_agrees_with_rates(p.verdict, Some(r.rho_per_tick), o.observed, rate);
     let why = format!(

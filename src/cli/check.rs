@@ -602,9 +602,7 @@ pub fn check_files(files: &RunFiles, tolerance: f64) -> Result<CheckOutcome> {
         // phase then bends the envelope's slope (`sim::check::min_rate_span_s`).
         let span_needed = realized
             .as_ref()
-            .filter(|r| r.time_invariant)
-            .map(|r| sim::check::min_rate_span_s(r.freq_rad_s))
-            .filter(|need| observed.growth_rate_per_s.is_finite() && observed.fit_span_s < *need);
+            .and_then(|r| sim::check::fit_short_of_half_period(r, &observed));
         let judged_rho =
             observed_rho.filter(|_| saturated_at.is_none() && span_needed.is_none() && !acted);
         axes.push(AxisOutcome {

@@ -18,6 +18,8 @@ pub use compare::{
 };
 pub use completeness::{assess, Completeness, CompletenessInput, FileTicks, ServerEnd};
 pub use guard::{stability_guard, GuardError, GuardNote};
-pub use rate_tolerance::{min_rate_span_s, rate_check, saturated_in_window, RateCheck};
+pub use rate_tolerance::{
+    fit_short_of_half_period, min_rate_span_s, rate_check, saturated_in_window, RateCheck,
+};
 pub use realized::{realized_rate, RealizedRate};
 pub use tdpa_verdict::{tdpa_prediction, TdpaPrediction};

@@ -89,6 +89,21 @@ pub fn min_rate_span_s(freq_rad_s: f64) -> f64 {
     }
 }
 
+/// The half period [`min_rate_span_s`] that the deciding fit of `observed` falls
+/// short of, when the realized rate is exact (time-invariant) and the class was
+/// decided by a fitted rate; None when the rate may be held (long enough, a real
+/// mode, no fit, or an estimated realized rate).
+pub fn fit_short_of_half_period(
+    realized: &super::RealizedRate,
+    observed: &super::Classification,
+) -> Option<f64> {
+    let need = min_rate_span_s(realized.freq_rad_s);
+    (realized.time_invariant
+        && observed.growth_rate_per_s.is_finite()
+        && observed.fit_span_s < need)
+        .then_some(need)
+}
+
 /// Whether an observed rate may be held against the realized one at all: only when
 /// the force never saturated in the input-free window `[start, start + ticks)` that
 /// the class is decided on. The classifier's fits stop at the first clamped tick
