@@ -46,14 +46,7 @@ pub fn line(
             r.wave_du.iter().chain(&r.wave_dv).any(|v| *v != 0.0)
         })
     });
-    let mut sched = Schedule::from_rows(u1, u2, sv);
-    for s in &mut sched.server {
-        for t in [&mut s.x1_tick, &mut s.x2_tick] {
-            if t.is_some_and(|t| t >= n as u64) {
-                *t = None;
-            }
-        }
-    }
+    let (sched, _) = Schedule::from_recording(u1, u2, sv);
     let off = replay_corrected(cfg, &sched, wd, shaping, WaveCorrection::Off)
         .ok()
         .map(|t| [end(&t.user1, &t.user2, d[0]), end(&t.user2, &t.user1, d[1])]);

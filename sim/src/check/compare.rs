@@ -118,18 +118,10 @@ pub fn check_replay_corrected(
     server: &[ServerRow],
     tolerance: f64,
 ) -> Result<ReplayReport, ReplayError> {
-    let ticks = user1.len().min(user2.len()).min(server.len());
-    let mut sched = Schedule::from_rows(&user1[..ticks], &user2[..ticks], &server[..ticks]);
     // A relayed velocity of a tick past the compared rows (a user ahead of the VE in
-    // a truncated real-time recording) cannot be replayed: not compared.
+    // a truncated real-time recording) is not replayed, and not compared.
+    let (sched, ticks) = Schedule::from_recording(user1, user2, server);
     let beyond = |t: Option<u64>| t.is_some_and(|t| t >= ticks as u64);
-    for s in &mut sched.server {
-        for t in [&mut s.x1_tick, &mut s.x2_tick] {
-            if beyond(*t) {
-                *t = None;
-            }
-        }
-    }
     let tr = crate::netloop::replay::replay_corrected(cfg, &sched, wd, shaping, correction)?;
     let mut acc = Acc {
         max_abs: 0.0,

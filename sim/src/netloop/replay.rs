@@ -84,6 +84,27 @@ impl Schedule {
         s
     }
 
+    /// The schedule of a recording's common ticks (the rows all three files hold):
+    /// [`Schedule::from_rows`] on them, with a relayed velocity of a tick past them
+    /// (a user ahead of the VE in a truncated real-time recording) dropped, since it
+    /// cannot be replayed. Returns the schedule and the number of ticks.
+    pub fn from_recording(
+        user1: &[UserRow],
+        user2: &[UserRow],
+        server: &[ServerRow],
+    ) -> (Schedule, usize) {
+        let ticks = user1.len().min(user2.len()).min(server.len());
+        let mut sched = Schedule::from_rows(&user1[..ticks], &user2[..ticks], &server[..ticks]);
+        for s in &mut sched.server {
+            for t in [&mut s.x1_tick, &mut s.x2_tick] {
+                if t.is_some_and(|t| t >= ticks as u64) {
+                    *t = None;
+                }
+            }
+        }
+        (sched, ticks)
+    }
+
     /// Extracts the schedule from recorded rows.
     pub fn from_rows(user1: &[UserRow], user2: &[UserRow], server: &[ServerRow]) -> Schedule {
         let u = |rows: &[UserRow]| {

@@ -119,7 +119,8 @@ pub struct SweepArgs {
     /// and without --profile user 1 pushes 1 N against a passive user 2.
     #[arg(long)]
     pub compare: Option<String>,
-    /// Wave impedance b of the wave runs, N·s/m [default: 33].
+    /// Wave impedance b of the wave runs, N·s/m [default: each cell's be, impedance
+    /// matching; 33 if be is 0].
     #[arg(long, allow_negative_numbers = true)]
     pub wave_b: Option<f64>,
     /// Upper bound of the TDPA damper α of the tdpa runs, N·s/m [default: 1e4].
