@@ -22,7 +22,8 @@ pub const DEFAULT_WAVE_B_NS_PER_M: f64 = 33.0;
 /// damper `b·X_j` on the device, and a b far above the coupling's be rings. Measured
 /// (`predict --scheme wave --delay 50`, which designs Ke = 50 N/m, be = 6.5 N·s/m):
 /// with b = 33 the loop is unstable (ρ = 1.00406, a pole at 2484 rad/s), with
-/// b = be = 6.5 stable (ρ = 0.99897; 0.99900 at d = 1, 0.99911 at d = 200).
+/// b = be = 6.5 stable (ρ = 0.99897; the same coupling and b at d = 1 and d = 200:
+/// 0.99900 and 0.99911).
 pub fn matched_wave_b(be_ns_per_m: f64) -> f64 {
     if be_ns_per_m.is_finite() && be_ns_per_m > 0.0 {
         be_ns_per_m
